@@ -1,0 +1,76 @@
+//! A floating-point image: the working form of every mip level.
+
+/// Interleaved, row-major `f32` samples; row 0 is the first row of the file (`v = 0`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub channels: usize,
+    pub data: Vec<f32>,
+}
+
+impl Image {
+    pub fn new(width: usize, height: usize, channels: usize) -> Self {
+        Image {
+            width,
+            height,
+            channels,
+            data: vec![0.0; width * height * channels],
+        }
+    }
+
+    pub fn filled(width: usize, height: usize, value: &[f32]) -> Self {
+        let mut data = Vec::with_capacity(width * height * value.len());
+        for _ in 0..width * height {
+            data.extend_from_slice(value);
+        }
+        Image {
+            width,
+            height,
+            channels: value.len(),
+            data,
+        }
+    }
+
+    pub fn texels(&self) -> usize {
+        self.width * self.height
+    }
+
+    /// The samples of texel `(x, y)`.
+    pub fn texel(&self, x: usize, y: usize) -> &[f32] {
+        let i = (y * self.width + x) * self.channels;
+        &self.data[i..i + self.channels]
+    }
+
+    pub fn texel_mut(&mut self, x: usize, y: usize) -> &mut [f32] {
+        let i = (y * self.width + x) * self.channels;
+        &mut self.data[i..i + self.channels]
+    }
+}
+
+/// Size of level `l` of a `w x h` chain: `max(1, w >> l) x max(1, h >> l)` (DESIGN.md section 2).
+pub fn level_size(w: usize, h: usize, l: usize) -> (usize, usize) {
+    ((w >> l).max(1), (h >> l).max(1))
+}
+
+/// Number of levels of a full chain, level 0 included; the last one is `1 x 1`.
+pub fn level_count(w: usize, h: usize) -> usize {
+    let m = w.max(h).max(1);
+    (usize::BITS - m.leading_zeros()) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gpu_level_rule() {
+        assert_eq!(level_count(1, 1), 1);
+        assert_eq!(level_count(1024, 1024), 11);
+        assert_eq!(level_count(5, 3), 3);
+        assert_eq!(level_size(5, 3, 1), (2, 1));
+        assert_eq!(level_size(5, 3, 2), (1, 1));
+        assert_eq!(level_size(1024, 256, 9), (2, 1));
+        assert_eq!(level_size(1024, 256, 10), (1, 1));
+    }
+}

@@ -1,0 +1,35 @@
+//! # pamip: parameterization-aware MIP-maps
+//!
+//! Mip chains for textures mapped onto triangle meshes through a UV atlas, computed over the
+//! mesh's surface (Manson & Schaefer, *Parameterization-Aware MIP-Mapping*, EGSR 2012).
+//!
+//! Data flows one way, one module per stage:
+//!
+//! ```text
+//! mesh + texture  ->  measure::SurfaceMeasure  ->  method::Method  ->  chain::MipChain  ->  write
+//! ```
+//!
+//! The mathematics is in `DESIGN.md` of the project; comments cite its sections.
+
+pub mod chain;
+pub mod color;
+pub mod demo;
+pub mod edge;
+pub mod error;
+pub mod gutter;
+pub mod image;
+pub mod measure;
+pub mod mesh;
+pub mod method;
+pub mod texture;
+pub mod write;
+
+pub use chain::MipChain;
+pub use color::ColorSpace;
+pub use edge::{EdgeMode, Edges};
+pub use error::{Error, Result};
+pub use image::Image;
+// pub use measure::SurfaceMeasure;
+pub use mesh::{Mesh, Triangle};
+pub use method::Method;
+pub use texture::Texture;

@@ -1,0 +1,94 @@
+//! Textures as they are stored (bit depth, channels, colour space) and in working form.
+//!
+//! Loading lives in [`crate::texture::load`]; this module fixes the conversions between stored
+//! values and the working values that every method filters (DESIGN.md section 6).
+
+use crate::color::{linear_to_srgb, srgb_to_linear, ColorSpace};
+use crate::image::Image;
+
+/// How the texels of the input file are stored; outputs use the same where the format allows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BitDepth {
+    U8,
+    U16,
+    F32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct StoredFormat {
+    pub depth: BitDepth,
+    /// 1 (grey), 2 (grey-alpha), 3 (RGB) or 4 (RGBA).
+    pub channels: usize,
+}
+
+impl StoredFormat {
+    pub fn has_alpha(&self) -> bool {
+        self.channels == 2 || self.channels == 4
+    }
+
+    /// The colour space used when the user does not say: sRGB for 8-bit images (how PNG and
+    /// JPEG colour is stored), linear for 16-bit and float data.
+    pub fn default_color(&self) -> ColorSpace {
+        match self.depth {
+            BitDepth::U8 => ColorSpace::Srgb,
+            BitDepth::U16 | BitDepth::F32 => ColorSpace::Linear,
+        }
+    }
+
+    fn is_alpha(&self, c: usize) -> bool {
+        self.has_alpha() && c == self.channels - 1
+    }
+}
+
+/// A texture ready for filtering: working values (linear light when `color` is sRGB).
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub image: Image,
+    pub format: StoredFormat,
+    pub color: ColorSpace,
+}
+
+impl Texture {
+    /// Builds a texture from stored values in `[0, 1]` (or any float for `F32`).
+    pub fn from_stored(mut image: Image, format: StoredFormat, color: ColorSpace) -> Self {
+        if color == ColorSpace::Srgb {
+            convert(&mut image, &format, srgb_to_linear);
+        }
+        Texture {
+            image,
+            format,
+            color,
+        }
+    }
+
+    /// Stored values of a working-form level, clamped to `[0, 1]` for normalised formats.
+    pub fn to_stored(&self, level: &Image) -> Image {
+        let mut out = level.clone();
+        if self.color == ColorSpace::Srgb {
+            convert(&mut out, &self.format, |x| linear_to_srgb(x.clamp(0.0, 1.0)));
+        }
+        if self.format.depth != BitDepth::F32 {
+            out.data.iter_mut().for_each(|x| *x = x.clamp(0.0, 1.0));
+        }
+        out
+    }
+
+    /// The range a working value may take so that the stored value is representable
+    /// (`[0, 1]` for normalised formats in either colour space; unbounded for float).
+    pub fn storable_range(&self) -> (f32, f32) {
+        match self.format.depth {
+            BitDepth::F32 => (f32::NEG_INFINITY, f32::INFINITY),
+            _ => (0.0, 1.0),
+        }
+    }
+}
+
+fn convert(image: &mut Image, format: &StoredFormat, f: impl Fn(f32) -> f32) {
+    let ch = image.channels;
+    for (i, x) in image.data.iter_mut().enumerate() {
+        if !format.is_alpha(i % ch) {
+            *x = f(*x);
+        }
+    }
+}
