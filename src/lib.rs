@@ -29,7 +29,7 @@ pub use color::ColorSpace;
 pub use edge::{EdgeMode, Edges};
 pub use error::{Error, Result};
 pub use image::Image;
-// pub use measure::SurfaceMeasure;
+pub use measure::SurfaceMeasure;
 pub use mesh::{Mesh, Triangle};
 pub use method::Method;
 pub use texture::Texture;

@@ -1,0 +1,260 @@
+//! Convex polygon clipping against axis-aligned lines and closed-form polygon moments
+//! (DESIGN.md section 4).
+
+/// A convex polygon; a triangle clipped by two strips has at most 7 vertices.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Poly {
+    pub n: usize,
+    pub p: [[f64; 2]; 10],
+}
+
+impl Poly {
+    pub fn triangle(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> Poly {
+        let mut p = [[0.0; 2]; 10];
+        p[0] = a;
+        p[1] = b;
+        p[2] = c;
+        Poly { n: 3, p }
+    }
+
+    pub fn vertices(&self) -> &[[f64; 2]] {
+        &self.p[..self.n]
+    }
+
+    /// The range of coordinate `axis` (0 = u, 1 = v).
+    pub fn range(&self, axis: usize) -> (f64, f64) {
+        self.vertices()
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v[axis]), hi.max(v[axis]))
+            })
+    }
+
+    /// The polygon cut to `lo <= x[axis] <= hi` (Sutherland-Hodgman on two parallel lines).
+    /// Intersection points get the line's coordinate exactly.
+    pub fn clip(&self, axis: usize, lo: f64, hi: f64) -> Poly {
+        let a = self.clip_half(axis, lo, true);
+        a.clip_half(axis, hi, false)
+    }
+
+    fn clip_half(&self, axis: usize, c: f64, keep_above: bool) -> Poly {
+        let inside = |v: &[f64; 2]| {
+            if keep_above {
+                v[axis] >= c
+            } else {
+                v[axis] <= c
+            }
+        };
+        let mut out = Poly {
+            n: 0,
+            p: [[0.0; 2]; 10],
+        };
+        if self.n == 0 {
+            return out;
+        }
+        let mut push = |v: [f64; 2]| {
+            if out.n < out.p.len() {
+                out.p[out.n] = v;
+                out.n += 1;
+            }
+        };
+        for i in 0..self.n {
+            let a = self.p[i];
+            let b = self.p[(i + 1) % self.n];
+            let (ia, ib) = (inside(&a), inside(&b));
+            if ia {
+                push(a);
+            }
+            if ia != ib {
+                let t = (c - a[axis]) / (b[axis] - a[axis]);
+                let other = 1 - axis;
+                let mut v = [0.0; 2];
+                v[axis] = c;
+                v[other] = a[other] + t * (b[other] - a[other]);
+                push(v);
+            }
+        }
+        if out.n < 3 {
+            out.n = 0;
+        }
+        out
+    }
+
+    /// The interval of `u` on which the polygon meets the line `v = y` in its vertices (after
+    /// a clip at `y`, exactly the polygon's chord there).
+    pub fn chord_at(&self, y: f64) -> Option<(f64, f64)> {
+        let mut r: Option<(f64, f64)> = None;
+        for v in self.vertices() {
+            if v[1] == y {
+                r = Some(match r {
+                    None => (v[0], v[0]),
+                    Some((lo, hi)) => (lo.min(v[0]), hi.max(v[0])),
+                });
+            }
+        }
+        r
+    }
+}
+
+/// `COEF[a][b][i][j] = C(a,i) C(b,j) (i+j)! (a+b-i-j)! / (a+b+2)!`: the integral of
+/// `s^a t^b` over the triangle `(0, p, q)` is `cross(p, q) * sum COEF p_s^i p_t^j q_s^(a-i)
+/// q_t^(b-j)` (barycentric monomial integration, `int l1^m l2^n = 2|T| m! n! / (m+n+2)!`).
+const COEF: [[[[f64; 3]; 3]; 3]; 3] = coef_table();
+
+const fn coef_table() -> [[[[f64; 3]; 3]; 3]; 3] {
+    const FACT: [f64; 7] = [1.0, 1.0, 2.0, 6.0, 24.0, 120.0, 720.0];
+    const BINOM: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 2.0, 1.0]];
+    let mut t = [[[[0.0; 3]; 3]; 3]; 3];
+    let mut a = 0;
+    while a < 3 {
+        let mut b = 0;
+        while b < 3 {
+            let mut i = 0;
+            while i <= a {
+                let mut j = 0;
+                while j <= b {
+                    t[a][b][i][j] = BINOM[a][i] * BINOM[b][j] * FACT[i + j] * FACT[a + b - i - j]
+                        / FACT[a + b + 2];
+                    j += 1;
+                }
+                i += 1;
+            }
+            b += 1;
+        }
+        a += 1;
+    }
+    t
+}
+
+/// Moments `m[3a + b] = integral of s^a t^b ds dt` over the polygon in the local frame
+/// `s = (u - x0) / dx`, `t = (v - y0) / dy`. Orientation-independent.
+pub(crate) fn local_moments(poly: &Poly, x0: f64, y0: f64, dx: f64, dy: f64) -> [f64; 9] {
+    let mut m = [0.0; 9];
+    let n = poly.n;
+    let local = |v: [f64; 2]| [(v[0] - x0) / dx, (v[1] - y0) / dy];
+    let mut p = local(poly.p[n - 1]);
+    for k in 0..n {
+        let q = local(poly.p[k]);
+        let cross = p[0] * q[1] - p[1] * q[0];
+        if cross != 0.0 {
+            let ps = [1.0, p[0], p[0] * p[0]];
+            let pt = [1.0, p[1], p[1] * p[1]];
+            let qs = [1.0, q[0], q[0] * q[0]];
+            let qt = [1.0, q[1], q[1] * q[1]];
+            for a in 0..3 {
+                for b in 0..3 {
+                    let mut sum = 0.0;
+                    for i in 0..=a {
+                        for j in 0..=b {
+                            sum += COEF[a][b][i][j] * ps[i] * pt[j] * qs[a - i] * qt[b - j];
+                        }
+                    }
+                    m[3 * a + b] += cross * sum;
+                }
+            }
+        }
+        p = q;
+    }
+    if m[0] < 0.0 {
+        m.iter_mut().for_each(|x| *x = -*x);
+    }
+    m
+}
+
+/// Moments of the whole local unit square: `1 / ((a+1)(b+1))`.
+pub(crate) const FULL: [f64; 9] = [
+    1.0,
+    1.0 / 2.0,
+    1.0 / 3.0,
+    1.0 / 2.0,
+    1.0 / 4.0,
+    1.0 / 6.0,
+    1.0 / 3.0,
+    1.0 / 6.0,
+    1.0 / 9.0,
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_moments(poly: &Poly, n: usize) -> [f64; 9] {
+        // Midpoint quadrature over a fine grid of the unit square, inside-test by half planes.
+        let v = poly.vertices();
+        let mut m = [0.0; 9];
+        let h = 1.0 / n as f64;
+        let orient = {
+            let mut a = 0.0;
+            for k in 0..v.len() {
+                let (p, q) = (v[k], v[(k + 1) % v.len()]);
+                a += p[0] * q[1] - p[1] * q[0];
+            }
+            a.signum()
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let (s, t) = ((i as f64 + 0.5) * h, (j as f64 + 0.5) * h);
+                let inside = (0..v.len()).all(|k| {
+                    let (p, q) = (v[k], v[(k + 1) % v.len()]);
+                    orient * ((q[0] - p[0]) * (t - p[1]) - (q[1] - p[1]) * (s - p[0])) >= 0.0
+                });
+                if inside {
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            m[3 * a + b] += s.powi(a as i32) * t.powi(b as i32) * h * h;
+                        }
+                    }
+                }
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn unit_square_moments() {
+        let mut sq = Poly::triangle([0.0, 0.0], [1.0, 0.0], [1.0, 1.0]);
+        sq.p[3] = [0.0, 1.0];
+        sq.n = 4;
+        let m = local_moments(&sq, 0.0, 0.0, 1.0, 1.0);
+        for k in 0..9 {
+            assert!((m[k] - FULL[k]).abs() < 1e-15, "{k}");
+        }
+    }
+
+    #[test]
+    fn moments_match_quadrature_for_clipped_triangles() {
+        let tris = [
+            ([-0.3, 0.1], [1.4, 0.4], [0.2, 1.3]),
+            ([0.9, 0.95], [0.1, 0.7], [0.5, -0.2]),
+            ([0.2, 0.2], [0.8, 0.3], [0.4, 0.9]),
+        ];
+        for (a, b, c) in tris {
+            let poly = Poly::triangle(a, b, c).clip(0, 0.0, 1.0).clip(1, 0.0, 1.0);
+            let exact = local_moments(&poly, 0.0, 0.0, 1.0, 1.0);
+            let quad = quad_moments(&poly, 1200);
+            for k in 0..9 {
+                assert!(
+                    (exact[k] - quad[k]).abs() < 2e-3 * exact[0],
+                    "{k}: {exact:?} {quad:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn clipping_keeps_area() {
+        let t = Poly::triangle([0.0, 0.0], [4.0, 0.0], [0.0, 4.0]);
+        let mut total = 0.0;
+        for i in 0..4 {
+            for j in 0..4 {
+                let c = t
+                    .clip(0, i as f64, i as f64 + 1.0)
+                    .clip(1, j as f64, j as f64 + 1.0);
+                if c.n > 0 {
+                    total += local_moments(&c, 0.0, 0.0, 1.0, 1.0)[0];
+                }
+            }
+        }
+        assert!((total - 8.0).abs() < 1e-12);
+    }
+}
