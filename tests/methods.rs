@@ -1,0 +1,158 @@
+//! Properties every mip method must have (DESIGN.md section 3).
+
+mod common;
+
+use pamip::method::{Method, MipBuilder};
+use pamip::{EdgeMode, Edges, Image, Mesh, SurfaceMeasure};
+
+const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
+
+fn chains(mesh: &Mesh, img: &Image, edges: Edges) -> Vec<(Method, pamip::MipChain)> {
+    let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
+    let b = MipBuilder::new(img, edges).with_measure(&measure);
+    Method::ALL
+        .iter()
+        .map(|&m| (m, b.build(m).unwrap()))
+        .collect()
+}
+
+#[test]
+fn constant_texture_stays_constant_everywhere() {
+    let value = [0.3f32, 0.75, 0.1, 1.0];
+    for mesh in [common::atlas(), common::sparse()] {
+        for (w, h) in [(32, 32), (37, 20), (8, 1)] {
+            for mode in MODES {
+                let img = Image::filled(w, h, &value);
+                for (m, chain) in chains(&mesh, &img, Edges::both(mode)) {
+                    assert_eq!(chain.levels.len(), pamip::image::level_count(w, h));
+                    for (l, level) in chain.levels.iter().enumerate() {
+                        let (lw, lh) = pamip::image::level_size(w, h, l);
+                        assert_eq!((level.width, level.height), (lw, lh));
+                        for (i, x) in level.data.iter().enumerate() {
+                            let want = value[i % 4];
+                            assert!((x - want).abs() < 1e-5, "{m} {mode} {w}x{h} level {l}: {x}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn pam_box_equals_box_on_an_isometric_square() {
+    let img = common::noise(32, 16, 3, 1);
+    for mode in MODES {
+        let edges = Edges::both(mode);
+        let all = chains(&common::square(1.0), &img, edges);
+        let get = |m: Method| &all.iter().find(|c| c.0 == m).unwrap().1;
+        for (a, b) in get(Method::PamBox)
+            .levels
+            .iter()
+            .zip(&get(Method::Box).levels)
+        {
+            for (x, y) in a.data.iter().zip(&b.data) {
+                assert!((x - y).abs() < 1e-5);
+            }
+        }
+    }
+}
+
+#[test]
+fn pam_box_follows_the_stretch() {
+    // Texels near u = 0 carry more surface; a horizontal ramp texture 0 -> 1 in u: pam-box
+    // weights low-u texels more, so each level-1 texel is below box's mean.
+    let (w, h) = (16, 4);
+    let mut img = Image::new(w, h, 1);
+    for y in 0..h {
+        for x in 0..w {
+            img.texel_mut(x, y)[0] = x as f32 / (w - 1) as f32;
+        }
+    }
+    let edges = Edges::both(EdgeMode::Clamp);
+    let all = chains(&common::square(2.0), &img, edges);
+    let get = |m: Method| &all.iter().find(|c| c.0 == m).unwrap().1;
+    let (pb, bx) = (&get(Method::PamBox).levels[1], &get(Method::Box).levels[1]);
+    for (x, y) in pb.data.iter().zip(&bx.data) {
+        assert!(x < y, "pam-box {x} should be below box {y}");
+    }
+}
+
+/// Texture: chart colour on texels within one texel of the surface, magenta elsewhere.
+fn magenta_atlas(mesh: &Mesh, w: usize, h: usize, edges: Edges) -> Image {
+    let areas = SurfaceMeasure::new(mesh, w, h, edges).texel_areas();
+    let mut img = Image::filled(w, h, &[1.0, 0.0, 1.0]);
+    for y in 0..h as i64 {
+        for x in 0..w as i64 {
+            let near = (-1..=1).any(|dy: i64| {
+                (-1..=1).any(|dx: i64| {
+                    let (xx, yy) = (edges.u.index(x + dx, w), edges.v.index(y + dy, h));
+                    areas[yy * w + xx] > 0.0
+                })
+            });
+            if near {
+                img.texel_mut(x as usize, y as usize)
+                    .copy_from_slice(&[0.2, 0.9, 0.4]);
+            }
+        }
+    }
+    img
+}
+
+#[test]
+fn no_empty_space_colour_reaches_the_surface() {
+    for mode in MODES {
+        let edges = Edges::both(mode);
+        for (w, h) in [(64, 64), (45, 30)] {
+            let mesh = common::atlas();
+            let img = magenta_atlas(&mesh, w, h, edges);
+            for (m, chain) in chains(&mesh, &img, edges) {
+                if !m.uses_surface() {
+                    continue;
+                }
+                // Gutter filling spreads the charts' own colour: no magenta at any level >= 1.
+                for (l, level) in chain.levels.iter().enumerate().skip(1) {
+                    for t in level.data.chunks(3) {
+                        let d = (t[0] - 0.2).abs() + (t[1] - 0.9).abs() + (t[2] - 0.4).abs();
+                        assert!(d < 1e-4, "{m} {mode} {w}x{h} level {l}: {t:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn box_lets_the_empty_space_in() {
+    // The baseline shows the problem the PAM methods solve: the test above would fail for it.
+    let edges = Edges::both(EdgeMode::Clamp);
+    let mesh = common::atlas();
+    let img = magenta_atlas(&mesh, 64, 64, edges);
+    let chain = &chains(&mesh, &img, edges)[0].1;
+    let magenta = chain.levels[3]
+        .data
+        .chunks(3)
+        .filter(|t| t[1] < 0.8)
+        .count();
+    assert!(magenta > 0);
+}
+
+#[test]
+fn output_is_identical_for_any_thread_count() {
+    let mesh = common::atlas();
+    let img = common::noise(64, 48, 3, 2);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            chains(&mesh, &img, Edges::both(EdgeMode::Repeat))
+                .into_iter()
+                .map(|(_, c)| c.levels)
+                .collect::<Vec<_>>()
+        })
+    };
+    assert_eq!(run(1), run(2));
+    assert_eq!(run(1), run(3));
+}
