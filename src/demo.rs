@@ -413,7 +413,7 @@ fn paint(charts: &[Chart], labels: &[Option<usize>], w: usize, h: usize) -> Imag
 /// Writes `mesh` as a Wavefront OBJ that uses material [`MATERIAL`] from the library `mtl_name`
 /// (a file name relative to the OBJ). Vertices (position + UV pairs) are shared where identical;
 /// UVs are written in the OBJ convention (`v_obj = 1 - v`).
-pub fn write_obj(mesh: &Mesh, path: &Path, mtl_name: &str) -> std::io::Result<()> {
+pub fn write_obj(mesh: &Mesh, path: &Path, mtl_name: &str) -> crate::Result<()> {
     let mut index: std::collections::HashMap<[u64; 5], usize> = Default::default();
     let mut verts = String::new();
     let mut uvs = String::new();
@@ -447,15 +447,28 @@ pub fn write_obj(mesh: &Mesh, path: &Path, mtl_name: &str) -> std::io::Result<()
     out.push_str(&uvs);
     writeln!(out, "usemtl {MATERIAL}").unwrap();
     out.push_str(&faces);
-    std::fs::write(path, out)
+    crate::write::atomic_write(path, out.as_bytes())
 }
 
 /// Writes the MTL library defining [`MATERIAL`] with `map_Kd <texture_file_name>`.
-pub fn write_mtl(path: &Path, texture_file_name: &str) -> std::io::Result<()> {
+pub fn write_mtl(path: &Path, texture_file_name: &str) -> crate::Result<()> {
     let text = format!(
         "# pamip demo material\nnewmtl {MATERIAL}\nKa 0 0 0\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture_file_name}\n"
     );
-    std::fs::write(path, text)
+    crate::write::atomic_write(path, text.as_bytes())
+}
+
+/// Writes the example into `dir` as `demo.obj`, `demo.mtl` and `demo_texture.png` (8-bit sRGB
+/// RGB), the files `pamip generate` reads.
+pub fn write_example(example: &Example, dir: &Path) -> crate::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| crate::Error::output(dir, e))?;
+    let format = crate::texture::StoredFormat {
+        depth: crate::texture::BitDepth::U8,
+        channels: 3,
+    };
+    crate::write::write_png(&dir.join("demo_texture.png"), &example.texture, format)?;
+    write_mtl(&dir.join("demo.mtl"), "demo_texture.png")?;
+    write_obj(&example.mesh, &dir.join("demo.obj"), "demo.mtl")
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@ pub mod gutter;
 pub mod image;
 pub mod measure;
 pub mod mesh;
+pub mod pipeline;
 pub mod method;
 pub mod texture;
 pub mod write;

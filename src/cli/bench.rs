@@ -1,0 +1,201 @@
+//! `pamip bench`: the DESIGN.md section 8 table for this build on this machine.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use pamip::method::{Method, MipBuilder};
+use pamip::{Edges, Image, Mesh, SurfaceMeasure};
+
+use super::alloc_peak;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Texture sizes (square) to time, comma-separated; the input texture is resampled to each.
+    #[arg(long, value_delimiter = ',', default_value = "64,128,256,512,1024")]
+    sizes: Vec<usize>,
+    /// Methods to time; repeat for several. Default: all. `box` is always timed (the ratios'
+    /// reference).
+    #[arg(long = "method", short = 'm', value_name = "NAME", value_parser = super::parse_method)]
+    methods: Vec<Method>,
+    /// Mesh to benchmark on (default: the built-in example).
+    mesh: Option<PathBuf>,
+    /// Texture of the mesh (default: the one the mesh file names).
+    #[arg(long, short = 't', value_name = "IMAGE")]
+    texture: Option<PathBuf>,
+    /// Runs per cell; the fastest is reported (robust against a noisy machine).
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Print one JSON object (`results`: one row per size and method) instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(serde::Serialize)]
+struct Row {
+    size: usize,
+    method: &'static str,
+    seconds: f64,
+    peak_bytes: usize,
+    ratio_to_box: f64,
+}
+
+pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    let (mesh, source, what) = match &a.mesh {
+        Some(path) => {
+            let job = pamip::pipeline::Job {
+                mesh: path.clone(),
+                texture: a.texture.clone(),
+                texture_index: None,
+                methods: vec![Method::Box],
+                edge: None,
+                color: None,
+                formats: vec![],
+                out: PathBuf::new(),
+            };
+            let l = pamip::pipeline::load(&job)?;
+            (
+                l.mesh,
+                l.texture.image,
+                format!("{} ({})", path.display(), l.texture_name),
+            )
+        }
+        None => {
+            let ex = pamip::demo::example(1024);
+            (ex.mesh, ex.texture, "the built-in example".to_string())
+        }
+    };
+    let mut methods = vec![Method::Box];
+    let chosen = if a.methods.is_empty() {
+        Method::ALL.to_vec()
+    } else {
+        a.methods.clone()
+    };
+    methods.extend(chosen.into_iter().filter(|m| *m != Method::Box));
+    let edges = Edges::default();
+    let mut rows = Vec::new();
+    for &size in &a.sizes {
+        if size == 0 {
+            anyhow::bail!("--sizes: a size must be positive");
+        }
+        let img = resample(&source, size, size);
+        let mut box_secs = f64::NAN;
+        for &m in &methods {
+            let (secs, peak) = time_method(&mesh, &img, edges, m, a.repeat.max(1))?;
+            if m == Method::Box {
+                box_secs = secs;
+            }
+            rows.push(Row {
+                size,
+                method: m.name(),
+                seconds: secs,
+                peak_bytes: peak,
+                ratio_to_box: secs / box_secs,
+            });
+        }
+    }
+    if a.json {
+        let out = serde_json::json!({
+            "mesh": what,
+            "triangles": mesh.triangles.len(),
+            "threads": rayon::current_num_threads(),
+            "results": rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "pamip bench on {what}: {} triangles, {} threads; seconds per chain (measurement \
+         included, file IO excluded), best of {}",
+        mesh.triangles.len(),
+        rayon::current_num_threads(),
+        a.repeat.max(1)
+    );
+    println!();
+    let header: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+    println!("| size | {} |", header.join(" | "));
+    println!("| --- |{}", " --- |".repeat(methods.len()));
+    for &size in &a.sizes {
+        let cells: Vec<String> = rows
+            .iter()
+            .filter(|r| r.size == size)
+            .map(|r| format!("{:.4}", r.seconds))
+            .collect();
+        println!("| {size} | {} |", cells.join(" | "));
+    }
+    println!();
+    println!("ratio to box (same run) and peak heap:");
+    println!();
+    println!("| size | {} |", header.join(" | "));
+    println!("| --- |{}", " --- |".repeat(methods.len()));
+    for &size in &a.sizes {
+        let cells: Vec<String> = rows
+            .iter()
+            .filter(|r| r.size == size)
+            .map(|r| {
+                format!(
+                    "{:.1}x, {:.0} MiB",
+                    r.ratio_to_box,
+                    r.peak_bytes as f64 / 1048576.0
+                )
+            })
+            .collect();
+        println!("| {size} | {} |", cells.join(" | "));
+    }
+    Ok(())
+}
+
+/// Best time over `repeat` runs and the peak heap above the baseline during them.
+fn time_method(
+    mesh: &Mesh,
+    img: &Image,
+    edges: Edges,
+    m: Method,
+    repeat: usize,
+) -> anyhow::Result<(f64, usize)> {
+    let mut best = f64::INFINITY;
+    let base = alloc_peak::reset();
+    for _ in 0..repeat {
+        let t = Instant::now();
+        if m.uses_surface() {
+            let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
+            let chain = MipBuilder::new(img, edges)
+                .with_measure(&measure)
+                .build(m)?;
+            std::hint::black_box(chain);
+        } else {
+            let chain = MipBuilder::new(img, edges).build(m)?;
+            std::hint::black_box(chain);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok((best, alloc_peak::peak().saturating_sub(base)))
+}
+
+/// Bilinear resampling of the benchmark input to `w x h` (area-averaged when shrinking by a
+/// large factor would alias: the box chain of the source is used as the starting level).
+fn resample(src: &Image, w: usize, h: usize) -> Image {
+    let mut s = src.clone();
+    let mut weights = vec![1.0; s.texels()];
+    while s.width >= 2 * w && s.height >= 2 * h {
+        let (n, nw) = pamip::method::image_space::box_reduce(&s, &weights);
+        s = n;
+        weights = nw;
+    }
+    let mut out = Image::new(w, h, s.channels);
+    for y in 0..h {
+        for x in 0..w {
+            let fx = ((x as f64 + 0.5) * s.width as f64 / w as f64 - 0.5).max(0.0);
+            let fy = ((y as f64 + 0.5) * s.height as f64 / h as f64 - 0.5).max(0.0);
+            let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+            let (x1, y1) = ((x0 + 1).min(s.width - 1), (y0 + 1).min(s.height - 1));
+            let (ax, ay) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+            for c in 0..s.channels {
+                let v = |x: usize, y: usize| s.texel(x, y)[c];
+                out.texel_mut(x, y)[c] = (1.0 - ay) * ((1.0 - ax) * v(x0, y0) + ax * v(x1, y0))
+                    + ay * ((1.0 - ax) * v(x0, y1) + ax * v(x1, y1));
+            }
+        }
+    }
+    out
+}
