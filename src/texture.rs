@@ -6,6 +6,9 @@
 use crate::color::{linear_to_srgb, srgb_to_linear, ColorSpace};
 use crate::image::Image;
 
+pub mod load;
+pub use load::load_texture;
+
 /// How the texels of the input file are stored; outputs use the same where the format allows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -66,7 +69,9 @@ impl Texture {
     pub fn to_stored(&self, level: &Image) -> Image {
         let mut out = level.clone();
         if self.color == ColorSpace::Srgb {
-            convert(&mut out, &self.format, |x| linear_to_srgb(x.clamp(0.0, 1.0)));
+            convert(&mut out, &self.format, |x| {
+                linear_to_srgb(x.clamp(0.0, 1.0))
+            });
         }
         if self.format.depth != BitDepth::F32 {
             out.data.iter_mut().for_each(|x| *x = x.clamp(0.0, 1.0));

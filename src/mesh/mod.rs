@@ -6,6 +6,11 @@ use glam::{DVec2, DVec3};
 
 use crate::edge::Edges;
 
+pub mod gltf;
+mod load;
+pub mod obj;
+pub use load::{load, LoadOptions};
+
 /// One triangle of the scene as placed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Triangle {

@@ -1,0 +1,121 @@
+//! Decoding texture images: PNG (8 and 16 bit; grey, grey-alpha, RGB, RGBA), JPEG and OpenEXR
+//! (float), recognised by their content, not their file name.
+
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
+
+use super::{BitDepth, StoredFormat, Texture};
+use crate::color::ColorSpace;
+use crate::error::{Error, Result};
+use crate::image::Image;
+use crate::mesh::TextureRef;
+
+/// The largest width and height accepted.
+pub const MAX_TEXTURE_SIZE: usize = 16384;
+
+/// Decodes the texture a mesh file refers to. `color` overrides the colour space implied by
+/// the stored format (sRGB for 8-bit data, linear otherwise). Errors name the image file, or
+/// for embedded images the `name` of the reference (`<mesh file>#<image>`).
+pub fn load_texture(source: &TextureRef, color: Option<ColorSpace>) -> Result<Texture> {
+    match source {
+        TextureRef::File(path) => load_texture_file(path, color),
+        TextureRef::Embedded { name, bytes } => decode(&PathBuf::from(name), bytes, color),
+    }
+}
+
+/// Decodes an image file (see [`load_texture`]).
+pub fn load_texture_file(path: &Path, color: Option<ColorSpace>) -> Result<Texture> {
+    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
+    decode(path, &bytes, color)
+}
+
+fn unsupported(path: &Path, detail: impl std::fmt::Display) -> Error {
+    let detail = detail.to_string().replace(['\n', '\r'], " ");
+    Error::input(
+        path,
+        format!(
+            "not a supported image (PNG, JPEG or OpenEXR): {}",
+            detail.trim()
+        ),
+    )
+}
+
+fn decode(path: &Path, bytes: &[u8], color: Option<ColorSpace>) -> Result<Texture> {
+    let mut reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| unsupported(path, e))?;
+    match reader.format() {
+        Some(ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::OpenExr) => {}
+        Some(other) => return Err(unsupported(path, format!("the content is {other:?}"))),
+        None => {
+            return Err(unsupported(
+                path,
+                "the format could not be determined from the content",
+            ))
+        }
+    }
+    // The size is checked below, before anything large is allocated.
+    reader.no_limits();
+    let decoder = reader.into_decoder().map_err(|e| unsupported(path, e))?;
+    let (w, h) = decoder.dimensions();
+    let (w, h) = (w as usize, h as usize);
+    if w == 0 || h == 0 {
+        return Err(Error::input(
+            path,
+            format!("the image is empty ({w} x {h} texels)"),
+        ));
+    }
+    if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
+        return Err(Error::input(
+            path,
+            format!(
+                "texture is {w}x{h}; the largest supported is {MAX_TEXTURE_SIZE} x {MAX_TEXTURE_SIZE}"
+            ),
+        ));
+    }
+    let img = DynamicImage::from_decoder(decoder).map_err(|e| unsupported(path, e))?;
+    let (data, depth, channels) = stored_values(img);
+    let image = Image {
+        width: w,
+        height: h,
+        channels,
+        data,
+    };
+    if image.data.len() != w * h * channels {
+        return Err(unsupported(
+            path,
+            "the decoder returned a wrong number of samples",
+        ));
+    }
+    let format = StoredFormat { depth, channels };
+    Ok(Texture::from_stored(
+        image,
+        format,
+        color.unwrap_or(format.default_color()),
+    ))
+}
+
+/// The stored samples as `f32` (u8 / 255, u16 / 65535, float as is), channels as stored.
+fn stored_values(img: DynamicImage) -> (Vec<f32>, BitDepth, usize) {
+    fn norm8(v: Vec<u8>) -> Vec<f32> {
+        v.into_iter().map(|x| x as f32 / 255.0).collect()
+    }
+    fn norm16(v: Vec<u16>) -> Vec<f32> {
+        v.into_iter().map(|x| x as f32 / 65535.0).collect()
+    }
+    match img {
+        DynamicImage::ImageLuma8(b) => (norm8(b.into_raw()), BitDepth::U8, 1),
+        DynamicImage::ImageLumaA8(b) => (norm8(b.into_raw()), BitDepth::U8, 2),
+        DynamicImage::ImageRgb8(b) => (norm8(b.into_raw()), BitDepth::U8, 3),
+        DynamicImage::ImageRgba8(b) => (norm8(b.into_raw()), BitDepth::U8, 4),
+        DynamicImage::ImageLuma16(b) => (norm16(b.into_raw()), BitDepth::U16, 1),
+        DynamicImage::ImageLumaA16(b) => (norm16(b.into_raw()), BitDepth::U16, 2),
+        DynamicImage::ImageRgb16(b) => (norm16(b.into_raw()), BitDepth::U16, 3),
+        DynamicImage::ImageRgba16(b) => (norm16(b.into_raw()), BitDepth::U16, 4),
+        DynamicImage::ImageRgb32F(b) => (b.into_raw(), BitDepth::F32, 3),
+        DynamicImage::ImageRgba32F(b) => (b.into_raw(), BitDepth::F32, 4),
+        other => (other.into_rgba32f().into_raw(), BitDepth::F32, 4),
+    }
+}
