@@ -31,7 +31,9 @@ impl FromStr for ColorSpace {
         match s {
             "srgb" => Ok(ColorSpace::Srgb),
             "linear" => Ok(ColorSpace::Linear),
-            _ => Err(format!("unknown colour space '{s}' (expected srgb or linear)")),
+            _ => Err(format!(
+                "unknown colour space '{s}' (expected srgb or linear)"
+            )),
         }
     }
 }

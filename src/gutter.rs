@@ -59,6 +59,24 @@ pub fn push_pull(image: &mut Image, used: &[bool], edges: Edges) {
     }
 }
 
+/// Gutter filling of a whole chain whose levels are themselves a push pyramid (`box-ignore`,
+/// `pam-box`: each level is the weighted mean of the used texels of the one above). The pull
+/// pass of push-pull then needs no pyramid of its own: from the coarsest level up, every unused
+/// texel of level `l` takes the bilinear value of the already filled level `l + 1`.
+/// `used[l]` flags level `l`'s texels; level 0 is never changed. A level with no used texel is
+/// left as it is.
+pub fn pull_chain(levels: &mut [Image], used: &[Vec<bool>], edges: Edges) {
+    assert_eq!(levels.len(), used.len(), "pull_chain: one mask per level");
+    for l in (1..levels.len().saturating_sub(1)).rev() {
+        if !used[l].iter().any(|&u| u) || used[l].iter().all(|&u| u) {
+            continue;
+        }
+        let (fine, coarse) = levels.split_at_mut(l + 1);
+        let mask = &used[l];
+        pull(&mut fine[l], |k| mask[k], &coarse[0], edges);
+    }
+}
+
 /// Sets every unused texel of `fine` to the bilinear interpolation of `coarse` at its centre.
 fn pull(fine: &mut Image, is_used: impl Fn(usize) -> bool + Sync, coarse: &Image, edges: Edges) {
     let (fw, fh, ch) = (fine.width, fine.height, fine.channels);

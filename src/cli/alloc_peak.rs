@@ -1,6 +1,13 @@
-//! A counting allocator: `pamip bench` reports the peak heap of each method.
+//! The binary's allocator: mimalloc, counted, so `pamip bench` can report the peak heap.
+//!
+//! mimalloc rather than the system allocator: the parallel stages allocate and free large
+//! buffers on worker threads, and glibc's malloc answers that with mmap/munmap pairs whose TLB
+//! shootdowns stall every core (measured: the surface measurement of the Spot asset at 1024^2
+//! ran no faster on 2 threads than on 1).
 
-use std::alloc::{GlobalAlloc, Layout, System};
+use std::alloc::{GlobalAlloc, Layout};
+
+use mimalloc::MiMalloc as System;
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 pub struct Counting;

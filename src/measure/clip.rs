@@ -38,13 +38,6 @@ impl Poly {
     }
 
     fn clip_half(&self, axis: usize, c: f64, keep_above: bool) -> Poly {
-        let inside = |v: &[f64; 2]| {
-            if keep_above {
-                v[axis] >= c
-            } else {
-                v[axis] <= c
-            }
-        };
         let mut out = Poly {
             n: 0,
             p: [[0.0; 2]; 10],
@@ -52,27 +45,27 @@ impl Poly {
         if self.n == 0 {
             return out;
         }
-        let mut push = |v: [f64; 2]| {
-            if out.n < out.p.len() {
-                out.p[out.n] = v;
-                out.n += 1;
-            }
-        };
-        for i in 0..self.n {
-            let a = self.p[i];
-            let b = self.p[(i + 1) % self.n];
-            let (ia, ib) = (inside(&a), inside(&b));
-            if ia {
-                push(a);
-            }
-            if ia != ib {
+        // Signed distance to the line, positive inside.
+        let side = |v: &[f64; 2]| if keep_above { v[axis] - c } else { c - v[axis] };
+        let other = 1 - axis;
+        let mut a = self.p[self.n - 1];
+        let mut da = side(&a);
+        for &b in &self.p[..self.n] {
+            let db = side(&b);
+            if (da >= 0.0) != (db >= 0.0) && out.n < out.p.len() {
                 let t = (c - a[axis]) / (b[axis] - a[axis]);
-                let other = 1 - axis;
                 let mut v = [0.0; 2];
                 v[axis] = c;
                 v[other] = a[other] + t * (b[other] - a[other]);
-                push(v);
+                out.p[out.n] = v;
+                out.n += 1;
             }
+            if db >= 0.0 && out.n < out.p.len() {
+                out.p[out.n] = b;
+                out.n += 1;
+            }
+            a = b;
+            da = db;
         }
         if out.n < 3 {
             out.n = 0;
@@ -99,8 +92,10 @@ impl Poly {
 /// `COEF[a][b][i][j] = C(a,i) C(b,j) (i+j)! (a+b-i-j)! / (a+b+2)!`: the integral of
 /// `s^a t^b` over the triangle `(0, p, q)` is `cross(p, q) * sum COEF p_s^i p_t^j q_s^(a-i)
 /// q_t^(b-j)` (barycentric monomial integration, `int l1^m l2^n = 2|T| m! n! / (m+n+2)!`).
+#[cfg(test)]
 const COEF: [[[[f64; 3]; 3]; 3]; 3] = coef_table();
 
+#[cfg(test)]
 const fn coef_table() -> [[[[f64; 3]; 3]; 3]; 3] {
     const FACT: [f64; 7] = [1.0, 1.0, 2.0, 6.0, 24.0, 120.0, 720.0];
     const BINOM: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 2.0, 1.0]];
@@ -126,12 +121,16 @@ const fn coef_table() -> [[[[f64; 3]; 3]; 3]; 3] {
     t
 }
 
+/// The reference for [`column_moments`] in tests: a triangle fan from the local origin.
+///
 /// Moments `m[3a + b] = integral of s^a t^b ds dt` over the polygon in the local frame
 /// `s = (u - x0) / dx`, `t = (v - y0) / dy`. Orientation-independent.
+#[cfg(test)]
 pub(crate) fn local_moments(poly: &Poly, x0: f64, y0: f64, dx: f64, dy: f64) -> [f64; 9] {
     let mut m = [0.0; 9];
     let n = poly.n;
-    let local = |v: [f64; 2]| [(v[0] - x0) / dx, (v[1] - y0) / dy];
+    let (rx, ry) = (1.0 / dx, 1.0 / dy);
+    let local = |v: [f64; 2]| [(v[0] - x0) * rx, (v[1] - y0) * ry];
     let mut p = local(poly.p[n - 1]);
     for k in 0..n {
         let q = local(poly.p[k]);
@@ -256,5 +255,146 @@ mod tests {
             }
         }
         assert!((total - 8.0).abs() < 1e-12);
+    }
+}
+
+/// Moments (as [`local_moments`]) of the part of a convex counter-clockwise polygon lying in the
+/// strip `y0 <= v <= y0 + dy` that falls in the column `x0 <= u <= x1`, without clipping it.
+///
+/// Green's theorem with the form `s^(a+1) t^b / (a+1) dt`: horizontal boundary pieces and the
+/// column's left side (`s = 0`) add nothing, so the moments are the integrals along the polygon's
+/// edges inside the column plus `integral of t^b / (a+1)` along the chord that the column's right
+/// side (`s = 1`) cuts from the polygon. Each edge integral is a polynomial of degree <= 5 along
+/// the edge: 3-point Gauss-Legendre is exact for it.
+pub(crate) fn column_moments(poly: &Poly, x0: f64, x1: f64, y0: f64, dy: f64) -> [f64; 9] {
+    const G: [(f64, f64); 3] = [
+        (0.5 - 0.387_298_334_620_741_7, 5.0 / 18.0),
+        (0.5, 8.0 / 18.0),
+        (0.5 + 0.387_298_334_620_741_7, 5.0 / 18.0),
+    ];
+    let (rx, ry) = (1.0 / (x1 - x0), 1.0 / dy);
+    let mut m = [0.0; 9];
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut p = poly.p[poly.n - 1];
+    for &q in poly.vertices() {
+        let p = std::mem::replace(&mut p, q);
+        let (umin, umax) = (p[0].min(q[0]), p[0].max(q[0]));
+        // The chord at the right side, from every edge that reaches it.
+        if umin <= x1 && x1 <= umax {
+            let v = if p[0] == q[0] {
+                lo = lo.min(p[1].min(q[1]));
+                hi = hi.max(p[1].max(q[1]));
+                continue; // a vertical edge on the right side is the chord itself
+            } else {
+                p[1] + (x1 - p[0]) / (q[0] - p[0]) * (q[1] - p[1])
+            };
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        if umax <= x0 || umin >= x1 || p[1] == q[1] {
+            continue; // outside the column, or horizontal (adds nothing)
+        }
+        // The part of the edge inside the column, in local coordinates.
+        let (a, b) = if p[0] == q[0] {
+            (
+                [(p[0] - x0) * rx, (p[1] - y0) * ry],
+                [(q[0] - x0) * rx, (q[1] - y0) * ry],
+            )
+        } else {
+            let clip = |x: f64, s: f64| {
+                let t = (x - p[0]) / (q[0] - p[0]);
+                [s, (p[1] + t * (q[1] - p[1]) - y0) * ry]
+            };
+            let end = |v: [f64; 2]| {
+                if v[0] < x0 {
+                    clip(x0, 0.0)
+                } else if v[0] > x1 {
+                    clip(x1, 1.0)
+                } else {
+                    [(v[0] - x0) * rx, (v[1] - y0) * ry]
+                }
+            };
+            (end(p), end(q))
+        };
+        let dt = b[1] - a[1];
+        if dt == 0.0 {
+            continue;
+        }
+        for (tau, w) in G {
+            let s = a[0] + tau * (b[0] - a[0]);
+            let t = a[1] + tau * dt;
+            let wt = w * dt;
+            let (s2, t2) = (s * s, t * t);
+            let sp = [s, s2 / 2.0, s2 * s / 3.0];
+            let tp = [1.0, t, t2];
+            for i in 0..3 {
+                for j in 0..3 {
+                    m[3 * i + j] += wt * sp[i] * tp[j];
+                }
+            }
+        }
+    }
+    if lo < hi {
+        let (tl, th) = ((lo - y0) * ry, (hi - y0) * ry);
+        let tb = [
+            th - tl,
+            (th * th - tl * tl) / 2.0,
+            (th * th * th - tl * tl * tl) / 3.0,
+        ];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[3 * i + j] += tb[j] / (i + 1) as f64;
+            }
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod column_tests {
+    use super::*;
+
+    #[test]
+    fn column_moments_equal_clipped_polygon_moments() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let mut v = [[0.0; 2]; 3];
+            for p in v.iter_mut() {
+                *p = [rnd() * 3.0 - 1.0, rnd() * 3.0 - 1.0];
+            }
+            let area = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1])
+                - (v[1][1] - v[0][1]) * (v[2][0] - v[0][0]);
+            if area.abs() < 1e-6 {
+                continue;
+            }
+            if area < 0.0 {
+                v.swap(1, 2);
+            }
+            let (y0, dy) = (rnd() * 0.5, 0.3 + rnd());
+            let strip = Poly::triangle(v[0], v[1], v[2]).clip(1, y0, y0 + dy);
+            if strip.n == 0 {
+                continue;
+            }
+            let x0 = rnd() * 1.5 - 0.5;
+            let x1 = x0 + 0.1 + rnd();
+            let want = {
+                let c = strip.clip(0, x0, x1);
+                if c.n == 0 {
+                    [0.0; 9]
+                } else {
+                    local_moments(&c, x0, y0, x1 - x0, dy)
+                }
+            };
+            let got = column_moments(&strip, x0, x1, y0, dy);
+            for k in 0..9 {
+                assert!((want[k] - got[k]).abs() < 1e-12, "{k}: {want:?} {got:?}");
+            }
+        }
     }
 }

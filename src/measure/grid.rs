@@ -99,7 +99,11 @@ impl Axis {
     /// Where tiled cell `e` lands in the unit square under the edge mode.
     pub fn fold(&self, e: i64) -> (usize, Fold) {
         let c = self.cells() as i64;
-        let (k, p) = (e.div_euclid(c), e.rem_euclid(c) as usize);
+        self.fold_tile(e.div_euclid(c), e.rem_euclid(c) as usize)
+    }
+
+    /// [`Axis::fold`] for cell `p` of tile `k`.
+    pub fn fold_tile(&self, k: i64, p: usize) -> (usize, Fold) {
         match self.mode {
             EdgeMode::Repeat => (p, Fold::Keep),
             EdgeMode::Mirror if k.rem_euclid(2) == 0 => (p, Fold::Keep),

@@ -7,8 +7,10 @@
 //! `m[3a + b] = integral over the cell of s^a t^b rho dt` (`a, b in {0, 1, 2}`, `s, t` the cell's
 //! local coordinates in `[0, 1]`, `dt` in UV area) in closed form (DESIGN.md section 4).
 //!
-//! Storage: cells wholly inside triangles (the common case) keep only their summed density;
-//! cells cut by a triangle edge keep their nine exact moments in a sorted sparse list.
+//! Storage grows with the mesh, not with the texel count: the cells wholly inside a triangle
+//! (the common case, whose moments are `rho * FULL * cell area`) are kept as runs along a row
+//! with the triangle's density; the cells cut by a triangle edge keep their nine exact moments.
+//! Both lists are sorted by row with a row index.
 
 mod clip;
 pub(crate) mod grid;
@@ -21,7 +23,7 @@ use rayon::prelude::*;
 use crate::edge::Edges;
 use crate::image::level_count;
 use crate::mesh::Mesh;
-use clip::{local_moments, Poly, FULL};
+use clip::{column_moments, Poly, FULL};
 use grid::{Axis, Fold};
 
 /// What the measurement saw.
@@ -43,12 +45,32 @@ pub struct SurfaceMeasure {
     edges: Edges,
     pub(crate) xa: Axis,
     pub(crate) ya: Axis,
-    /// Summed `rho` of the triangles that cover each cell whole.
-    full: Vec<f64>,
-    /// Cells cut by triangle edges, ascending, with their exact moments (UV-area units).
-    partial_cells: Vec<usize>,
-    partial: Vec<[f64; 9]>,
+    /// The storage of rows `b * BAND_ROWS..`, as the parallel bands made it (no copy).
+    bands: Vec<Band>,
     stats: MeasureStats,
+}
+
+/// One band of rows: runs of whole cells and cut cells, sorted by row, with row indexes.
+#[derive(Clone, Debug, Default)]
+struct Band {
+    /// Runs of cells covered whole by one triangle; row `r` of the band is
+    /// `run_start[r]..run_start[r + 1]`.
+    runs: Vec<Run>,
+    run_start: Vec<usize>,
+    /// Cells cut by triangle edges (global index), ascending, with their exact moments
+    /// (UV-area units); row `r` is `cut_start[r]..cut_start[r + 1]`.
+    cut_cells: Vec<usize>,
+    cut: Vec<[f64; 9]>,
+    cut_start: Vec<usize>,
+}
+
+/// Cells `first..=last` of row `row`, each covered whole by a triangle of density `rho`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Run {
+    pub row: u32,
+    pub first: u32,
+    pub last: u32,
+    pub rho: f64,
 }
 
 /// Rows of cells per parallel band; the result does not depend on it.
@@ -70,7 +92,7 @@ impl SurfaceMeasure {
         let levels = level_count(width, height);
         let xa = Axis::base(width, levels, edges.u);
         let ya = Axis::base(height, levels, edges.v);
-        let (nx, ny) = (xa.cells(), ya.cells());
+        let ny = ya.cells();
 
         let mut stats = MeasureStats {
             triangles: mesh.triangles.len(),
@@ -86,7 +108,12 @@ impl SurfaceMeasure {
             }
             stats.surface_area += area;
             let v = |i: usize| [t.uv[i].x, t.uv[i].y];
-            let poly = Poly::triangle(v(0), v(1), v(2));
+            // Counter-clockwise, as the boundary integrals of `column_moments` assume.
+            let poly = if uv_area > 0.0 {
+                Poly::triangle(v(0), v(1), v(2))
+            } else {
+                Poly::triangle(v(0), v(2), v(1))
+            };
             let (lo, hi) = poly.range(1);
             prepared.push(Prepared {
                 poly,
@@ -112,33 +139,25 @@ impl SurfaceMeasure {
             }
         }
 
-        let mut full = vec![0.0; nx * ny];
-        let parts: Vec<Vec<(usize, [f64; 9])>> = full
-            .par_chunks_mut(BAND_ROWS * nx)
-            .zip(bins.par_iter())
+        let bands: Vec<Band> = bins
+            .par_iter()
             .enumerate()
-            .map(|(b, (full, bin))| {
+            .map(|(b, bin)| {
                 let rows = (b * BAND_ROWS, (b * BAND_ROWS + BAND_ROWS).min(ny));
-                measure_band(&prepared, bin, &xa, &ya, rows, full)
+                // Scratch buffers live per thread: allocating them per band would map and
+                // unmap pages all the time, and the TLB shootdowns serialise the threads.
+                SCRATCH.with_borrow_mut(|scratch| {
+                    measure_band(&prepared, bin, &xa, &ya, rows, scratch)
+                })
             })
             .collect();
-
-        let n_partial = parts.iter().map(Vec::len).sum();
-        let mut partial_cells = Vec::with_capacity(n_partial);
-        let mut partial = Vec::with_capacity(n_partial);
-        for (c, m) in parts.into_iter().flatten() {
-            partial_cells.push(c);
-            partial.push(m);
-        }
         SurfaceMeasure {
             width,
             height,
             edges,
             xa,
             ya,
-            full,
-            partial_cells,
-            partial,
+            bands,
             stats,
         }
     }
@@ -153,6 +172,23 @@ impl SurfaceMeasure {
 
     pub fn edges(&self) -> Edges {
         self.edges
+    }
+
+    /// Number of cells cut by triangle edges (the sparse part of the storage).
+    pub fn cut_cells(&self) -> usize {
+        self.bands.iter().map(|b| b.cut_cells.len()).sum()
+    }
+
+    /// Row `q` of the base grid: its runs of whole cells, and its cut cells (global indices)
+    /// with their moments.
+    pub(crate) fn row_parts(&self, q: usize) -> (&[Run], &[usize], &[[f64; 9]]) {
+        let (b, r) = (&self.bands[q / BAND_ROWS], q % BAND_ROWS);
+        let cut = b.cut_start[r]..b.cut_start[r + 1];
+        (
+            &b.runs[b.run_start[r]..b.run_start[r + 1]],
+            &b.cut_cells[cut.clone()],
+            &b.cut[cut],
+        )
     }
 
     pub fn stats(&self) -> MeasureStats {
@@ -170,20 +206,27 @@ impl SurfaceMeasure {
     pub fn texel_areas(&self) -> Vec<f64> {
         let (w, nx) = (self.width, self.xa.cells());
         let tx: Vec<usize> = (0..nx).map(|p| texel_of(&self.xa, p)).collect();
+        let dx: Vec<f64> = (0..nx).map(|p| self.xa.width(p)).collect();
         let ty: Vec<usize> = (0..self.ya.cells())
             .map(|q| texel_of(&self.ya, q))
             .collect();
         let mut areas = vec![0.0; w * self.height];
-        for (q, row) in self.full.chunks(nx).enumerate() {
-            let dy = self.ya.width(q);
-            let out = &mut areas[ty[q] * w..(ty[q] + 1) * w];
-            for (p, r) in row.iter().enumerate() {
-                out[tx[p]] += r * self.xa.width(p) * dy;
+        areas.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+            let q0 = ty.partition_point(|&t| t < y);
+            let q1 = ty.partition_point(|&t| t <= y);
+            for q in q0..q1 {
+                let dy = self.ya.width(q);
+                let (runs, cells, cut) = self.row_parts(q);
+                for r in runs {
+                    for p in r.first as usize..=r.last as usize {
+                        out[tx[p]] += r.rho * dx[p] * dy;
+                    }
+                }
+                for (c, m) in cells.iter().zip(cut) {
+                    out[tx[c - q * nx]] += m[0];
+                }
             }
-        }
-        for (c, m) in self.partial_cells.iter().zip(&self.partial) {
-            areas[ty[c / nx] * w + tx[c % nx]] += m[0];
-        }
+        });
         areas
     }
 
@@ -192,19 +235,18 @@ impl SurfaceMeasure {
     pub(crate) fn row_moments(&self, q: usize, out: &mut [[f64; 9]]) {
         let nx = self.xa.cells();
         let dy = self.ya.width(q);
-        for (p, (o, r)) in out
-            .iter_mut()
-            .zip(&self.full[q * nx..(q + 1) * nx])
-            .enumerate()
-        {
-            let s = r * self.xa.width(p) * dy;
-            *o = FULL.map(|f| f * s);
+        out.iter_mut().for_each(|o| *o = [0.0; 9]);
+        let (runs, cells, cut) = self.row_parts(q);
+        for r in runs {
+            for p in r.first as usize..=r.last as usize {
+                let s = r.rho * self.xa.width(p) * dy;
+                for (o, f) in out[p].iter_mut().zip(&FULL) {
+                    *o += f * s;
+                }
+            }
         }
-        let lo = self.partial_cells.partition_point(|&c| c < q * nx);
-        let hi = self.partial_cells.partition_point(|&c| c < (q + 1) * nx);
-        for k in lo..hi {
-            let o = &mut out[self.partial_cells[k] - q * nx];
-            for (o, m) in o.iter_mut().zip(&self.partial[k]) {
+        for (c, m) in cells.iter().zip(cut) {
+            for (o, m) in out[c - q * nx].iter_mut().zip(m) {
                 *o += m;
             }
         }
@@ -217,17 +259,23 @@ fn texel_of(axis: &Axis, p: usize) -> usize {
     ((mid * axis.n as f64) as usize).min(axis.n - 1)
 }
 
-/// Clips the binned triangles against the rows `rows.0..rows.1` of the base grid.
+/// Clips the binned triangles against the rows `rows.0..rows.1` of the base grid. Returns the
+/// band's cut cells in ascending order with their summed moments; every cell's sum runs in
+/// triangle order, so results are the same for any thread count.
 fn measure_band(
     tris: &[Prepared],
     bin: &[u32],
     xa: &Axis,
     ya: &Axis,
     rows: (usize, usize),
-    full: &mut [f64],
-) -> Vec<(usize, [f64; 9])> {
+    scratch: &mut BandScratch,
+) -> Band {
     let nx = xa.cells();
-    let mut partial: Vec<(usize, [f64; 9])> = Vec::new();
+    // Band-local cell -> index into `pieces`, so pieces of one cell add up in place.
+    let BandScratch { slot, pieces, runs } = scratch;
+    slot.resize((rows.1 - rows.0) * nx, u32::MAX);
+    pieces.clear();
+    runs.clear();
     for &i in bin {
         let t = &tris[i as usize];
         for e in t.rows.0..=t.rows.1 {
@@ -248,45 +296,101 @@ fn measure_band(
             };
             let (u0, u1) = strip.range(0);
             let dy = y1 - y0;
-            for ec in xa.ext_cell(u0)..=xa.ext_cell(u1) {
-                let (x0, x1) = (xa.ext_line(ec), xa.ext_line(ec + 1));
-                let (p, fu) = xa.fold(ec);
-                let cell = q * nx + p;
+            // Walk the columns by tile and cell, without a division per cell.
+            let (e0, e1) = (xa.ext_cell(u0), xa.ext_cell(u1));
+            let cells = nx as i64;
+            let (mut k, mut pc) = (e0.div_euclid(cells), e0.rem_euclid(cells) as usize);
+            let mut run: Option<Run> = None;
+            for _ in e0..=e1 {
+                let tile = k as f64;
+                let (x0, x1) = (tile + xa.lines[pc], tile + xa.lines[pc + 1]);
+                let (p, fu) = xa.fold_tile(k, pc);
+                pc += 1;
+                if pc == nx {
+                    pc = 0;
+                    k += 1;
+                }
+                let local_cell = (q - rows.0) * nx + p;
                 let whole = x0 >= fa && x1 <= fb;
                 let collapsed = matches!(fu, Fold::Collapse(_)) || matches!(fv, Fold::Collapse(_));
                 if whole && !collapsed {
-                    full[cell - rows.0 * nx] += t.rho;
+                    // Extend the current run (either direction: mirror tiles run backwards).
+                    let p = p as u32;
+                    match &mut run {
+                        Some(r) if p == r.last + 1 => r.last = p,
+                        Some(r) if p + 1 == r.first => r.first = p,
+                        _ => {
+                            runs.extend(run.take());
+                            run = Some(Run {
+                                row: q as u32,
+                                first: p,
+                                last: p,
+                                rho: t.rho,
+                            });
+                        }
+                    }
                     continue;
                 }
                 let local = if whole {
                     FULL
                 } else {
-                    let piece = strip.clip(0, x0, x1);
-                    if piece.n == 0 {
-                        continue;
-                    }
-                    local_moments(&piece, x0, y0, x1 - x0, dy)
+                    column_moments(&strip, x0, x1, y0, dy)
                 };
                 if local[0] <= 0.0 {
                     continue;
                 }
                 let scale = t.rho * (x1 - x0) * dy;
                 let m = fold_moments(local.map(|m| m * scale), fu, fv);
-                partial.push((cell, m));
+                match slot[local_cell] {
+                    u32::MAX => {
+                        slot[local_cell] = pieces.len() as u32;
+                        pieces.push(m);
+                    }
+                    k => {
+                        let acc = &mut pieces[k as usize];
+                        acc.iter_mut().zip(&m).for_each(|(a, b)| *a += b);
+                    }
+                }
+            }
+            runs.extend(run);
+        }
+    }
+    // Rows in order; within a row, triangle order (a stable sort).
+    runs.sort_by_key(|r| r.row);
+    let n_rows = rows.1 - rows.0;
+    let mut band = Band {
+        runs: runs.clone(),
+        run_start: (0..=n_rows)
+            .map(|r| runs.partition_point(|run| (run.row as usize) < rows.0 + r))
+            .collect(),
+        cut_cells: Vec::with_capacity(pieces.len()),
+        cut: Vec::with_capacity(pieces.len()),
+        cut_start: Vec::with_capacity(n_rows + 1),
+    };
+    for (r, row) in slot.chunks_mut(nx).enumerate() {
+        band.cut_start.push(band.cut_cells.len());
+        for (p, k) in row.iter_mut().enumerate() {
+            if *k != u32::MAX {
+                band.cut_cells.push((rows.0 + r) * nx + p);
+                band.cut.push(pieces[*k as usize]);
+                *k = u32::MAX;
             }
         }
     }
-    // Sum the pieces of each cell; a stable sort keeps triangle order, so sums are the same for
-    // any thread count.
-    partial.sort_by_key(|e| e.0);
-    let mut merged: Vec<(usize, [f64; 9])> = Vec::with_capacity(partial.len() / 2 + 1);
-    for (c, m) in partial {
-        match merged.last_mut() {
-            Some((lc, lm)) if *lc == c => lm.iter_mut().zip(&m).for_each(|(a, b)| *a += b),
-            _ => merged.push((c, m)),
-        }
-    }
-    merged
+    band.cut_start.push(band.cut_cells.len());
+    band
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<BandScratch> = std::cell::RefCell::default();
+}
+
+/// Per-thread buffers of [`measure_band`]; `slot` is all `u32::MAX` between bands.
+#[derive(Default)]
+struct BandScratch {
+    slot: Vec<u32>,
+    pieces: Vec<[f64; 9]>,
+    runs: Vec<Run>,
 }
 
 /// Moments of a piece after the edge mode moved it: `s -> 1 - s` or `s -> s0`, per axis.

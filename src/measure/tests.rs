@@ -231,7 +231,7 @@ fn isometric_square_has_uniform_density() {
         assert!(rel(a, 1.0 / 32.0) < 1e-12);
     }
     // Only the cells on the diagonal are cut.
-    assert_eq!(m.partial_cells.len(), 16);
+    assert_eq!(m.cut_cells(), 16);
 }
 
 pub(crate) fn unit_square(size: f64) -> Mesh {
@@ -261,7 +261,12 @@ fn result_is_identical_for_any_thread_count() {
             .unwrap();
         pool.install(|| {
             let m = SurfaceMeasure::new(&mesh, 64, 48, Edges::both(EdgeMode::Repeat));
-            (m.full.clone(), m.partial_cells.clone(), m.partial.clone())
+            (0..m.ya.cells())
+                .map(|q| {
+                    let (r, c, k) = m.row_parts(q);
+                    (r.to_vec(), c.to_vec(), k.to_vec())
+                })
+                .collect::<Vec<_>>()
         })
     };
     assert_eq!(run(1), run(2));

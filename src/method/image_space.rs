@@ -79,8 +79,17 @@ fn box_table(n: usize, m: usize) -> Table {
 ///
 /// `weights` holds one non-negative weight per texel of `prev`, row-major.
 pub fn box_reduce(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
-    let (w, h, ch) = (prev.width, prev.height, prev.channels);
+    let (w, h) = (prev.width, prev.height);
     assert_eq!(weights.len(), w * h, "box_reduce: one weight per texel");
+    if w % 2 == 0 && h % 2 == 0 {
+        box_reduce_even(prev, weights)
+    } else {
+        box_reduce_general(prev, weights)
+    }
+}
+
+fn box_reduce_general(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
+    let (w, h, ch) = (prev.width, prev.height, prev.channels);
     let (w2, h2) = level_size(w, h, 1);
     let xt = box_table(w, w2);
     let yt = box_table(h, h2);
@@ -125,6 +134,71 @@ pub fn box_reduce(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
         }
     };
 
+    let row_len = w2 * ch;
+    if h2 >= PAR_ROWS {
+        out.data
+            .par_chunks_mut(row_len)
+            .zip(out_w.par_chunks_mut(w2))
+            .enumerate()
+            .for_each(|(y2, (d, wr))| row(y2, d, wr));
+    } else {
+        out.data
+            .chunks_mut(row_len)
+            .zip(out_w.chunks_mut(w2))
+            .enumerate()
+            .for_each(|(y2, (d, wr))| row(y2, d, wr));
+    }
+    (out, out_w)
+}
+
+/// [`box_reduce`] for even sizes: every texel of the next level is a 2x2 block (the common case,
+/// kept free of tap tables).
+fn box_reduce_even(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
+    let (w, ch) = (prev.width, prev.channels);
+    let (w2, h2) = (w / 2, prev.height / 2);
+    let mut out = Image::new(w2, h2, ch);
+    let mut out_w = vec![0.0f64; w2 * h2];
+    let row = |y2: usize, data: &mut [f32], wrow: &mut [f64]| {
+        let mut acc = [0.0f64; 4];
+        let mut plain = [0.0f64; 4];
+        for x2 in 0..w2 {
+            let k = [
+                2 * y2 * w + 2 * x2,
+                2 * y2 * w + 2 * x2 + 1,
+                (2 * y2 + 1) * w + 2 * x2,
+                (2 * y2 + 1) * w + 2 * x2 + 1,
+            ];
+            let mut wsum = 0.0;
+            acc[..ch.min(4)].iter_mut().for_each(|a| *a = 0.0);
+            plain[..ch.min(4)].iter_mut().for_each(|a| *a = 0.0);
+            for &k in &k {
+                let wk = weights[k];
+                wsum += wk;
+                for c in 0..ch.min(4) {
+                    let v = prev.data[k * ch + c] as f64;
+                    acc[c] += wk * v;
+                    plain[c] += v;
+                }
+            }
+            let dst = &mut data[x2 * ch..(x2 + 1) * ch];
+            // The tap weights of an even reduction are 1 each (as in the general path).
+            if wsum > 0.0 {
+                for c in 0..ch.min(4) {
+                    dst[c] = (acc[c] / wsum) as f32;
+                }
+                wrow[x2] = wsum;
+            } else {
+                for c in 0..ch.min(4) {
+                    dst[c] = (plain[c] / 4.0) as f32;
+                }
+                wrow[x2] = 0.0;
+            }
+        }
+    };
+    if ch > 4 {
+        // Images have at most 4 channels; keep the general path for anything else.
+        return box_reduce_general(prev, weights);
+    }
     let row_len = w2 * ch;
     if h2 >= PAR_ROWS {
         out.data

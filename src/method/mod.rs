@@ -12,7 +12,6 @@ use std::str::FromStr;
 use crate::chain::MipChain;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
-use crate::gutter::push_pull;
 use crate::image::{level_count, level_size, Image};
 use crate::measure::SurfaceMeasure;
 
@@ -139,18 +138,20 @@ impl<'a> MipBuilder<'a> {
                         .map(|&a| if a > 0.0 { 1.0 } else { 0.0 })
                         .collect()
                 };
+                let mut used = vec![w.iter().map(|&x| x > 0.0).collect::<Vec<bool>>()];
                 for _ in 1..levels {
-                    let (mut next, mut nw) = image_space::box_reduce(out.last().unwrap(), &w);
+                    let (next, mut nw) = image_space::box_reduce(out.last().unwrap(), &w);
                     if method == Method::BoxIgnore {
                         // A texel counts when any texel under it does (c = sum m f / sum m).
                         nw.iter_mut()
                             .for_each(|x| *x = if *x > 0.0 { 1.0 } else { 0.0 });
                     }
-                    let used: Vec<bool> = nw.iter().map(|&x| x > 0.0).collect();
-                    push_pull(&mut next, &used, self.edges);
+                    used.push(nw.iter().map(|&x| x > 0.0).collect());
                     out.push(next);
                     w = nw;
                 }
+                // The chain is its own push pyramid: one pull pass fills every level's gutter.
+                crate::gutter::pull_chain(&mut out, &used, self.edges);
             }
             Method::PamTent => {
                 let measure = self.measure(method)?;
