@@ -36,6 +36,8 @@ pub(crate) struct Axis {
     pub mode: EdgeMode,
     /// Lines in normalised coordinates, from exactly 0 to exactly 1.
     pub lines: Vec<f64>,
+    /// Lines at exactly `k / cells` (power-of-two sizes): cells are found without a search.
+    uniform: bool,
 }
 
 /// Texel count of level `l` along an axis of `n` level-0 texels.
@@ -67,7 +69,14 @@ impl Axis {
         // Centres of different levels coincide exactly for power-of-two sizes; elsewhere they
         // are distinct rationals, far more than 1e-12 apart for any supported size.
         lines.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-        Axis { n, mode, lines }
+        let c = (lines.len() - 1) as f64;
+        let uniform = lines.iter().enumerate().all(|(k, &x)| x == k as f64 / c);
+        Axis {
+            n,
+            mode,
+            lines,
+            uniform,
+        }
     }
 
     pub fn cells(&self) -> usize {
@@ -80,6 +89,17 @@ impl Axis {
 
     /// The cell of `[0, 1)` that contains `u` (the last cell for `u = 1`).
     pub fn cell_of(&self, u: f64) -> usize {
+        if self.uniform {
+            let c = self.cells();
+            let mut p = ((u * c as f64).max(0.0) as usize).min(c - 1);
+            // Guard the rounding of u * c against the lines themselves.
+            if p > 0 && self.lines[p] > u {
+                p -= 1;
+            } else if p + 1 < c && self.lines[p + 1] <= u {
+                p += 1;
+            }
+            return p;
+        }
         let p = self.lines.partition_point(|&x| x <= u);
         p.clamp(1, self.cells()) - 1
     }

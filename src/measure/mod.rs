@@ -398,6 +398,9 @@ fn fold_moments(m: [f64; 9], fu: Fold, fv: Fold) -> [f64; 9] {
     // Axis 0 (s) is the first index of m[3a + b]; transform it, then t.
     let mut out = m;
     for (axis, fold) in [(0usize, fu), (1usize, fv)] {
+        if fold == Fold::Keep {
+            continue;
+        }
         let at = |m: &[f64; 9], a: usize, b: usize| {
             if axis == 0 {
                 m[3 * a + b]

@@ -154,52 +154,52 @@ fn box_reduce_general(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
 /// [`box_reduce`] for even sizes: every texel of the next level is a 2x2 block (the common case,
 /// kept free of tap tables).
 fn box_reduce_even(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
-    let (w, ch) = (prev.width, prev.channels);
+    match prev.channels {
+        1 => box_reduce_even_n::<1>(prev, weights),
+        2 => box_reduce_even_n::<2>(prev, weights),
+        3 => box_reduce_even_n::<3>(prev, weights),
+        4 => box_reduce_even_n::<4>(prev, weights),
+        _ => box_reduce_general(prev, weights),
+    }
+}
+
+fn box_reduce_even_n<const CH: usize>(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
+    let w = prev.width;
     let (w2, h2) = (w / 2, prev.height / 2);
-    let mut out = Image::new(w2, h2, ch);
+    let mut out = Image::new(w2, h2, CH);
     let mut out_w = vec![0.0f64; w2 * h2];
     let row = |y2: usize, data: &mut [f32], wrow: &mut [f64]| {
-        let mut acc = [0.0f64; 4];
-        let mut plain = [0.0f64; 4];
-        for x2 in 0..w2 {
-            let k = [
-                2 * y2 * w + 2 * x2,
-                2 * y2 * w + 2 * x2 + 1,
-                (2 * y2 + 1) * w + 2 * x2,
-                (2 * y2 + 1) * w + 2 * x2 + 1,
-            ];
+        let (r0, r1) = (2 * y2 * w, (2 * y2 + 1) * w);
+        for (x2, (dst, wo)) in data.chunks_exact_mut(CH).zip(wrow.iter_mut()).enumerate() {
+            let k = [r0 + 2 * x2, r0 + 2 * x2 + 1, r1 + 2 * x2, r1 + 2 * x2 + 1];
             let mut wsum = 0.0;
-            acc[..ch.min(4)].iter_mut().for_each(|a| *a = 0.0);
-            plain[..ch.min(4)].iter_mut().for_each(|a| *a = 0.0);
-            for &k in &k {
+            let mut acc = [0.0f64; CH];
+            let mut plain = [0.0f64; CH];
+            for k in k {
                 let wk = weights[k];
                 wsum += wk;
-                for c in 0..ch.min(4) {
-                    let v = prev.data[k * ch + c] as f64;
+                let src = &prev.data[k * CH..k * CH + CH];
+                for c in 0..CH {
+                    let v = src[c] as f64;
                     acc[c] += wk * v;
                     plain[c] += v;
                 }
             }
-            let dst = &mut data[x2 * ch..(x2 + 1) * ch];
             // The tap weights of an even reduction are 1 each (as in the general path).
             if wsum > 0.0 {
-                for c in 0..ch.min(4) {
+                for c in 0..CH {
                     dst[c] = (acc[c] / wsum) as f32;
                 }
-                wrow[x2] = wsum;
+                *wo = wsum;
             } else {
-                for c in 0..ch.min(4) {
+                for c in 0..CH {
                     dst[c] = (plain[c] / 4.0) as f32;
                 }
-                wrow[x2] = 0.0;
+                *wo = 0.0;
             }
         }
     };
-    if ch > 4 {
-        // Images have at most 4 channels; keep the general path for anything else.
-        return box_reduce_general(prev, weights);
-    }
-    let row_len = w2 * ch;
+    let row_len = w2 * CH;
     if h2 >= PAR_ROWS {
         out.data
             .par_chunks_mut(row_len)
