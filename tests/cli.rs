@@ -1,0 +1,381 @@
+//! The `pamip` binary end to end: outputs, JSON report, and bad input (exit status 2, one line
+//! naming the file, nothing written).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pamip(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args)
+        .output()
+        .expect("run pamip")
+}
+
+/// A small atlas scene on disk: OBJ + MTL + PNG, made by the library's own demo writer.
+fn scene(dir: &Path) -> PathBuf {
+    let ex = pamip::demo::example(64);
+    pamip::demo::write_example(&ex, dir).unwrap();
+    dir.join("demo.obj")
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn generate_writes_every_level_and_a_ktx2_per_method() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let out = tmp.path().join("out");
+    let o = pamip(&[
+        "generate",
+        mesh.to_str().unwrap(),
+        "--method",
+        "box",
+        "--method",
+        "pam-box",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(report["inputs"]["width"], 64);
+    assert_eq!(report["inputs"]["color"], "srgb");
+    let timings = report["timings"].as_object().unwrap();
+    for k in ["load", "measure", "box", "pam-box", "write"] {
+        assert!(timings[k].as_f64().unwrap() >= 0.0, "{k}");
+    }
+    let methods = report["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    let levels = methods[1]["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 7);
+    assert_eq!(levels[6], serde_json::json!([1, 1]));
+
+    let names = files(&out);
+    for m in ["box", "pam-box"] {
+        for l in 0..7 {
+            assert!(
+                names.contains(&format!("demo_texture.{m}.mip{l}.png")),
+                "{m} {l}"
+            );
+        }
+        let ktx = std::fs::read(out.join(format!("demo_texture.{m}.ktx2"))).unwrap();
+        let r = ktx2::Reader::new(&ktx[..]).expect("valid KTX2");
+        assert_eq!(r.header().level_count, 7);
+        assert_eq!(r.header().format, Some(ktx2::Format::R8G8B8A8_SRGB));
+        for (l, level) in r.levels().enumerate() {
+            let s = (64usize >> l).max(1);
+            assert_eq!(level.data.len(), s * s * 4);
+        }
+        // Level 2 of the PNG files and of the KTX2 hold the same texels.
+        let png = image::open(out.join(format!("demo_texture.{m}.mip2.png")))
+            .unwrap()
+            .to_rgb8();
+        let lv = r.levels().nth(2).unwrap().data;
+        for (i, p) in png.pixels().enumerate() {
+            assert_eq!(&p.0[..], &lv[4 * i..4 * i + 3]);
+        }
+    }
+    // Nothing half-written is left behind.
+    assert!(names.iter().all(|n| !n.contains(".tmp")));
+}
+
+#[test]
+fn linear_colour_and_png_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let out = tmp.path().join("o");
+    let o = pamip(&[
+        "generate",
+        mesh.to_str().unwrap(),
+        "-m",
+        "tent",
+        "--color",
+        "linear",
+        "--format",
+        "png",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let names = files(&out);
+    assert_eq!(names.len(), 7);
+    assert!(names.iter().all(|n| n.ends_with(".png")));
+}
+
+#[test]
+fn srgb_and_linear_filtering_differ_as_expected() {
+    // A black/white checker: averaging in linear light gives 0.5 linear = 188 in sRGB; averaging
+    // the stored values gives 128.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut img = image::RgbImage::new(4, 4);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        *p = if (x + y) % 2 == 0 {
+            image::Rgb([255; 3])
+        } else {
+            image::Rgb([0; 3])
+        };
+    }
+    img.save(tmp.path().join("c.png")).unwrap();
+    let mesh = pamip::Mesh {
+        triangles: common::square(1.0).triangles,
+    };
+    pamip::demo::write_obj(&mesh, &tmp.path().join("sq.obj"), "sq.mtl").unwrap();
+    for (color, want) in [("srgb", 188u8), ("linear", 128u8)] {
+        let out = tmp.path().join(color);
+        let o = pamip(&[
+            "generate",
+            tmp.path().join("sq.obj").to_str().unwrap(),
+            "-t",
+            tmp.path().join("c.png").to_str().unwrap(),
+            "-m",
+            "box",
+            "-f",
+            "png",
+            "--color",
+            color,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mip2 = image::open(out.join("c.box.mip2.png")).unwrap().to_rgb8();
+        assert_eq!(mip2.get_pixel(0, 0).0[0], want, "{color}");
+    }
+}
+
+fn assert_clean_failure(args: &[&str], file: &str, what: &str, out: &Path) {
+    let o = pamip(args);
+    assert_eq!(o.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one line: {err}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(lines[0].contains(file), "names {file}: {err}");
+    assert!(
+        lines[0].to_lowercase().contains(what),
+        "says '{what}': {err}"
+    );
+    assert!(!err.contains("panicked"));
+    assert!(!out.exists(), "nothing written for {args:?}");
+}
+
+#[test]
+fn bad_input_fails_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let out = d.join("never");
+    let o = out.to_str().unwrap();
+    let p = |n: &str| d.join(n).to_str().unwrap().to_string();
+    let mesh = scene(d);
+    let mesh = mesh.to_str().unwrap();
+
+    // A missing mesh and a missing texture.
+    assert_clean_failure(
+        &["generate", &p("nope.obj"), "-o", o],
+        "nope.obj",
+        "cannot read",
+        &out,
+    );
+    assert_clean_failure(
+        &["generate", mesh, "-t", &p("nope.png"), "-o", o],
+        "nope.png",
+        "cannot read",
+        &out,
+    );
+    // An image that is not one.
+    std::fs::write(d.join("fake.png"), b"this is text").unwrap();
+    assert_clean_failure(
+        &["generate", mesh, "-t", &p("fake.png"), "-o", o],
+        "fake.png",
+        "not a supported image",
+        &out,
+    );
+    // A mesh without UVs.
+    std::fs::write(d.join("nouv.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    assert_clean_failure(
+        &[
+            "generate",
+            &p("nouv.obj"),
+            "-t",
+            &p("demo_texture.png"),
+            "-o",
+            o,
+        ],
+        "nouv.obj",
+        "texture coordinates",
+        &out,
+    );
+    // NaN coordinates.
+    std::fs::write(
+        d.join("nan.obj"),
+        "v 0 0 0\nv nan 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+    )
+    .unwrap();
+    assert_clean_failure(
+        &[
+            "generate",
+            &p("nan.obj"),
+            "-t",
+            &p("demo_texture.png"),
+            "-o",
+            o,
+        ],
+        "nan.obj",
+        "non-finite",
+        &out,
+    );
+    // Zero triangles.
+    std::fs::write(d.join("empty.obj"), "v 0 0 0\nvt 0 0\n").unwrap();
+    assert_clean_failure(
+        &[
+            "generate",
+            &p("empty.obj"),
+            "-t",
+            &p("demo_texture.png"),
+            "-o",
+            o,
+        ],
+        "empty.obj",
+        "no triangles",
+        &out,
+    );
+    // Only degenerate triangles: nothing to measure.
+    std::fs::write(
+        d.join("flat.obj"),
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+    )
+    .unwrap();
+    assert_clean_failure(
+        &[
+            "generate",
+            &p("flat.obj"),
+            "-t",
+            &p("demo_texture.png"),
+            "-o",
+            o,
+        ],
+        "flat.obj",
+        "nothing to measure",
+        &out,
+    );
+    // glTF: texture index out of range, and a broken buffer.
+    let gltf = |buffer_uri: &str, len: usize| {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"uri":"{buffer_uri}","byteLength":{len}}}],
+            "bufferViews":[{{"buffer":0,"byteLength":36}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+            "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0}}"#
+        )
+    };
+    std::fs::write(
+        d.join("idx.gltf"),
+        gltf(
+            "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA",
+            36,
+        ),
+    )
+    .unwrap();
+    assert_clean_failure(
+        &["generate", &p("idx.gltf"), "--texture-index", "3", "-o", o],
+        "idx.gltf",
+        "out of range",
+        &out,
+    );
+    std::fs::write(
+        d.join("buf.gltf"),
+        gltf("data:application/octet-stream;base64,AAAA", 36),
+    )
+    .unwrap();
+    assert_clean_failure(
+        &[
+            "generate",
+            &p("buf.gltf"),
+            "-t",
+            &p("demo_texture.png"),
+            "-o",
+            o,
+        ],
+        "buf.gltf",
+        "buffer",
+        &out,
+    );
+}
+
+#[test]
+fn outputs_beside_the_inputs_leave_the_inputs_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let inputs = ["demo.obj", "demo.mtl", "demo_texture.png"];
+    let before: Vec<Vec<u8>> = inputs
+        .iter()
+        .map(|n| std::fs::read(tmp.path().join(n)).unwrap())
+        .collect();
+    let o = pamip(&[
+        "generate",
+        mesh.to_str().unwrap(),
+        "-o",
+        tmp.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    for (n, b) in inputs.iter().zip(&before) {
+        assert_eq!(
+            &std::fs::read(tmp.path().join(n)).unwrap(),
+            b,
+            "{n} unchanged"
+        );
+    }
+}
+
+#[test]
+fn every_command_has_help() {
+    for cmd in [
+        vec!["--help"],
+        vec!["generate", "--help"],
+        vec!["demo", "--help"],
+        vec!["bench", "--help"],
+    ] {
+        let o = pamip(&cmd);
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("Usage"), "{cmd:?}");
+    }
+    let o = pamip(&["generate", "--help"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    for opt in [
+        "--texture",
+        "--method",
+        "--edge",
+        "--color",
+        "--format",
+        "--out",
+        "--json",
+    ] {
+        assert!(text.contains(opt), "{opt}");
+    }
+}
+
+#[test]
+fn demo_runs_every_method() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("demo");
+    let o = pamip(&["demo", "--size", "32", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let names = files(&out);
+    for m in pamip::Method::ALL {
+        assert!(names.contains(&format!("demo_texture.{m}.ktx2")), "{m}");
+    }
+    assert!(names.contains(&"demo.obj".to_string()));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("demo.obj"));
+}
