@@ -167,7 +167,12 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
 
     progress(Stage::Measure);
     let t = Instant::now();
-    let measure = SurfaceMeasure::new(&loaded.mesh, w, h, loaded.edges);
+    // Per-texel areas are all box-ignore and pam-box need; the others need the moments.
+    let measure = if job.methods.iter().any(|m| m.needs_moments()) {
+        SurfaceMeasure::new(&loaded.mesh, w, h, loaded.edges)
+    } else {
+        SurfaceMeasure::areas(&loaded.mesh, w, h, loaded.edges)
+    };
     time("measure", t);
     if measure.stats().surface_area == 0.0 {
         return Err(Error::input(

@@ -158,7 +158,11 @@ fn time_method(
     for _ in 0..repeat {
         let t = Instant::now();
         if m.uses_surface() {
-            let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
+            let measure = if m.needs_moments() {
+                SurfaceMeasure::new(mesh, img.width, img.height, edges)
+            } else {
+                SurfaceMeasure::areas(mesh, img.width, img.height, edges)
+            };
             let chain = MipBuilder::new(img, edges)
                 .with_measure(&measure)
                 .build(m)?;

@@ -265,8 +265,15 @@ mod tests {
 /// column's left side (`s = 0`) add nothing, so the moments are the integrals along the polygon's
 /// edges inside the column plus `integral of t^b / (a+1)` along the chord that the column's right
 /// side (`s = 1`) cuts from the polygon. Each edge integral is a polynomial of degree <= 5 along
-/// the edge: 3-point Gauss-Legendre is exact for it.
-pub(crate) fn column_moments(poly: &Poly, x0: f64, x1: f64, y0: f64, dy: f64) -> [f64; 9] {
+/// the edge: 3-point Gauss-Legendre is exact for it. With `ALL = false` only the area `m[0]` is
+/// computed.
+pub(crate) fn column_moments<const ALL: bool>(
+    poly: &Poly,
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    dy: f64,
+) -> [f64; 9] {
     const G: [(f64, f64); 3] = [
         (0.5 - 0.387_298_334_620_741_7, 5.0 / 18.0),
         (0.5, 8.0 / 18.0),
@@ -320,6 +327,11 @@ pub(crate) fn column_moments(poly: &Poly, x0: f64, x1: f64, y0: f64, dy: f64) ->
         if dt == 0.0 {
             continue;
         }
+        if !ALL {
+            // Area only: the integrand s dt is linear along the edge.
+            m[0] += 0.5 * (a[0] + b[0]) * dt;
+            continue;
+        }
         for (tau, w) in G {
             let s = a[0] + tau * (b[0] - a[0]);
             let t = a[1] + tau * dt;
@@ -334,7 +346,9 @@ pub(crate) fn column_moments(poly: &Poly, x0: f64, x1: f64, y0: f64, dy: f64) ->
             }
         }
     }
-    if lo < hi {
+    if lo < hi && !ALL {
+        m[0] += (hi - lo) * ry;
+    } else if lo < hi {
         let (tl, th) = ((lo - y0) * ry, (hi - y0) * ry);
         let tb = [
             th - tl,
@@ -391,10 +405,12 @@ mod column_tests {
                     local_moments(&c, x0, y0, x1 - x0, dy)
                 }
             };
-            let got = column_moments(&strip, x0, x1, y0, dy);
+            let got = column_moments::<true>(&strip, x0, x1, y0, dy);
             for k in 0..9 {
                 assert!((want[k] - got[k]).abs() < 1e-12, "{k}: {want:?} {got:?}");
             }
+            let area = column_moments::<false>(&strip, x0, x1, y0, dy)[0];
+            assert!((want[0] - area).abs() < 1e-12);
         }
     }
 }

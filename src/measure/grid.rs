@@ -55,6 +55,11 @@ impl Axis {
         Axis::from_lines(n, mode, lines)
     }
 
+    /// The level-0 texel grid alone: enough for per-texel areas (`box-ignore`, `pam-box`).
+    pub fn texels(n: usize, mode: EdgeMode) -> Axis {
+        Axis::from_lines(n, mode, (0..=n).map(|k| k as f64 / n as f64).collect())
+    }
+
     /// The coarse grid `G_l`: borders and the centres of levels `from..levels`.
     pub fn coarse(n: usize, from: usize, levels: usize, mode: EdgeMode) -> Axis {
         let mut lines = vec![0.0, 1.0];

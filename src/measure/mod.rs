@@ -45,6 +45,8 @@ pub struct SurfaceMeasure {
     edges: Edges,
     pub(crate) xa: Axis,
     pub(crate) ya: Axis,
+    /// Whether cut cells keep all nine moments (else only their area, on the texel grid).
+    moments: bool,
     /// The storage of rows `b * BAND_ROWS..`, as the parallel bands made it (no copy).
     bands: Vec<Band>,
     stats: MeasureStats,
@@ -61,6 +63,8 @@ struct Band {
     /// (UV-area units); row `r` is `cut_start[r]..cut_start[r + 1]`.
     cut_cells: Vec<usize>,
     cut: Vec<[f64; 9]>,
+    /// The cut cells' areas when only areas are kept (then `cut` is empty).
+    cut_area: Vec<f64>,
     cut_start: Vec<usize>,
 }
 
@@ -84,14 +88,41 @@ struct Prepared {
 }
 
 impl SurfaceMeasure {
-    /// Measures `mesh` over a `width x height` texture with the given edge modes.
+    /// Measures `mesh` over a `width x height` texture with the given edge modes: every cell's
+    /// nine moments on the base grid, which every method can use.
     ///
     /// Panics only if `width` or `height` is zero (callers validate texture sizes).
     pub fn new(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> SurfaceMeasure {
-        assert!(width > 0 && height > 0, "texture size must be positive");
         let levels = level_count(width, height);
         let xa = Axis::base(width, levels, edges.u);
         let ya = Axis::base(height, levels, edges.v);
+        Self::build(mesh, width, height, edges, xa, ya, true)
+    }
+
+    /// Measures only the surface area each level-0 texel carries: all that `box-ignore` and
+    /// `pam-box` need, on the texel grid (a quarter of the cells) and without higher moments.
+    pub fn areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> SurfaceMeasure {
+        let xa = Axis::texels(width, edges.u);
+        let ya = Axis::texels(height, edges.v);
+        Self::build(mesh, width, height, edges, xa, ya, false)
+    }
+
+    /// Whether every cell's moments are kept ([`SurfaceMeasure::new`]) or only per-texel areas
+    /// ([`SurfaceMeasure::areas`]).
+    pub fn has_moments(&self) -> bool {
+        self.moments
+    }
+
+    fn build(
+        mesh: &Mesh,
+        width: usize,
+        height: usize,
+        edges: Edges,
+        xa: Axis,
+        ya: Axis,
+        moments: bool,
+    ) -> SurfaceMeasure {
+        assert!(width > 0 && height > 0, "texture size must be positive");
         let ny = ya.cells();
 
         let mut stats = MeasureStats {
@@ -147,7 +178,11 @@ impl SurfaceMeasure {
                 // Scratch buffers live per thread: allocating them per band would map and
                 // unmap pages all the time, and the TLB shootdowns serialise the threads.
                 SCRATCH.with_borrow_mut(|scratch| {
-                    measure_band(&prepared, bin, &xa, &ya, rows, scratch)
+                    if moments {
+                        measure_band::<true>(&prepared, bin, &xa, &ya, rows, scratch)
+                    } else {
+                        measure_band::<false>(&prepared, bin, &xa, &ya, rows, scratch)
+                    }
                 })
             })
             .collect();
@@ -157,6 +192,7 @@ impl SurfaceMeasure {
             edges,
             xa,
             ya,
+            moments,
             bands,
             stats,
         }
@@ -182,6 +218,7 @@ impl SurfaceMeasure {
     /// Row `q` of the base grid: its runs of whole cells, and its cut cells (global indices)
     /// with their moments.
     pub(crate) fn row_parts(&self, q: usize) -> (&[Run], &[usize], &[[f64; 9]]) {
+        assert!(self.moments, "this surface measure keeps areas only");
         let (b, r) = (&self.bands[q / BAND_ROWS], q % BAND_ROWS);
         let cut = b.cut_start[r]..b.cut_start[r + 1];
         (
@@ -216,14 +253,19 @@ impl SurfaceMeasure {
             let q1 = ty.partition_point(|&t| t <= y);
             for q in q0..q1 {
                 let dy = self.ya.width(q);
-                let (runs, cells, cut) = self.row_parts(q);
-                for r in runs {
+                let (b, r) = (&self.bands[q / BAND_ROWS], q % BAND_ROWS);
+                for r in &b.runs[b.run_start[r]..b.run_start[r + 1]] {
                     for p in r.first as usize..=r.last as usize {
                         out[tx[p]] += r.rho * dx[p] * dy;
                     }
                 }
-                for (c, m) in cells.iter().zip(cut) {
-                    out[tx[c - q * nx]] += m[0];
+                for k in b.cut_start[r]..b.cut_start[r + 1] {
+                    let a = if self.moments {
+                        b.cut[k][0]
+                    } else {
+                        b.cut_area[k]
+                    };
+                    out[tx[b.cut_cells[k] - q * nx]] += a;
                 }
             }
         });
@@ -262,7 +304,7 @@ fn texel_of(axis: &Axis, p: usize) -> usize {
 /// Clips the binned triangles against the rows `rows.0..rows.1` of the base grid. Returns the
 /// band's cut cells in ascending order with their summed moments; every cell's sum runs in
 /// triangle order, so results are the same for any thread count.
-fn measure_band(
+fn measure_band<const ALL: bool>(
     tris: &[Prepared],
     bin: &[u32],
     xa: &Axis,
@@ -334,7 +376,7 @@ fn measure_band(
                 let local = if whole {
                     FULL
                 } else {
-                    column_moments(&strip, x0, x1, y0, dy)
+                    column_moments::<ALL>(&strip, x0, x1, y0, dy)
                 };
                 if local[0] <= 0.0 {
                     continue;
@@ -364,7 +406,8 @@ fn measure_band(
             .map(|r| runs.partition_point(|run| (run.row as usize) < rows.0 + r))
             .collect(),
         cut_cells: Vec::with_capacity(pieces.len()),
-        cut: Vec::with_capacity(pieces.len()),
+        cut: Vec::with_capacity(if ALL { pieces.len() } else { 0 }),
+        cut_area: Vec::with_capacity(if ALL { 0 } else { pieces.len() }),
         cut_start: Vec::with_capacity(n_rows + 1),
     };
     for (r, row) in slot.chunks_mut(nx).enumerate() {
@@ -372,7 +415,11 @@ fn measure_band(
         for (p, k) in row.iter_mut().enumerate() {
             if *k != u32::MAX {
                 band.cut_cells.push((rows.0 + r) * nx + p);
-                band.cut.push(pieces[*k as usize]);
+                if ALL {
+                    band.cut.push(pieces[*k as usize]);
+                } else {
+                    band.cut_area.push(pieces[*k as usize][0]);
+                }
                 *k = u32::MAX;
             }
         }

@@ -297,3 +297,20 @@ fn coarse_grids_keep_mass_and_hats_partition_it() {
         }
     }
 }
+
+#[test]
+fn area_only_measure_gives_the_same_texel_areas() {
+    let mesh = random_mesh(150, 9, -0.6, 1.6);
+    for (w, h) in [(32, 32), (13, 7), (1, 5)] {
+        for mode in [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror] {
+            let e = Edges::both(mode);
+            let full = SurfaceMeasure::new(&mesh, w, h, e).texel_areas();
+            let areas = SurfaceMeasure::areas(&mesh, w, h, e);
+            assert!(!areas.has_moments());
+            let total: f64 = full.iter().sum();
+            for (a, b) in full.iter().zip(areas.texel_areas()) {
+                assert!((a - b).abs() <= 1e-12 * total, "{w}x{h} {mode}: {a} vs {b}");
+            }
+        }
+    }
+}

@@ -57,6 +57,12 @@ impl Method {
     pub fn uses_surface(self) -> bool {
         !matches!(self, Method::Box | Method::Tent | Method::Lanczos3)
     }
+
+    /// Whether the method needs the measure's moments ([`SurfaceMeasure::new`]) rather than
+    /// only per-texel areas ([`SurfaceMeasure::areas`]).
+    pub fn needs_moments(self) -> bool {
+        self.uses_surface() && !matches!(self, Method::BoxIgnore | Method::PamBox)
+    }
 }
 
 impl fmt::Display for Method {
@@ -165,6 +171,11 @@ impl<'a> MipBuilder<'a> {
         let m = self.measure.ok_or_else(|| {
             Error::Usage(format!("method {method} needs a mesh (a surface measure)"))
         })?;
+        if method.needs_moments() && !m.has_moments() {
+            return Err(Error::Usage(format!(
+                "method {method} needs a surface measure with moments (SurfaceMeasure::new)"
+            )));
+        }
         if (m.width(), m.height()) != (self.level0.width, self.level0.height) {
             return Err(Error::Usage(format!(
                 "surface measure is for {}x{}, texture is {}x{}",
