@@ -280,9 +280,10 @@ impl SurfaceMeasure {
         out.iter_mut().for_each(|o| *o = [0.0; 9]);
         let (runs, cells, cut) = self.row_parts(q);
         for r in runs {
-            for p in r.first as usize..=r.last as usize {
+            let cells = r.first as usize..=r.last as usize;
+            for (p, o) in cells.clone().zip(&mut out[cells]) {
                 let s = r.rho * self.xa.width(p) * dy;
-                for (o, f) in out[p].iter_mut().zip(&FULL) {
+                for (o, f) in o.iter_mut().zip(&FULL) {
                     *o += f * s;
                 }
             }
