@@ -15,9 +15,7 @@
 
 use crate::edge::Edges;
 use crate::image::Image;
-use crate::method::image_space::{box_reduce, PAR_ROWS};
-
-use rayon::prelude::*;
+use crate::method::image_space::{box_reduce, for_each_row};
 
 /// Fills every texel with `used[k] == false` from the used ones by push-pull. Used texels are left
 /// bit-for-bit unchanged. If no texel is used the image is left as it is.
@@ -114,18 +112,7 @@ fn pull(fine: &mut Image, is_used: impl Fn(usize) -> bool + Sync, coarse: &Image
             }
         }
     };
-    let row_len = fw * ch;
-    if fh >= PAR_ROWS {
-        fine.data
-            .par_chunks_mut(row_len)
-            .enumerate()
-            .for_each(|(y, r)| row(y, r));
-    } else {
-        fine.data
-            .chunks_mut(row_len)
-            .enumerate()
-            .for_each(|(y, r)| row(y, r));
-    }
+    for_each_row(&mut fine.data, fw * ch, row);
 }
 
 #[cfg(test)]

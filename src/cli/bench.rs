@@ -112,37 +112,29 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         a.repeat.max(1)
     );
     println!();
-    let header: Vec<&str> = methods.iter().map(|m| m.name()).collect();
-    println!("| size | {} |", header.join(" | "));
-    println!("| --- |{}", " --- |".repeat(methods.len()));
-    for &size in &a.sizes {
-        let cells: Vec<String> = rows
-            .iter()
-            .filter(|r| r.size == size)
-            .map(|r| format!("{:.4}", r.seconds))
-            .collect();
-        println!("| {size} | {} |", cells.join(" | "));
-    }
+    print_table(&rows, &a.sizes, &methods, |r| format!("{:.4}", r.seconds));
     println!();
     println!("ratio to box (same run) and peak heap:");
     println!();
+    print_table(&rows, &a.sizes, &methods, |r| {
+        format!(
+            "{:.1}x, {:.0} MiB",
+            r.ratio_to_box,
+            r.peak_bytes as f64 / 1048576.0
+        )
+    });
+    Ok(())
+}
+
+/// A Markdown table: one row per size, one column per method.
+fn print_table(rows: &[Row], sizes: &[usize], methods: &[Method], cell: impl Fn(&Row) -> String) {
+    let header: Vec<&str> = methods.iter().map(|m| m.name()).collect();
     println!("| size | {} |", header.join(" | "));
     println!("| --- |{}", " --- |".repeat(methods.len()));
-    for &size in &a.sizes {
-        let cells: Vec<String> = rows
-            .iter()
-            .filter(|r| r.size == size)
-            .map(|r| {
-                format!(
-                    "{:.1}x, {:.0} MiB",
-                    r.ratio_to_box,
-                    r.peak_bytes as f64 / 1048576.0
-                )
-            })
-            .collect();
+    for &size in sizes {
+        let cells: Vec<String> = rows.iter().filter(|r| r.size == size).map(&cell).collect();
         println!("| {size} | {} |", cells.join(" | "));
     }
-    Ok(())
 }
 
 /// Best time over `repeat` runs and the peak heap above the baseline during them.

@@ -26,7 +26,11 @@ type Table = Vec<Vec<Tap>>;
 
 /// Runs `f(row_index, row)` over the rows of `data` (each `row_len` long), in parallel when there
 /// are at least [`PAR_ROWS`] rows.
-fn for_each_row<T: Send>(data: &mut [T], row_len: usize, f: impl Fn(usize, &mut [T]) + Sync) {
+pub(crate) fn for_each_row<T: Send>(
+    data: &mut [T],
+    row_len: usize,
+    f: impl Fn(usize, &mut [T]) + Sync,
+) {
     if row_len == 0 {
         return;
     }
@@ -39,6 +43,30 @@ fn for_each_row<T: Send>(data: &mut [T], row_len: usize, f: impl Fn(usize, &mut 
         data.chunks_mut(row_len)
             .enumerate()
             .for_each(|(y, row)| f(y, row));
+    }
+}
+
+/// [`for_each_row`] over two row-aligned buffers at once (a level's texels and its weights).
+fn for_each_row_pair<T: Send, U: Send>(
+    data: &mut [T],
+    row_len: usize,
+    other: &mut [U],
+    other_len: usize,
+    f: impl Fn(usize, &mut [T], &mut [U]) + Sync,
+) {
+    if row_len == 0 || other_len == 0 {
+        return;
+    }
+    if data.len() / row_len >= PAR_ROWS {
+        data.par_chunks_mut(row_len)
+            .zip(other.par_chunks_mut(other_len))
+            .enumerate()
+            .for_each(|(y, (d, o))| f(y, d, o));
+    } else {
+        data.chunks_mut(row_len)
+            .zip(other.chunks_mut(other_len))
+            .enumerate()
+            .for_each(|(y, (d, o))| f(y, d, o));
     }
 }
 
@@ -134,20 +162,7 @@ fn box_reduce_general(prev: &Image, weights: &[f64]) -> (Image, Vec<f64>) {
         }
     };
 
-    let row_len = w2 * ch;
-    if h2 >= PAR_ROWS {
-        out.data
-            .par_chunks_mut(row_len)
-            .zip(out_w.par_chunks_mut(w2))
-            .enumerate()
-            .for_each(|(y2, (d, wr))| row(y2, d, wr));
-    } else {
-        out.data
-            .chunks_mut(row_len)
-            .zip(out_w.chunks_mut(w2))
-            .enumerate()
-            .for_each(|(y2, (d, wr))| row(y2, d, wr));
-    }
+    for_each_row_pair(&mut out.data, w2 * ch, &mut out_w, w2, row);
     (out, out_w)
 }
 
@@ -199,20 +214,7 @@ fn box_reduce_even_n<const CH: usize>(prev: &Image, weights: &[f64]) -> (Image, 
             }
         }
     };
-    let row_len = w2 * CH;
-    if h2 >= PAR_ROWS {
-        out.data
-            .par_chunks_mut(row_len)
-            .zip(out_w.par_chunks_mut(w2))
-            .enumerate()
-            .for_each(|(y2, (d, wr))| row(y2, d, wr));
-    } else {
-        out.data
-            .chunks_mut(row_len)
-            .zip(out_w.chunks_mut(w2))
-            .enumerate()
-            .for_each(|(y2, (d, wr))| row(y2, d, wr));
-    }
+    for_each_row_pair(&mut out.data, w2 * CH, &mut out_w, w2, row);
     (out, out_w)
 }
 
