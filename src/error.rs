@@ -18,6 +18,10 @@ pub enum Error {
     /// Options that cannot work together, or a value out of range.
     #[error("{0}")]
     Usage(String),
+    /// A valid input whose processing would exceed a limit of pamip or of the run (cells a
+    /// measurement may visit, memory budget); the message says what it would need.
+    #[error("{0}")]
+    Limit(String),
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

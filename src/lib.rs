@@ -11,16 +11,23 @@
 //!
 //! The mathematics is in `DESIGN.md` of the project; comments cite its sections.
 
+pub mod asset;
+pub mod batch;
 pub mod chain;
+pub mod channels;
 pub mod color;
 pub mod demo;
 pub mod edge;
+pub mod encode;
 pub mod error;
+pub mod eval;
 pub mod gutter;
 pub mod image;
+pub mod limits;
 pub mod measure;
 pub mod mesh;
 pub mod pipeline;
+pub mod render;
 pub mod method;
 pub mod texture;
 pub mod write;

@@ -12,7 +12,9 @@ use crate::error::{Error, Result};
 use crate::measure::{MeasureStats, SurfaceMeasure};
 use crate::mesh::{self, LoadOptions, TextureRef};
 use crate::method::{Method, MipBuilder};
-use crate::texture::{load_texture, StoredFormat, Texture};
+use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
+use crate::texture::load::{load_texture_checked, TextureInfo};
+use crate::texture::{StoredFormat, Texture};
 use crate::write;
 
 /// Container formats for the chains.
@@ -23,6 +25,8 @@ pub enum Format {
     Png,
     /// The whole chain in one KTX2 file: `<stem>.<method>.ktx2`.
     Ktx2,
+    /// The whole chain in one DDS file (DX10 header): `<stem>.<method>.dds`.
+    Dds,
 }
 
 impl std::str::FromStr for Format {
@@ -31,7 +35,8 @@ impl std::str::FromStr for Format {
         match s {
             "png" => Ok(Format::Png),
             "ktx2" => Ok(Format::Ktx2),
-            _ => Err(format!("unknown format '{s}' (expected png or ktx2)")),
+            "dds" => Ok(Format::Dds),
+            _ => Err(format!("unknown format '{s}' (expected png, ktx2 or dds)")),
         }
     }
 }
@@ -51,6 +56,10 @@ pub struct Job {
     pub color: Option<ColorSpace>,
     pub formats: Vec<Format>,
     pub out: PathBuf,
+    /// GPU encoding of the KTX2 and DDS outputs (`None`: uncompressed KTX2, BC for DDS).
+    pub codec: Option<crate::encode::Codec>,
+    /// Normal-map renormalisation, premultiplied alpha, alpha coverage.
+    pub channels: crate::channels::Channels,
 }
 
 /// The stages a run reports, in order.
@@ -88,8 +97,25 @@ pub struct MethodReport {
 pub struct Report {
     pub inputs: Inputs,
     pub methods: Vec<MethodReport>,
+    /// Methods that failed (their outputs were not written; the others' were).
+    pub failed: Vec<MethodFailure>,
+    /// The memory the run was estimated to need, and its budget (bytes).
+    pub memory: MemoryReport,
     /// Seconds per stage: `load`, `measure`, each method by name, `write`.
     pub timings: serde_json::Map<String, serde_json::Value>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MethodFailure {
+    pub name: &'static str,
+    pub error: String,
+}
+
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct MemoryReport {
+    pub estimate: MemoryEstimate,
+    pub budget: u64,
+    pub measure: MeasurePlan,
 }
 
 /// A loaded mesh with its texture, ready for methods.
@@ -106,6 +132,15 @@ pub struct Loaded {
 
 /// Loads the mesh and the texture of a job (nothing is written).
 pub fn load(job: &Job) -> Result<Loaded> {
+    load_checked(job, &mut |_, _, _| Ok(()))
+}
+
+/// [`load`], with `check` called on the loaded mesh, the edge modes and the texture's header
+/// before the texture is decoded; its error stops the load.
+pub fn load_checked(
+    job: &Job,
+    check: &mut dyn FnMut(&crate::mesh::Mesh, Edges, &TextureInfo) -> Result<()>,
+) -> Result<Loaded> {
     let opts = LoadOptions {
         texture_index: job.texture_index,
     };
@@ -124,12 +159,15 @@ pub fn load(job: &Job) -> Result<Loaded> {
         TextureRef::File(p) => (p.display().to_string(), file_stem(p), Some(p.clone())),
         TextureRef::Embedded { name, .. } => (name.clone(), file_stem(&job.mesh), None),
     };
-    let texture = load_texture(&source, job.color)?;
     let (edges, edges_from) = match loaded.edges {
         Some(e) => (e, "sampler"),
         None => (Edges::both(job.edge.unwrap_or_default()), "option"),
     };
+    let texture = load_texture_checked(&source, job.color, &mut |info| {
+        check(&loaded.mesh, edges, info)
+    })?;
     let mut inputs = vec![job.mesh.clone()];
+    inputs.extend(loaded.files);
     inputs.extend(file);
     Ok(Loaded {
         mesh: loaded.mesh,
@@ -148,8 +186,21 @@ fn file_stem(p: &Path) -> String {
         .unwrap_or_else(|| "texture".into())
 }
 
-/// Runs a job; `progress` is told when each stage starts.
+/// Runs a job with the default [`Limits`]; `progress` is told when each stage starts.
 pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
+    run_with(job, &Limits::default(), progress)
+}
+
+/// Runs a job within `limits` (checked before the texture is decoded).
+///
+/// Policy when something fails: an input error, a limit or a failure to write stops the run
+/// with nothing replaced (outputs are staged and committed together); a method that fails or
+/// panics is reported in [`Report::failed`] and the other methods' outputs are still written.
+pub fn run_with(
+    job: &Job,
+    limits: &Limits,
+    progress: &mut dyn FnMut(Stage),
+) -> Result<Report> {
     if job.methods.is_empty() {
         return Err(Error::Usage("no method given".into()));
     }
@@ -160,7 +211,17 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
 
     progress(Stage::Load);
     let t = Instant::now();
-    let loaded = load(job)?;
+    let memory = std::cell::Cell::new(MemoryReport {
+        budget: limits.memory_budget(),
+        ..MemoryReport::default()
+    });
+    crate::encode::check_codec(job.codec, job.formats.contains(&Format::Dds))?;
+    let mut loaded = load_checked(job, &mut |mesh, edges, info| {
+        memory.set(check_memory(job, limits, mesh, edges, info)?);
+        Ok(())
+    })?;
+    let memory = memory.get();
+    let level0 = job.channels.before(&mut loaded.texture)?;
     time("load", t);
     let tex = &loaded.texture;
     let (w, h) = (tex.image.width, tex.image.height);
@@ -169,10 +230,11 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
     let t = Instant::now();
     // Per-texel areas are all box-ignore and pam-box need; the others need the moments.
     let measure = if job.methods.iter().any(|m| m.needs_moments()) {
-        SurfaceMeasure::new(&loaded.mesh, w, h, loaded.edges)
+        SurfaceMeasure::try_new(&loaded.mesh, w, h, loaded.edges)
     } else {
-        SurfaceMeasure::areas(&loaded.mesh, w, h, loaded.edges)
-    };
+        SurfaceMeasure::try_areas(&loaded.mesh, w, h, loaded.edges)
+    }
+    .map_err(|e| Error::input(&job.mesh, e.to_string()))?;
     time("measure", t);
     if measure.stats().surface_area == 0.0 {
         return Err(Error::input(
@@ -186,15 +248,25 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
 
     let builder = MipBuilder::new(&tex.image, loaded.edges).with_measure(&measure);
     let mut chains: Vec<(Method, MipChain)> = Vec::new();
+    let mut failed: Vec<MethodFailure> = Vec::new();
     for &m in &job.methods {
-        if chains.iter().any(|c| c.0 == m) {
+        if chains.iter().any(|c| c.0 == m) || failed.iter().any(|f| f.name == m.name()) {
             continue;
         }
         progress(Stage::Method(m));
         let t = Instant::now();
-        let chain = builder.build(m)?;
+        // A method that fails (or panics) loses its own chain only: the others are written.
+        match build_guarded(&builder, m) {
+            Ok(mut chain) => {
+                job.channels.after(&mut chain, level0.as_ref(), tex, loaded.edges);
+                chains.push((m, chain))
+            }
+            Err(error) => failed.push(MethodFailure {
+                name: m.name(),
+                error,
+            }),
+        }
         time(m.name(), t);
-        chains.push((m, chain));
     }
 
     progress(Stage::Write);
@@ -215,7 +287,82 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
             measure: measure.stats(),
         },
         methods,
+        failed,
+        memory,
         timings,
+    })
+}
+
+/// Builds one chain; an error or a panic becomes the failure's one-line message.
+/// `PAMIP_TEST_FAIL_METHOD=<name>` makes that method panic (to test the failure policy).
+fn build_guarded(builder: &MipBuilder, m: Method) -> std::result::Result<MipChain, String> {
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        if std::env::var("PAMIP_TEST_FAIL_METHOD").as_deref() == Ok(m.name()) {
+            panic!("failure injected by PAMIP_TEST_FAIL_METHOD");
+        }
+        builder.build(m)
+    }));
+    match result {
+        Ok(Ok(chain)) => Ok(chain),
+        Ok(Err(e)) => Err(e.to_string().replace('\n', " ")),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown cause".to_string());
+            Err(format!("internal error: {}", what.replace('\n', " ")))
+        }
+    }
+}
+
+/// The memory a run needs, checked against the budget once the mesh has loaded and the
+/// texture's header has been read (before it is decoded).
+fn check_memory(
+    job: &Job,
+    limits: &Limits,
+    mesh: &crate::mesh::Mesh,
+    edges: Edges,
+    info: &TextureInfo,
+) -> Result<MemoryReport> {
+    let moments = job.methods.iter().any(|m| m.needs_moments());
+    let plan = SurfaceMeasure::plan(mesh, info.width, info.height, edges, moments)
+        .map_err(|e| Error::input(&job.mesh, e.to_string()))?;
+    let estimate = estimate_memory(&RunShape {
+        width: info.width,
+        height: info.height,
+        channels: info.format.channels,
+        depth: info.format.depth,
+        encoded_bytes: info.encoded_bytes,
+        triangles: mesh.triangles.len(),
+        methods: &job.methods,
+        formats: &job.formats,
+        measure: Some(plan),
+        threads: rayon::current_num_threads(),
+    });
+    let budget = limits.memory_budget();
+    if estimate.bytes > budget {
+        let from = match limits.max_memory {
+            Some(_) => "--max-memory",
+            None => "the default: this machine's physical memory; raise it with --max-memory",
+        };
+        return Err(Error::Limit(format!(
+            "this run would need about {} of memory ({} x {} texture, {} channels, {} method(s), \
+             {} triangles), more than the budget of {} ({from}); choose fewer methods or a \
+             smaller texture",
+            format_bytes(estimate.bytes),
+            info.width,
+            info.height,
+            info.format.channels,
+            job.methods.len(),
+            mesh.triangles.len(),
+            format_bytes(budget),
+        )));
+    }
+    Ok(MemoryReport {
+        estimate,
+        budget,
+        measure: plan,
     })
 }
 
@@ -232,6 +379,7 @@ pub fn output_paths(
             .map(|l| out.join(format!("{stem}.{method}.mip{l}.png")))
             .collect(),
         Format::Ktx2 => vec![out.join(format!("{stem}.{method}.ktx2"))],
+        Format::Dds => vec![out.join(format!("{stem}.{method}.dds"))],
     }
 }
 
@@ -249,13 +397,13 @@ fn write_chains(
         .collect();
     let mut reports = Vec::new();
     // (path, what to write) for every file, checked before anything is written.
-    let mut tasks: Vec<(PathBuf, usize, Option<usize>)> = Vec::new();
+    let mut tasks: Vec<(PathBuf, usize, Option<usize>, Format)> = Vec::new();
     for (k, (m, chain)) in chains.iter().enumerate() {
         let mut files = Vec::new();
         for &f in &job.formats {
             let paths = output_paths(&job.out, &loaded.stem, *m, chain.levels.len(), f);
             for (l, p) in paths.iter().enumerate() {
-                tasks.push((p.clone(), k, (f == Format::Png).then_some(l)));
+                tasks.push((p.clone(), k, (f == Format::Png).then_some(l), f));
             }
             files.extend(paths);
         }
@@ -265,7 +413,19 @@ fn write_chains(
             files,
         });
     }
-    for (p, _, _) in &tasks {
+    if let Ok(meta) = std::fs::metadata(&job.out) {
+        if !meta.is_dir() {
+            let what = match job.out.canonicalize() {
+                Ok(c) if inputs.contains(&c) => "is an input file",
+                _ => "is a file",
+            };
+            return Err(Error::Usage(format!(
+                "{}: --out {what}, not a directory; choose a directory for the outputs",
+                job.out.display()
+            )));
+        }
+    }
+    for (p, _, _, _) in &tasks {
         if let Ok(c) = p.canonicalize() {
             if inputs.contains(&c) {
                 return Err(Error::Usage(format!(
@@ -275,17 +435,29 @@ fn write_chains(
             }
         }
     }
-    std::fs::create_dir_all(&job.out).map_err(|e| Error::output(&job.out, e))?;
     // Stored values of every level, computed once per chain.
     let stored: Vec<Vec<crate::image::Image>> = chains
         .par_iter()
         .map(|(_, c)| c.levels.iter().map(|l| tex.to_stored(l)).collect())
         .collect();
-    tasks
-        .par_iter()
-        .try_for_each(|(path, k, level)| match level {
-            Some(l) => write::write_png(path, &stored[*k][*l], tex.format),
-            None => write::write_ktx2(path, &stored[*k], tex.format, tex.color),
-        })?;
+    // Every file is staged, then all are renamed into place together: a failure or an
+    // interrupt before the commit replaces nothing.
+    let batch = write::Batch::new();
+    tasks.par_iter().try_for_each(|(path, k, level, f)| {
+        let bytes = match level {
+            Some(l) => write::encode_png(&stored[*k][*l], tex.format)?,
+            None => crate::encode::encode_chain(
+                &stored[*k],
+                tex.format,
+                tex.color,
+                job.channels.normal_map,
+                job.codec,
+                *f == Format::Dds,
+            )?,
+        };
+        batch.stage(path, &bytes)
+    })?;
+    drop(stored);
+    batch.commit()?;
     Ok(reports)
 }

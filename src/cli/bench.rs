@@ -52,6 +52,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 color: None,
                 formats: vec![],
                 out: PathBuf::new(),
+                codec: None,
+                channels: Default::default(),
             };
             let l = pamip::pipeline::load(&job)?;
             (

@@ -1,7 +1,10 @@
 //! Command-line definitions (clap) and the thin glue to the library.
 
 pub mod alloc_peak;
+mod batch;
 mod bench;
+mod eval;
+mod gltf;
 mod progress;
 
 use std::path::PathBuf;
@@ -33,6 +36,17 @@ enum Command {
     Demo(DemoArgs),
     /// Time every method at several texture sizes (the DESIGN.md section 8 table).
     Bench(bench::BenchArgs),
+    /// Render every method from many views and distances and measure the error against the
+    /// supersampled truth: report.json, SVG plots, PNG renders and heat maps, index.html.
+    Eval(eval::EvalArgs),
+    /// Render one image of a mesh with a method's chain (or the truth), as a GPU samples it.
+    Render(eval::RenderArgs),
+    /// Process a glTF asset: every texture's chain, per its role, into KTX2 (Basis UASTC,
+    /// KHR_texture_basisu) or DDS (BC7, MSFT_texture_dds), the PNG/JPEG kept as fallback.
+    Gltf(gltf::GltfArgs),
+    /// Process many glTF assets (a manifest or a directory) in parallel, skipping up-to-date
+    /// outputs; --shard I/N splits the list for job schedulers.
+    Batch(batch::BatchArgs),
 }
 
 #[derive(Args, Debug)]
@@ -47,10 +61,28 @@ struct Common {
     /// images) or linear (filter the stored values; default for 16-bit and float images).
     #[arg(long, value_name = "SPACE", value_parser = parse_color)]
     color: Option<ColorSpace>,
-    /// Output format; repeat for several: png (one file per level) or ktx2 (one file per
-    /// chain). Default: both.
+    /// Output format; repeat for several: png (one file per level), ktx2 or dds (one file
+    /// per chain; DDS with the DX10 header). Default: png and ktx2.
     #[arg(long = "format", short = 'f', value_name = "FORMAT", value_parser = parse_format)]
     formats: Vec<Format>,
+    /// GPU encoding of the ktx2 and dds outputs: none (uncompressed; the KTX2 default), bc7
+    /// (BC7 for colour, sRGB or UNORM as the data is, BC5 for --normal-map, BC4 for one
+    /// channel; the DDS default) or uastc (Basis Universal, zstd-supercompressed; KTX2 only).
+    #[arg(long, value_name = "CODEC", value_parser = gltf::parse_codec)]
+    codec: Option<pamip::encode::Codec>,
+    /// The texture is a tangent-space normal map: filtered as stored (linear) and renormalised
+    /// per texel at every level; two-channel (X, Y) input gets Z rebuilt (the chain has three
+    /// channels).
+    #[arg(long)]
+    normal_map: bool,
+    /// Alpha: straight (a channel like the others) or premultiplied (colour weighted by alpha
+    /// while filtering and divided by it after, so transparent texels add no colour).
+    #[arg(long, value_name = "MODE", value_parser = gltf::parse_alpha, default_value = "straight")]
+    alpha: pamip::channels::AlphaMode,
+    /// Keep the fraction of texels with alpha >= REF at every level equal to level 0's (alpha
+    /// test, e.g. foliage; glTF's alphaCutoff).
+    #[arg(long, value_name = "REF")]
+    alpha_coverage: Option<f32>,
     /// Print one JSON object with the inputs, the level sizes and the timings on stdout.
     #[arg(long)]
     json: bool,
@@ -69,6 +101,11 @@ struct GenerateArgs {
     /// Directory for the outputs (created if missing).
     #[arg(long, short = 'o', value_name = "DIR", default_value = "pamip-out")]
     out: PathBuf,
+    /// Memory budget, such as 4GiB, 512MiB or 8GB (default: the machine's physical memory).
+    /// The memory the run needs is estimated before the texture is decoded; a run that would
+    /// need more stops with an error that says how much.
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    max_memory: Option<u64>,
     #[command(flatten)]
     common: Common,
 }
@@ -97,15 +134,25 @@ fn parse_color(s: &str) -> Result<ColorSpace, String> {
 fn parse_format(s: &str) -> Result<Format, String> {
     s.parse()
 }
+fn parse_size(s: &str) -> Result<u64, String> {
+    pamip::limits::parse_size(s)
+}
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Generate(a) => {
             let job = job(a.mesh, a.texture, a.texture_index, a.out, &a.common);
-            generate(&job, a.common.json).map(|_| ())
+            let limits = pamip::limits::Limits {
+                max_memory: a.max_memory,
+            };
+            generate(&job, a.common.json, &limits).map(|_| ())
         }
         Command::Demo(a) => demo(a),
         Command::Bench(a) => bench::run(a),
+        Command::Eval(a) => eval::run_eval(a),
+        Command::Render(a) => eval::run_render(a),
+        Command::Gltf(a) => gltf::run(a),
+        Command::Batch(a) => batch::run(a),
     }
 }
 
@@ -133,17 +180,40 @@ fn job(
             c.formats.clone()
         },
         out,
+        codec: c.codec,
+        channels: pamip::channels::Channels {
+            normal_map: c.normal_map,
+            alpha: c.alpha,
+            alpha_coverage: c.alpha_coverage,
+        },
     }
 }
 
-fn generate(job: &Job, json: bool) -> anyhow::Result<pipeline::Report> {
+fn generate(
+    job: &Job,
+    json: bool,
+    limits: &pamip::limits::Limits,
+) -> anyhow::Result<pipeline::Report> {
     let mut bar = progress::Stages::new(job.methods.len() + 3);
-    let report = pipeline::run(job, &mut |s| bar.stage(s))?;
+    let report = pipeline::run_with(job, limits, &mut |s| bar.stage(s))?;
     bar.finish();
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_summary(&report);
+    }
+    if !report.failed.is_empty() {
+        let failed: Vec<String> = report
+            .failed
+            .iter()
+            .map(|f| format!("method {} failed: {}", f.name, f.error))
+            .collect();
+        let rest = if report.methods.is_empty() {
+            "nothing was written"
+        } else {
+            "the other methods' outputs were written"
+        };
+        anyhow::bail!("{}; {rest}", failed.join("; "));
     }
     Ok(report)
 }
@@ -195,7 +265,7 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
     let texture = a.out.join("demo_texture.png");
     pamip::demo::write_example(&ex, &a.out)?;
     let job = job(mesh.clone(), None, None, a.out.clone(), &a.common);
-    generate(&job, a.common.json)?;
+    generate(&job, a.common.json, &pamip::limits::Limits::default())?;
     if !a.common.json {
         println!("example mesh:    {}", mesh.display());
         println!(

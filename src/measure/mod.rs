@@ -14,13 +14,17 @@
 
 mod clip;
 pub(crate) mod grid;
+mod plan;
 mod pyramid;
+
+pub use plan::{max_cell_visits, MeasurePlan, MAX_UV};
 
 pub(crate) use pyramid::CellGrid;
 
 use rayon::prelude::*;
 
 use crate::edge::Edges;
+use crate::error::Result;
 use crate::image::level_count;
 use crate::mesh::Mesh;
 use clip::{column_moments, Poly, FULL};
@@ -91,20 +95,58 @@ impl SurfaceMeasure {
     /// Measures `mesh` over a `width x height` texture with the given edge modes: every cell's
     /// nine moments on the base grid, which every method can use.
     ///
-    /// Panics only if `width` or `height` is zero (callers validate texture sizes).
+    /// Panics if `width` or `height` is zero (callers validate texture sizes) or if the mesh
+    /// exceeds a limit of [`SurfaceMeasure::try_new`].
     pub fn new(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> SurfaceMeasure {
-        let levels = level_count(width, height);
-        let xa = Axis::base(width, levels, edges.u);
-        let ya = Axis::base(height, levels, edges.v);
+        Self::try_new(mesh, width, height, edges).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`SurfaceMeasure::new`], or [`Error::Limit`](crate::Error::Limit) when a UV lies beyond
+    /// [`MAX_UV`] or the measurement would visit more than [`max_cell_visits`] grid cells
+    /// (checked before any work is done; see [`MeasurePlan`]).
+    pub fn try_new(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
+        let (xa, ya) = Self::axes(width, height, edges, true);
         Self::build(mesh, width, height, edges, xa, ya, true)
     }
 
     /// Measures only the surface area each level-0 texel carries: all that `box-ignore` and
     /// `pam-box` need, on the texel grid (a quarter of the cells) and without higher moments.
+    ///
+    /// Panics as [`SurfaceMeasure::new`] does.
     pub fn areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> SurfaceMeasure {
-        let xa = Axis::texels(width, edges.u);
-        let ya = Axis::texels(height, edges.v);
+        Self::try_areas(mesh, width, height, edges).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`SurfaceMeasure::areas`], with the errors of [`SurfaceMeasure::try_new`].
+    pub fn try_areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
+        let (xa, ya) = Self::axes(width, height, edges, false);
         Self::build(mesh, width, height, edges, xa, ya, false)
+    }
+
+    /// What a measurement (with all moments, or areas only) would cost, and whether it is
+    /// within the limits, without doing it.
+    pub fn plan(
+        mesh: &Mesh,
+        width: usize,
+        height: usize,
+        edges: Edges,
+        moments: bool,
+    ) -> Result<MeasurePlan> {
+        assert!(width > 0 && height > 0, "texture size must be positive");
+        let (xa, ya) = Self::axes(width, height, edges, moments);
+        plan::prepare(mesh, &xa, &ya, moments).map(|p| p.2)
+    }
+
+    fn axes(width: usize, height: usize, edges: Edges, moments: bool) -> (Axis, Axis) {
+        if moments {
+            let levels = level_count(width, height);
+            (
+                Axis::base(width, levels, edges.u),
+                Axis::base(height, levels, edges.v),
+            )
+        } else {
+            (Axis::texels(width, edges.u), Axis::texels(height, edges.v))
+        }
     }
 
     /// Whether every cell's moments are kept ([`SurfaceMeasure::new`]) or only per-texel areas
@@ -121,37 +163,10 @@ impl SurfaceMeasure {
         xa: Axis,
         ya: Axis,
         moments: bool,
-    ) -> SurfaceMeasure {
+    ) -> Result<SurfaceMeasure> {
         assert!(width > 0 && height > 0, "texture size must be positive");
         let ny = ya.cells();
-
-        let mut stats = MeasureStats {
-            triangles: mesh.triangles.len(),
-            ..MeasureStats::default()
-        };
-        let mut prepared = Vec::with_capacity(mesh.triangles.len());
-        for t in &mesh.triangles {
-            let (area, uv_area) = (t.area(), t.uv_signed_area());
-            let finite = t.uv.iter().all(|p| p.is_finite()) && area.is_finite();
-            if !finite || area <= 0.0 || uv_area == 0.0 || !uv_area.is_finite() {
-                stats.degenerate += 1;
-                continue;
-            }
-            stats.surface_area += area;
-            let v = |i: usize| [t.uv[i].x, t.uv[i].y];
-            // Counter-clockwise, as the boundary integrals of `column_moments` assume.
-            let poly = if uv_area > 0.0 {
-                Poly::triangle(v(0), v(1), v(2))
-            } else {
-                Poly::triangle(v(0), v(2), v(1))
-            };
-            let (lo, hi) = poly.range(1);
-            prepared.push(Prepared {
-                poly,
-                rho: area / uv_area.abs(),
-                rows: (ya.ext_cell(lo), ya.ext_cell(hi)),
-            });
-        }
+        let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments)?;
 
         // Bin triangles by the bands of real rows they reach (after folding).
         let bands = ny.div_ceil(BAND_ROWS);
@@ -186,7 +201,7 @@ impl SurfaceMeasure {
                 })
             })
             .collect();
-        SurfaceMeasure {
+        Ok(SurfaceMeasure {
             width,
             height,
             edges,
@@ -195,7 +210,7 @@ impl SurfaceMeasure {
             moments,
             bands,
             stats,
-        }
+        })
     }
 
     pub fn width(&self) -> usize {

@@ -40,7 +40,7 @@ const MAX_VIEWLESS_COUNT: usize = 1 << 26;
 /// contributes, with UVs from the `TEXCOORD_n` set that slot names; if none uses it (or there
 /// is no texture), every triangle primitive with `TEXCOORD_0` does.
 pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<LoadedMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
+    let bytes = crate::limits::read_input(path)?;
     load_gltf_slice(path, &bytes, opts)
 }
 
@@ -68,7 +68,7 @@ fn load_inner(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMes
     let doc = &document;
     validate(path, doc)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let buffers = load_buffers(path, doc, &base, blob)?;
+    let (buffers, files) = load_buffers(path, doc, &base, blob)?;
 
     let selected = select_texture(path, doc, opts)?;
     let placed = placements(path, doc)?;
@@ -144,6 +144,7 @@ fn load_inner(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMes
         mesh,
         texture,
         edges,
+        files,
     })
 }
 
@@ -237,14 +238,16 @@ fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// The data of every buffer: the GLB binary chunk, a data URI or an external file.
+/// The data of every buffer (the GLB binary chunk, a data URI or an external file), and the
+/// external files read.
 fn load_buffers(
     path: &Path,
     doc: &gl::Document,
     base: &Path,
     mut blob: Option<Vec<u8>>,
-) -> Result<Vec<gl::buffer::Data>> {
+) -> Result<(Vec<gl::buffer::Data>, Vec<PathBuf>)> {
     let mut out = Vec::new();
+    let mut files = Vec::new();
     for buffer in doc.buffers() {
         let i = buffer.index();
         let what = match buffer.source() {
@@ -265,8 +268,29 @@ fn load_buffers(
                 format!("buffer {i} ({})", file.display())
             }
         };
-        let data = gl::buffer::Data::from_source_and_blob(buffer.source(), Some(base), &mut blob)
-            .map_err(|e| {
+        // External files are read here, not by the gltf crate: only regular files, bounded in
+        // size (a URI such as /dev/zero or a FIFO would never end).
+        let external = match buffer.source() {
+            gl::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
+                external_file(base, uri).map(Some).map_err(|m| {
+                    Error::input(path, format!("buffer {i} (URI '{uri}'): {m}"))
+                })?
+            }
+            _ => None,
+        };
+        let data = match external {
+            Some(file) => {
+                let mut bytes = crate::limits::read_bounded(&file)
+                    .map_err(|m| Error::input(path, format!("{what}: {m}")))?;
+                files.push(file);
+                bytes.resize(bytes.len().next_multiple_of(4), 0);
+                Ok(gl::buffer::Data(bytes))
+            }
+            None => {
+                gl::buffer::Data::from_source_and_blob(buffer.source(), Some(base), &mut blob)
+            }
+        }
+        .map_err(|e| {
             let e = match e {
                 gl::Error::Io(e) => format!("cannot read: {e}"),
                 gl::Error::Base64(e) => format!("the data URI does not decode as base64: {e}"),
@@ -287,7 +311,23 @@ fn load_buffers(
         }
         out.push(data);
     }
-    Ok(out)
+    Ok((out, files))
+}
+
+/// The file an external (not `data:`) URI names, as the gltf crate resolves it: `file:` and
+/// `file://` URIs as they are, other URIs with a scheme refused, relative ones percent-decoded
+/// below `base`.
+fn external_file(base: &Path, uri: &str) -> std::result::Result<PathBuf, String> {
+    if uri.contains(':') {
+        if let Some(rest) = uri
+            .strip_prefix("file://")
+            .or_else(|| uri.strip_prefix("file:"))
+        {
+            return Ok(PathBuf::from(rest));
+        }
+        return Err("unsupported URI scheme (expected a file or data URI)".to_string());
+    }
+    Ok(base.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()))
 }
 
 /// Which texture to process (an index into `textures`), or none if the file has none.

@@ -61,4 +61,7 @@ pub struct LoadedMesh {
     pub texture: Option<TextureRef>,
     /// Edge modes from a glTF sampler, when the file has one.
     pub edges: Option<Edges>,
+    /// The other files read to load it (material libraries, external buffers): inputs that an
+    /// output must never replace.
+    pub files: Vec<std::path::PathBuf>,
 }

@@ -23,8 +23,14 @@ use crate::error::{Error, Result};
 /// Loads an OBJ file: all faces of all objects, triangulated, with the `map_Kd` texture of the
 /// first material that has one (resolved relative to its MTL file, then to the OBJ file).
 pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
-    let text = String::from_utf8_lossy(&bytes);
+    let bytes = crate::limits::read_input(path)?;
+    load_obj_bytes(path, &bytes)
+}
+
+/// [`load_obj`] on the file's bytes; `path` names the file in errors and is the base for the
+/// material libraries (which are read from disk).
+pub fn load_obj_bytes(path: &Path, bytes: &[u8]) -> Result<LoadedMesh> {
+    let text = String::from_utf8_lossy(bytes);
     let prepared = prepare(path, &text)?;
     let dir = parent_dir(path);
 
@@ -107,12 +113,14 @@ pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
             .map(|tex| TextureRef::File(resolve_texture(&parent_dir(&lib.path), &dir, tex)))
     });
 
+    let files = libs.borrow().iter().map(|lib| lib.path.clone()).collect();
     let mesh = Mesh { triangles };
     check_mesh(path, &mesh)?;
     Ok(LoadedMesh {
         mesh,
         texture,
         edges: None,
+        files,
     })
 }
 
@@ -362,7 +370,7 @@ fn load_mtl_libs(dir: &Path, mtl: &Path, libs: &RefCell<Vec<MtlLib>>) -> tobj::M
     };
     let mut materials = Vec::new();
     for file in files {
-        let Ok(bytes) = std::fs::read(&file) else {
+        let Ok(bytes) = crate::limits::read_bounded(&file) else {
             continue; // a missing MTL is not an error: there is just no texture from it
         };
         let parsed = parse_mtl(&String::from_utf8_lossy(&bytes));

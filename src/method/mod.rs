@@ -4,7 +4,11 @@
 //! and, for the methods that know the mesh, the [`SurfaceMeasure`].
 
 pub mod image_space;
+mod least_squares;
+pub mod objective;
 mod pam;
+
+pub use least_squares::SolveOptions;
 
 use std::fmt;
 use std::str::FromStr;
@@ -30,16 +34,28 @@ pub enum Method {
     PamBox,
     /// The level's own hat, normalised and weighted by the surface measure.
     PamTent,
+    /// Per level, the least-squares fit of its bilinear reconstruction over the surface.
+    PamBilinear,
+    /// `pam-bilinear` with every coefficient in the storable range.
+    PamBilinearConstrained,
+    /// All levels at once, least squares over every trilinear level of detail.
+    PamTrilinear,
+    /// `pam-trilinear` with every coefficient in the storable range.
+    PamTrilinearConstrained,
 }
 
 impl Method {
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 10] = [
         Method::Box,
         Method::Tent,
         Method::Lanczos3,
         Method::BoxIgnore,
         Method::PamBox,
         Method::PamTent,
+        Method::PamBilinear,
+        Method::PamBilinearConstrained,
+        Method::PamTrilinear,
+        Method::PamTrilinearConstrained,
     ];
 
     pub fn name(self) -> &'static str {
@@ -50,6 +66,10 @@ impl Method {
             Method::BoxIgnore => "box-ignore",
             Method::PamBox => "pam-box",
             Method::PamTent => "pam-tent",
+            Method::PamBilinear => "pam-bilinear",
+            Method::PamBilinearConstrained => "pam-bilinear-constrained",
+            Method::PamTrilinear => "pam-trilinear",
+            Method::PamTrilinearConstrained => "pam-trilinear-constrained",
         }
     }
 
@@ -92,6 +112,7 @@ pub struct MipBuilder<'a> {
     level0: &'a Image,
     edges: Edges,
     measure: Option<&'a SurfaceMeasure>,
+    options: SolveOptions,
 }
 
 impl<'a> MipBuilder<'a> {
@@ -101,6 +122,7 @@ impl<'a> MipBuilder<'a> {
             level0,
             edges,
             measure: None,
+            options: SolveOptions::default(),
         }
     }
 
@@ -110,11 +132,25 @@ impl<'a> MipBuilder<'a> {
         self
     }
 
+    /// How the least-squares methods solve (tolerance, iterations, bounds, regularisation).
+    pub fn with_solve_options(mut self, options: SolveOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// The storable range of working values, kept by the constrained methods (default
+    /// `(0, 1)`, normalised formats; see `Texture::storable_range`).
+    pub fn with_bounds(mut self, lo: f64, hi: f64) -> Self {
+        self.options.bounds = Some((lo, hi));
+        self
+    }
+
     /// The full chain of `method`, level 0 included.
     pub fn build(&self, method: Method) -> Result<MipChain> {
         let img = self.level0;
         let levels = level_count(img.width, img.height);
         let mut out = vec![img.clone()];
+        let mut solver = None;
         match method {
             Method::Box => {
                 let mut w = vec![1.0; img.texels()];
@@ -163,8 +199,31 @@ impl<'a> MipBuilder<'a> {
                 let measure = self.measure(method)?;
                 out.extend(pam::tent_levels(img, measure, self.edges));
             }
+            Method::PamBilinear
+            | Method::PamBilinearConstrained
+            | Method::PamTrilinear
+            | Method::PamTrilinearConstrained => {
+                let measure = self.measure(method)?;
+                let ls = least_squares::LsMethod {
+                    trilinear: matches!(
+                        method,
+                        Method::PamTrilinear | Method::PamTrilinearConstrained
+                    ),
+                    constrained: matches!(
+                        method,
+                        Method::PamBilinearConstrained | Method::PamTrilinearConstrained
+                    ),
+                };
+                let (levels, report) =
+                    least_squares::levels(img, measure, self.edges, ls, &self.options);
+                out.extend(levels);
+                solver = Some(report);
+            }
         }
-        Ok(MipChain { levels: out })
+        Ok(MipChain {
+            levels: out,
+            solver,
+        })
     }
 
     fn measure(&self, method: Method) -> Result<&'a SurfaceMeasure> {

@@ -27,7 +27,13 @@ pub(crate) fn tent_levels(level0: &Image, measure: &SurfaceMeasure, edges: Edges
                 }
             }
         }
-        push_pull(&mut img, &used, edges);
+        if used.iter().any(|&u| u) {
+            push_pull(&mut img, &used, edges);
+        } else {
+            // No hat of this level meets the surface (a mesh that carries none, or too little
+            // to tell from rounding): the plain tent, as an image-space method would.
+            img = crate::method::image_space::tent_level(level0, w, h, edges);
+        }
         out.push(img);
         grid = g.coarser();
     }

@@ -15,20 +15,45 @@ use crate::mesh::TextureRef;
 /// The largest width and height accepted.
 pub const MAX_TEXTURE_SIZE: usize = 16384;
 
+/// What the header of a texture says, before it is decoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TextureInfo {
+    pub width: usize,
+    pub height: usize,
+    /// The stored format the decoded texture will have.
+    pub format: StoredFormat,
+    /// Bytes of the encoded image (held while it is decoded).
+    pub encoded_bytes: u64,
+}
+
 /// Decodes the texture a mesh file refers to. `color` overrides the colour space implied by
 /// the stored format (sRGB for 8-bit data, linear otherwise). Errors name the image file, or
 /// for embedded images the `name` of the reference (`<mesh file>#<image>`).
 pub fn load_texture(source: &TextureRef, color: Option<ColorSpace>) -> Result<Texture> {
+    load_texture_checked(source, color, &mut |_| Ok(()))
+}
+
+/// [`load_texture`], with `check` called on the header's [`TextureInfo`] after the size limits
+/// and before anything large is allocated; its error stops the load.
+pub fn load_texture_checked(
+    source: &TextureRef,
+    color: Option<ColorSpace>,
+    check: &mut dyn FnMut(&TextureInfo) -> Result<()>,
+) -> Result<Texture> {
     match source {
-        TextureRef::File(path) => load_texture_file(path, color),
-        TextureRef::Embedded { name, bytes } => decode(&PathBuf::from(name), bytes, color),
+        TextureRef::File(path) => {
+            let bytes = crate::limits::read_input(path)?;
+            decode(path, &bytes, color, check)
+        }
+        TextureRef::Embedded { name, bytes } => {
+            decode(&PathBuf::from(name), bytes, color, check)
+        }
     }
 }
 
 /// Decodes an image file (see [`load_texture`]).
 pub fn load_texture_file(path: &Path, color: Option<ColorSpace>) -> Result<Texture> {
-    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
-    decode(path, &bytes, color)
+    load_texture_checked(&TextureRef::File(path.to_path_buf()), color, &mut |_| Ok(()))
 }
 
 fn unsupported(path: &Path, detail: impl std::fmt::Display) -> Error {
@@ -42,7 +67,12 @@ fn unsupported(path: &Path, detail: impl std::fmt::Display) -> Error {
     )
 }
 
-fn decode(path: &Path, bytes: &[u8], color: Option<ColorSpace>) -> Result<Texture> {
+fn decode(
+    path: &Path,
+    bytes: &[u8],
+    color: Option<ColorSpace>,
+    check: &mut dyn FnMut(&TextureInfo) -> Result<()>,
+) -> Result<Texture> {
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| unsupported(path, e))?;
@@ -75,6 +105,12 @@ fn decode(path: &Path, bytes: &[u8], color: Option<ColorSpace>) -> Result<Textur
             ),
         ));
     }
+    check(&TextureInfo {
+        width: w,
+        height: h,
+        format: stored_format(decoder.color_type()),
+        encoded_bytes: bytes.len() as u64,
+    })?;
     let img = DynamicImage::from_decoder(decoder).map_err(|e| unsupported(path, e))?;
     let (data, depth, channels) = stored_values(img);
     let image = Image {
@@ -95,6 +131,24 @@ fn decode(path: &Path, bytes: &[u8], color: Option<ColorSpace>) -> Result<Textur
         format,
         color.unwrap_or(format.default_color()),
     ))
+}
+
+/// The format [`stored_values`] will give an image of this colour type.
+fn stored_format(c: image::ColorType) -> StoredFormat {
+    use image::ColorType as C;
+    let (depth, channels) = match c {
+        C::L8 => (BitDepth::U8, 1),
+        C::La8 => (BitDepth::U8, 2),
+        C::Rgb8 => (BitDepth::U8, 3),
+        C::Rgba8 => (BitDepth::U8, 4),
+        C::L16 => (BitDepth::U16, 1),
+        C::La16 => (BitDepth::U16, 2),
+        C::Rgb16 => (BitDepth::U16, 3),
+        C::Rgba16 => (BitDepth::U16, 4),
+        C::Rgb32F => (BitDepth::F32, 3),
+        _ => (BitDepth::F32, 4),
+    };
+    StoredFormat { depth, channels }
 }
 
 /// The stored samples as `f32` (u8 / 255, u16 / 65535, float as is), channels as stored.

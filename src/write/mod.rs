@@ -8,23 +8,22 @@
 //! Every file is written with [`atomic_write`]: a reader never sees a half-written output, and
 //! an existing file is either replaced whole or left untouched.
 
+pub mod dds;
 pub mod ktx2;
+pub mod ktx2_block;
 pub mod png;
+mod staging;
 
 pub use self::ktx2::{encode_ktx2, write_ktx2};
 pub use self::png::{encode_png, write_png};
+pub use self::staging::{exit_interrupted, Batch};
 
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::io;
+use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::image::Image;
 use crate::texture::StoredFormat;
-
-/// Distinguishes the temporary files of concurrent writes from one process.
-static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Writes `bytes` to `path` atomically.
 ///
@@ -35,67 +34,25 @@ static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 ///
 /// When `path` already exists its permissions are carried over to the new file. A symbolic link
 /// at `path` is replaced by a regular file (the link's target is not modified).
+///
+/// The temporary file is registered so that an interrupt ([`exit_interrupted`]) removes it; to
+/// replace several files together, use a [`Batch`].
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let fail = |e: io::Error| Error::output(path, e);
-    let name = path.file_name().ok_or_else(|| {
-        fail(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            "not a file name",
-        ))
-    })?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    fs::create_dir_all(&dir).map_err(fail)?;
-
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(
-        ".tmp-{}-{}",
-        std::process::id(),
-        TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let tmp = dir.join(tmp_name);
-
-    let file = OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .map_err(fail)?;
-    match write_and_rename(file, &tmp, path, bytes) {
+    let tmp = staging::temp_name(path).map_err(fail)?;
+    let dir = staging::parent(path);
+    staging::create_dirs(&dir).map_err(fail)?;
+    let file = staging::create_temp(&tmp).map_err(fail)?;
+    match staging::fill_temp(file, path, bytes).and_then(|()| staging::rename_temp(&tmp, path)) {
         Ok(()) => {
-            sync_dir(&dir);
+            staging::sync_dir(&dir);
             Ok(())
         }
         Err(e) => {
-            let _ = fs::remove_file(&tmp);
+            staging::remove_temp(&tmp);
             Err(fail(e))
         }
     }
-}
-
-fn write_and_rename(mut file: File, tmp: &Path, path: &Path, bytes: &[u8]) -> io::Result<()> {
-    file.write_all(bytes)?;
-    if let Ok(meta) = fs::metadata(path) {
-        if meta.is_file() {
-            // Best effort: a file we may not chmod is still replaced.
-            let _ = file.set_permissions(meta.permissions());
-        }
-    }
-    file.sync_all()?;
-    drop(file);
-    fs::rename(tmp, path)
-}
-
-/// Makes the rename durable on Unix; failures are ignored (some file systems refuse it).
-fn sync_dir(dir: &Path) {
-    #[cfg(unix)]
-    if let Ok(d) = File::open(dir) {
-        let _ = d.sync_all();
-    }
-    #[cfg(not(unix))]
-    let _ = dir;
 }
 
 /// `round(clamp(x, 0, 1) * 255)`; NaN maps to 0.

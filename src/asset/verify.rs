@@ -1,0 +1,200 @@
+//! Reading back what [`super::process_gltf`] wrote: every `KHR_texture_basisu` image of an
+//! asset, zstd-decoded and transcoded to RGBA8 by Basis Universal's transcoder, level by level,
+//! with level 0 compared to the PNG/JPEG fallback it replaces.
+
+use std::path::Path;
+
+use crate::encode::uastc::{self, UastcLevel};
+use crate::error::{Error, Result};
+
+use super::container::{self, Container};
+
+/// One level decoded to RGBA8.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rgba8Level {
+    pub width: usize,
+    pub height: usize,
+    pub rgba: Vec<u8>,
+}
+
+/// What one texture's KTX2 image held.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TextureCheck {
+    pub texture: usize,
+    /// `[width, height]` of every level.
+    pub levels: Vec<[usize; 2]>,
+    pub srgb: bool,
+    pub bytes: usize,
+    /// Level 0 against the fallback image: RMSE and largest difference, in 8-bit steps, over
+    /// the colour of the texels the fallback shows (alpha above 0) and every texel's alpha.
+    pub level0_rmse: f64,
+    pub level0_max: u8,
+}
+
+/// Decodes every level of a UASTC KTX2 file (zstd-supercompressed or not) to RGBA8.
+pub fn decode_uastc_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
+    let bad = |m: String| Error::Usage(format!("KTX2: {m}"));
+    let r = ktx2::Reader::new(bytes).map_err(|e| bad(format!("{e:?}")))?;
+    let h = r.header();
+    if h.format.is_some() {
+        return Err(bad(format!("vkFormat {:?}, expected UASTC (0)", h.format)));
+    }
+    let dfd = r.basic_dfd().ok_or_else(|| bad("no basic DFD".into()))?;
+    let model = r.color_model();
+    if model != Some(ktx2::ColorModel::UASTC) {
+        return Err(bad(format!("colour model {model:?}, expected UASTC")));
+    }
+    let alpha = dfd
+        .sample_information
+        .first()
+        .is_some_and(|s| s.channel_type == 3);
+    let srgb = r.transfer_function() == Some(ktx2::TransferFunction::SRGB);
+    let zstd = match h.supercompression_scheme {
+        None => false,
+        Some(ktx2::SupercompressionScheme::Zstandard) => true,
+        Some(s) => return Err(bad(format!("supercompression {s:?}"))),
+    };
+    let mut out = Vec::new();
+    for (l, level) in r.levels().enumerate() {
+        let (w, hh) = crate::image::level_size(h.pixel_width as usize, h.pixel_height as usize, l);
+        let blocks = if zstd {
+            zstd::bulk::decompress(level.data, level.uncompressed_byte_length as usize)
+                .map_err(|e| bad(format!("level {l}: zstd: {e}")))?
+        } else {
+            level.data.to_vec()
+        };
+        let rgba = uastc::decode(
+            &UastcLevel {
+                width: w,
+                height: hh,
+                blocks,
+            },
+            alpha,
+        )?;
+        out.push(Rgba8Level {
+            width: w,
+            height: hh,
+            rgba,
+        });
+    }
+    Ok((out, srgb))
+}
+
+/// Transcodes every `KHR_texture_basisu` image of the asset at `path` and compares level 0
+/// with the texture's fallback `source`.
+///
+/// ```no_run
+/// for t in pamip::asset::verify::check_asset(std::path::Path::new("scene.pamip.glb"))? {
+///     println!("texture {}: {} levels, level 0 RMSE {:.2}", t.texture, t.levels.len(), t.level0_rmse);
+/// }
+/// # Ok::<(), pamip::Error>(())
+/// ```
+pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
+    let c = container::read(path, &bytes)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    for (t, tex) in c.json["textures"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .enumerate()
+    {
+        let Some(src) = tex["extensions"][super::KHR_TEXTURE_BASISU]["source"].as_u64() else {
+            continue;
+        };
+        let ktx = image_bytes(&c, dir, src as usize).map_err(|m| Error::input(path, m))?;
+        let (levels, srgb) =
+            decode_uastc_ktx2(&ktx).map_err(|e| Error::input(path, format!("texture {t}: {e}")))?;
+        let fallback = tex["source"]
+            .as_u64()
+            .ok_or_else(|| Error::input(path, format!("texture {t} has no fallback source")))?;
+        let fb = image_bytes(&c, dir, fallback as usize).map_err(|m| Error::input(path, m))?;
+        let fb = image::load_from_memory(&fb)
+            .map_err(|e| Error::input(path, format!("texture {t}: fallback: {e}")))?
+            .to_rgba8();
+        let l0 = &levels[0];
+        if (fb.width() as usize, fb.height() as usize) != (l0.width, l0.height) {
+            return Err(Error::input(
+                path,
+                format!("texture {t}: level 0 and fallback differ in size"),
+            ));
+        }
+        // Colour counts where the fallback is visible (alpha > 0): encoders may spend nothing
+        // on the colour of fully transparent texels. Alpha counts everywhere.
+        let (mut sq, mut n, mut max) = (0f64, 0usize, 0u8);
+        for (a, b) in l0.rgba.chunks_exact(4).zip(fb.as_raw().chunks_exact(4)) {
+            let channels = if b[3] > 0 { 0..4 } else { 3..4 };
+            for k in channels {
+                let d = a[k].abs_diff(b[k]);
+                sq += f64::from(d) * f64::from(d);
+                n += 1;
+                max = max.max(d);
+            }
+        }
+        out.push(TextureCheck {
+            texture: t,
+            levels: levels.iter().map(|l| [l.width, l.height]).collect(),
+            srgb,
+            bytes: ktx.len(),
+            level0_rmse: (sq / n.max(1) as f64).sqrt(),
+            level0_max: max,
+        });
+    }
+    Ok(out)
+}
+
+/// The bytes of image `i`: a file beside the asset, a data URI, or a buffer view of the GLB
+/// binary chunk.
+pub fn image_bytes(c: &Container, dir: &Path, i: usize) -> std::result::Result<Vec<u8>, String> {
+    let img = &c.json["images"][i];
+    if let Some(uri) = img["uri"].as_str() {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let (_, data) = rest.split_once(',').ok_or("malformed data URI")?;
+            return base64(data).ok_or_else(|| format!("image {i}: bad base64"));
+        }
+        let p = container::file_uri(uri)
+            .ok_or_else(|| format!("image {i}: URI '{uri}' is not a file"))?;
+        return std::fs::read(dir.join(&p)).map_err(|e| format!("{}: {e}", dir.join(p).display()));
+    }
+    let v = img["bufferView"]
+        .as_u64()
+        .ok_or_else(|| format!("image {i} has no data"))?;
+    let view = &c.json["bufferViews"][v as usize];
+    let (off, len) = (
+        view["byteOffset"].as_u64().unwrap_or(0) as usize,
+        view["byteLength"].as_u64().unwrap_or(0) as usize,
+    );
+    if view["buffer"].as_u64() != Some(0) {
+        return Err(format!("image {i} is not in the GLB binary chunk"));
+    }
+    c.bin
+        .as_ref()
+        .and_then(|b| b.get(off..off + len))
+        .map(<[u8]>::to_vec)
+        .ok_or_else(|| format!("image {i}: buffer view {v} out of range"))
+}
+
+fn base64(s: &str) -> Option<Vec<u8>> {
+    let mut out = Vec::new();
+    let (mut acc, mut bits) = (0u32, 0);
+    for c in s.bytes() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' | b'\n' | b'\r' | b' ' => continue,
+            _ => return None,
+        };
+        acc = (acc << 6) | u32::from(v);
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}

@@ -1,0 +1,136 @@
+//! `pamip batch`: many glTF assets, one progress bar, a summary table, a non-zero exit status
+//! when any asset failed (the others still finish).
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use pamip::batch::{self, BatchOptions, Outcome, Status};
+
+use super::gltf::GltfSettings;
+
+#[derive(Args, Debug)]
+pub struct BatchArgs {
+    /// A manifest (.json: assets, outputs and options; see `pamip::batch`) or a directory
+    /// whose .gltf and .glb files (recursively) are the assets.
+    pub source: PathBuf,
+    /// Directory mode: where the outputs go, at the assets' paths under the directory.
+    #[arg(long, short = 'o', value_name = "DIR", default_value = "pamip-out")]
+    pub out: PathBuf,
+    /// Assets processed at once (default: the number of cores); fewer run together when their
+    /// estimated memory would exceed half of the memory available.
+    #[arg(long, short = 'j', value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Process only the I-th of N disjoint parts of the list (1 <= I <= N), e.g. one per
+    /// machine of a CI matrix or a Slurm array.
+    #[arg(long, value_name = "I/N", value_parser = batch::parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Process even the assets whose outputs are up to date.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the outcomes as one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Options for every asset (a manifest's own options win over these).
+    #[command(flatten)]
+    pub settings: GltfSettings,
+}
+
+pub fn run(a: BatchArgs) -> anyhow::Result<()> {
+    let defaults = a.settings.options();
+    let jobs = if a.source.is_dir() {
+        batch::plan_dir(&a.source, &a.out, &defaults)?
+    } else {
+        batch::plan_manifest_with(&a.source, &defaults)?
+    };
+    let total = jobs.len();
+    let jobs = match a.shard {
+        Some((i, n)) => batch::shard(&jobs, i, n),
+        None => jobs,
+    };
+    let mut opts = BatchOptions {
+        force: a.force,
+        ..BatchOptions::default()
+    };
+    if let Some(j) = a.jobs {
+        opts.jobs = j.max(1);
+    }
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = ProgressBar::new(jobs.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(100));
+        b
+    });
+    let outcomes = batch::run(&jobs, &opts, &|o: &Outcome| {
+        if let Some(b) = &bar {
+            b.inc(1);
+            b.set_message(o.name.clone());
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let failed = outcomes
+        .iter()
+        .filter(|o| matches!(o.status, Status::Failed(_)))
+        .count();
+    if a.json {
+        let v = serde_json::json!({
+            "assets": total,
+            "shard": a.shard.map(|(i, n)| format!("{i}/{n}")),
+            "outcomes": outcomes,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_table(&outcomes, total, a.shard);
+    }
+    if failed > 0 {
+        anyhow::bail!("{failed} of {} assets failed", outcomes.len());
+    }
+    Ok(())
+}
+
+fn print_table(outcomes: &[Outcome], total: usize, shard: Option<(usize, usize)>) {
+    let width = outcomes
+        .iter()
+        .map(|o| o.name.len())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    println!(
+        "{:<10} {:<width$} {:>6} {:>12} {:>8}  output",
+        "status", "asset", "chains", "bytes", "seconds"
+    );
+    for o in outcomes {
+        let (status, note) = match &o.status {
+            Status::Done => ("done", String::new()),
+            Status::UpToDate => ("up-to-date", String::new()),
+            Status::Failed(e) => ("FAILED", format!("  {e}")),
+        };
+        println!(
+            "{:<10} {:<width$} {:>6} {:>12} {:>8.2}  {}{note}",
+            status,
+            o.name,
+            o.chains,
+            o.bytes,
+            o.seconds,
+            o.output.display()
+        );
+    }
+    let count = |f: fn(&Status) -> bool| outcomes.iter().filter(|o| f(&o.status)).count();
+    let shard = shard
+        .map(|(i, n)| format!(" (shard {i}/{n} of {total})"))
+        .unwrap_or_default();
+    println!(
+        "{} assets{shard}: {} done, {} up to date, {} failed",
+        outcomes.len(),
+        count(|s| *s == Status::Done),
+        count(|s| *s == Status::UpToDate),
+        count(|s| matches!(s, Status::Failed(_)))
+    );
+}

@@ -1,0 +1,379 @@
+//! `pamip eval` (render-space error of every method, with a report) and `pamip render` (one
+//! image of a mesh with a method's chain, or the truth).
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use pamip::eval::{self, Options, Progress, Renderer, Scene};
+use pamip::pipeline::{self, Job};
+use pamip::render::{self, Frame};
+use pamip::texture::{BitDepth, StoredFormat};
+use pamip::{ColorSpace, EdgeMode, Edges, Method};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SceneKind {
+    /// The mesh's own orbit: views on a Fibonacci sphere around its bounding sphere.
+    Orbit,
+    /// The built-in nonuniform plane (frontal and grazing, trilinear and anisotropic).
+    Plane,
+}
+
+/// What `eval` and `render` share: the scene and how it is seen.
+#[derive(Args, Debug)]
+pub struct SceneArgs {
+    /// The mesh (OBJ or glTF); not needed with --scene plane.
+    mesh: Option<PathBuf>,
+    /// The texture image; overrides the one the mesh file names (with --scene plane: replaces
+    /// the built-in texture).
+    #[arg(long, short = 't', value_name = "IMAGE")]
+    texture: Option<PathBuf>,
+    /// glTF only: index of the texture (default: the first base-colour texture).
+    #[arg(long, value_name = "N")]
+    texture_index: Option<usize>,
+    /// orbit (the mesh's own views) or plane (the built-in nonuniform plane).
+    #[arg(long, value_enum, default_value = "orbit")]
+    scene: SceneKind,
+    /// View directions on the Fibonacci sphere (orbit scene).
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    views: usize,
+    /// Image width and height in pixels.
+    #[arg(long, value_name = "PIXELS", default_value_t = 512)]
+    size: usize,
+    /// Truth samples per pixel axis: S x S stratified samples per pixel.
+    #[arg(long, value_name = "S", default_value_t = 8)]
+    samples: usize,
+    /// Maximum anisotropy of the test renders, 1 to 16 (1: trilinear). The plane scene always
+    /// adds anisotropic views (16x unless this says more than 1).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
+    aniso: u32,
+    /// Edge mode when the mesh file gives none: repeat, clamp or mirror.
+    #[arg(long, value_name = "MODE", value_parser = super::parse_edge)]
+    edge: Option<EdgeMode>,
+    /// srgb or linear (default: srgb for 8-bit images).
+    #[arg(long, value_name = "SPACE", value_parser = super::parse_color)]
+    color: Option<ColorSpace>,
+    /// Vertical field of view, degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 40.0)]
+    fov: f64,
+    /// Texture size of the plane scene's built-in texture.
+    #[arg(long, value_name = "N", default_value_t = 512)]
+    plane_texture_size: usize,
+    /// Test renderer: software (exact GPU sampling rules) or gpu (wgpu, the adapter's own
+    /// sampler; the truth stays the software one).
+    #[arg(long, value_name = "NAME", default_value = "software", value_parser = parse_renderer)]
+    renderer: Renderer,
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Mip method; repeat for several. Default: box, box-ignore and every surface method.
+    #[arg(long = "method", short = 'm', value_name = "NAME", value_parser = super::parse_method)]
+    methods: Vec<Method>,
+    /// Distances per view; each doubles the last (the screen size halves).
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    distances: usize,
+    /// Write renders and heat maps for the first N views (every distance).
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    images: usize,
+    /// Output directory: report.json, plots/, images/, index.html.
+    #[arg(long, short = 'o', value_name = "DIR", default_value = "pamip-eval")]
+    out: PathBuf,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// The method whose chain is rendered (default box); see also --truth.
+    #[arg(long, short = 'm', value_name = "NAME", value_parser = super::parse_method)]
+    method: Option<Method>,
+    /// Render the supersampled truth instead of a method.
+    #[arg(long, conflicts_with = "method")]
+    truth: bool,
+    /// Which view (0-based: the orbit's Fibonacci direction, or the plane's frontal, grazing,
+    /// frontal-aniso, grazing-aniso).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    view: usize,
+    /// Camera distance in units of the fit distance (1: the bounding sphere fills the height).
+    #[arg(long, value_name = "D", default_value_t = 1.0)]
+    distance: f64,
+    /// The PNG to write (RGBA 8-bit; transparent where the mesh is not).
+    #[arg(long, short = 'o', value_name = "FILE", default_value = "render.png")]
+    out: PathBuf,
+}
+
+fn parse_renderer(s: &str) -> Result<Renderer, String> {
+    s.parse()
+}
+
+fn load_scene(a: &SceneArgs, views: usize) -> anyhow::Result<Scene> {
+    match a.scene {
+        SceneKind::Plane => {
+            let texture = match &a.texture {
+                Some(p) => Some(pamip::texture::load::load_texture_file(p, a.color)?),
+                None => None,
+            };
+            if a.plane_texture_size < 2 {
+                anyhow::bail!("--plane-texture-size must be at least 2");
+            }
+            let mut s = Scene::plane(
+                texture,
+                a.plane_texture_size,
+                Edges::both(a.edge.unwrap_or_default()),
+                a.aniso,
+                a.fov,
+            );
+            if let Some(p) = &a.texture {
+                s.texture_name = p.display().to_string();
+            }
+            Ok(s)
+        }
+        SceneKind::Orbit => {
+            let Some(mesh) = &a.mesh else {
+                anyhow::bail!("give a mesh file, or --scene plane");
+            };
+            let job = Job {
+                mesh: mesh.clone(),
+                texture: a.texture.clone(),
+                texture_index: a.texture_index,
+                methods: vec![Method::Box],
+                edge: a.edge,
+                color: a.color,
+                formats: vec![],
+                out: PathBuf::new(),
+                codec: None,
+                channels: Default::default(),
+            };
+            let l = pipeline::load(&job)?;
+            let mut s = Scene::orbit(l.mesh, l.texture, l.edges, views, a.aniso, a.fov);
+            s.mesh_name = mesh.display().to_string();
+            s.texture_name = l.texture_name;
+            Ok(s)
+        }
+    }
+}
+
+fn check(a: &SceneArgs) -> anyhow::Result<()> {
+    if a.size == 0 || a.size > 8192 {
+        anyhow::bail!("--size must be between 1 and 8192 (got {})", a.size);
+    }
+    if a.samples == 0 || a.samples > 64 {
+        anyhow::bail!("--samples must be between 1 and 64 (got {})", a.samples);
+    }
+    if a.views == 0 {
+        anyhow::bail!("--views must be at least 1");
+    }
+    if !(a.fov > 1.0 && a.fov < 170.0) {
+        anyhow::bail!("--fov must be between 1 and 170 degrees (got {})", a.fov);
+    }
+    Ok(())
+}
+
+pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
+    check(&a.scene)?;
+    if a.distances == 0 || a.distances > 24 {
+        anyhow::bail!("--distances must be between 1 and 24 (got {})", a.distances);
+    }
+    let scene = load_scene(&a.scene, a.scene.views)?;
+    let opts = Options {
+        methods: if a.methods.is_empty() {
+            eval::default_methods()
+        } else {
+            a.methods.clone()
+        },
+        distances: a.distances,
+        size: a.scene.size,
+        samples: a.scene.samples,
+        image_views: a.images,
+        renderer: a.scene.renderer,
+    };
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = ProgressBar::new(0);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(100));
+        b
+    });
+    let mut progress = |p: Progress| {
+        if let Some(b) = &bar {
+            match p {
+                Progress::Chain(m) => b.set_message(format!("building {m}")),
+                Progress::Renders(n) => {
+                    b.set_length(n as u64);
+                    b.set_position(0);
+                }
+                Progress::Render(s) => {
+                    b.inc(1);
+                    b.set_message(s);
+                }
+            }
+        }
+    };
+    let report = eval::evaluate(&scene, &opts, &a.out, &mut progress)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if a.json {
+        let v = serde_json::json!({
+            "summary": report.summary,
+            "timings": report.timings,
+            "report": a.out.join("report.json"),
+            "index": a.out.join("index.html"),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} ({}), {} views x {} distances, {}x{} px, S = {}, {} renderer",
+            scene.mesh_name,
+            scene.kind,
+            scene.views.len(),
+            opts.distances,
+            opts.size,
+            opts.size,
+            opts.samples,
+            match opts.renderer {
+                Renderer::Software => "software",
+                Renderer::Gpu => "gpu",
+            }
+        );
+        println!(
+            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>11} {:>13}",
+            "rank", "method", "RMSE", "PSNR dB", "pooled", "worse/box", "max RMSE/box"
+        );
+        for s in &report.summary {
+            println!(
+                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>11} {:>13}",
+                s.rank,
+                s.method,
+                s.rmse,
+                s.psnr,
+                s.rmse_pooled,
+                s.worse_than_box
+                    .map(|n| n.to_string())
+                    .unwrap_or_else(|| "-".into()),
+                s.max_ratio_to_box
+                    .map(|r| format!("{r:.3}"))
+                    .unwrap_or_else(|| "-".into())
+            );
+        }
+        println!(
+            "total {:.1} s; report in {}",
+            report
+                .timings
+                .get("total")
+                .and_then(|v| v.as_f64())
+                .unwrap_or(0.0),
+            a.out.join("index.html").display()
+        );
+    }
+    Ok(())
+}
+
+pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
+    check(&a.scene)?;
+    let views = a.scene.views.max(a.view + 1);
+    let scene = load_scene(&a.scene, views)?;
+    let Some(view) = scene.views.get(a.view) else {
+        anyhow::bail!(
+            "--view {} out of range: the scene has {} views",
+            a.view,
+            scene.views.len()
+        );
+    };
+    if !(a.distance > 0.0 && a.distance.is_finite()) {
+        anyhow::bail!("--distance must be positive (got {})", a.distance);
+    }
+    let camera = scene.orbit.camera(view, a.distance, a.scene.size);
+    let frame = Frame::new(&scene.mesh, &camera);
+    let method = a.method.unwrap_or(Method::Box);
+    let methods = [method];
+    let (chains, _) = eval::build_chains(&scene, &methods, &mut |_| {})?;
+    let stored = eval::as_stored(&scene.texture, &chains[0].1);
+    let r = if a.truth {
+        render::truth(&frame, &stored[0], scene.edges, a.scene.samples)
+    } else {
+        match a.scene.renderer {
+            Renderer::Software => render::render(&frame, &stored, scene.edges, view.aniso),
+            Renderer::Gpu => {
+                let mut r = gpu_render(&scene, &stored, &camera, view.aniso)?;
+                let (w0, h0) = (stored[0].width, stored[0].height);
+                r.set_exact_lod(&frame, w0, h0, stored.len(), view.aniso);
+                r
+            }
+        }
+    };
+    let d = r.display(scene.texture.color);
+    let c = r.channels;
+    let mut img = pamip::Image::new(r.width, r.height, 4);
+    for p in 0..r.width * r.height {
+        let t = &mut img.data[p * 4..p * 4 + 4];
+        if r.mask[p] {
+            for (k, v) in t.iter_mut().take(3).enumerate() {
+                *v = d[p * c + if c >= 3 { k } else { 0 }];
+            }
+            t[3] = 1.0;
+        }
+    }
+    pamip::write::write_png(
+        &a.out,
+        &img,
+        StoredFormat {
+            depth: BitDepth::U8,
+            channels: 4,
+        },
+    )?;
+    println!(
+        "{}: {} of {} ({}), view {} at distance {}, {} covered pixels, mean LOD {:.2}",
+        a.out.display(),
+        if a.truth {
+            format!("truth (S = {})", a.scene.samples)
+        } else {
+            method.to_string()
+        },
+        scene.mesh_name,
+        scene.kind,
+        view.name,
+        a.distance,
+        r.pixels(),
+        r.mean_lod()
+    );
+    Ok(())
+}
+
+#[cfg(feature = "gpu")]
+fn gpu_render(
+    scene: &Scene,
+    stored: &[pamip::Image],
+    camera: &render::Camera,
+    aniso: u32,
+) -> anyhow::Result<render::Render> {
+    let g = render::gpu::GpuRenderer::new(&scene.mesh, camera.width, camera.height)?;
+    let t = g.upload(
+        stored,
+        scene.edges,
+        scene.texture.format,
+        scene.texture.color,
+    )?;
+    Ok(g.render(camera, &t, aniso)?)
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_render(
+    _: &Scene,
+    _: &[pamip::Image],
+    _: &render::Camera,
+    _: u32,
+) -> anyhow::Result<render::Render> {
+    anyhow::bail!("this build has no GPU renderer (build with the `gpu` feature)")
+}

@@ -1,0 +1,159 @@
+//! `pamip gltf`: a glTF asset in, the same asset out with every texture's chain in KTX2
+//! (Basis Universal UASTC, `KHR_texture_basisu`) or DDS (BC7, `MSFT_texture_dds`).
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use pamip::asset::{self, GltfOptions, GltfReport};
+use pamip::channels::AlphaMode;
+use pamip::encode::Codec;
+use pamip::Method;
+
+#[derive(Args, Debug, Clone)]
+pub struct GltfArgs {
+    /// The asset: glTF 2.0 (.gltf with its files, or .glb).
+    pub input: PathBuf,
+    /// The new asset (.glb or .gltf, by extension). Default: <input stem>.pamip.<input
+    /// extension> beside the input.
+    #[arg(long, short = 'o', value_name = "OUT")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub settings: GltfSettings,
+    /// Print the report as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The processing options `pamip gltf` and `pamip batch` share.
+#[derive(Args, Debug, Clone)]
+pub struct GltfSettings {
+    /// Mip method for every texture.
+    #[arg(long, short = 'm', value_name = "NAME", value_parser = super::parse_method, default_value = "pam-box")]
+    pub method: Method,
+    /// uastc: KTX2 with Basis Universal UASTC, zstd-supercompressed (KHR_texture_basisu);
+    /// bc7: DDS with BC7 (BC4 for one-channel occlusion) (MSFT_texture_dds); none: DDS with
+    /// uncompressed RGBA8 (MSFT_texture_dds). The PNG/JPEG stays as the fallback source.
+    #[arg(long, value_name = "CODEC", value_parser = parse_codec, default_value = "uastc")]
+    pub codec: Codec,
+    /// Alpha of colour textures: straight, or premultiplied (colour weighted by alpha while
+    /// filtering, so transparent texels add no colour; the output stays straight).
+    #[arg(long, value_name = "MODE", value_parser = parse_alpha, default_value = "straight")]
+    pub alpha: AlphaMode,
+    /// Keep the alpha-test coverage of level 0 at every level of base-colour textures with
+    /// this reference. Default: each MASK material's alphaCutoff.
+    #[arg(long, value_name = "REF")]
+    pub alpha_coverage: Option<f32>,
+    /// Do not adjust the alpha of MASK materials' base-colour textures.
+    #[arg(long)]
+    pub no_mask_coverage: bool,
+    /// UASTC encoder effort, 0 (fastest) to 4 (slowest).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub uastc_quality: u32,
+    /// zstd level of the KTX2 supercompression, 1 to 22.
+    #[arg(long, value_name = "N", default_value_t = 18)]
+    pub zstd_level: i32,
+}
+
+impl GltfSettings {
+    pub fn options(&self) -> GltfOptions {
+        let mut o = GltfOptions {
+            method: self.method,
+            codec: self.codec,
+            alpha: self.alpha,
+            alpha_coverage: self.alpha_coverage,
+            mask_coverage: !self.no_mask_coverage,
+            zstd_level: self.zstd_level,
+            ..GltfOptions::default()
+        };
+        o.uastc.quality = self.uastc_quality;
+        o
+    }
+}
+
+pub fn parse_codec(s: &str) -> Result<Codec, String> {
+    s.parse()
+}
+
+pub fn parse_alpha(s: &str) -> Result<AlphaMode, String> {
+    s.parse()
+}
+
+/// `<stem>.pamip.<ext>` beside the input.
+pub fn default_output(input: &Path) -> PathBuf {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "asset".into());
+    let ext = input
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "glb".into());
+    input.with_file_name(format!("{stem}.pamip.{ext}"))
+}
+
+pub fn run(a: GltfArgs) -> anyhow::Result<()> {
+    let out = a.out.clone().unwrap_or_else(|| default_output(&a.input));
+    let opts = a.settings.options();
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = ProgressBar::new(1);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(100));
+        b
+    });
+    let report = asset::process_gltf_with(&a.input, &out, &opts, &mut |done, total, what| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+            b.set_message(what.to_string());
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let report = report?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_report(&report);
+    }
+    Ok(())
+}
+
+pub fn print_report(r: &GltfReport) {
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "{} -> {}: {} chain{} ({}, {})",
+        r.input.display(),
+        r.output.display(),
+        r.images.len(),
+        if r.images.len() == 1 { "" } else { "s" },
+        r.codec,
+        r.extension
+    );
+    for i in &r.images {
+        let textures: Vec<String> = i.textures.iter().map(|t| t.to_string()).collect();
+        println!(
+            "  texture {:<5} {:<18} {:>5}x{:<5} {:>2} levels  {:<7} {:<10} edges u={} v={}  {:>9} bytes  {:.2} s",
+            textures.join(","),
+            i.role,
+            i.width,
+            i.height,
+            i.levels,
+            i.color.to_string(),
+            i.format,
+            i.edges.u,
+            i.edges.v,
+            i.bytes,
+            i.seconds
+        );
+    }
+    println!("{} files written in {:.2} s", r.files.len(), r.seconds);
+}

@@ -1,0 +1,92 @@
+//! BC4, BC5 and BC7 block compression with Intel's ISPC texture compressor (`intel_tex_2`).
+//!
+//! A level is padded to whole 4x4 blocks by repeating its edge texels, and compressed in strips
+//! of block rows on all cores (blocks are independent, so the result does not depend on the
+//! number of threads). BC7 uses the compressor's `basic` profile (its `alpha_` variant when the
+//! level has alpha below 1); BC5 takes a normal map's X and Y from R and G, BC4 the first
+//! channel.
+
+use intel_tex_2 as itex;
+use rayon::prelude::*;
+
+use super::{pad_to_blocks, to_rgba8, BlockFormat};
+use crate::image::Image;
+
+/// Block rows compressed per task.
+const STRIP_BLOCK_ROWS: usize = 8;
+
+/// Compresses one level (stored values, any channel count) to `format`'s blocks, row-major.
+///
+/// ```
+/// use pamip::encode::{bc, BlockFormat};
+/// use pamip::Image;
+/// let level = Image::filled(8, 4, &[0.5]);
+/// assert_eq!(bc::compress(&level, BlockFormat::Bc4).len(), 2 * 8);
+/// ```
+pub fn compress(level: &Image, format: BlockFormat) -> Vec<u8> {
+    let (w, h) = (level.width, level.height);
+    let rgba = to_rgba8(level);
+    let comps = match format {
+        BlockFormat::Bc7 { .. } => 4,
+        BlockFormat::Bc5 => 2,
+        BlockFormat::Bc4 => 1,
+    };
+    let texels: Vec<u8> = match comps {
+        4 => rgba,
+        2 => rgba.chunks_exact(4).flat_map(|t| [t[0], t[1]]).collect(),
+        _ => rgba.chunks_exact(4).map(|t| t[0]).collect(),
+    };
+    let (padded, pw, ph) = pad_to_blocks(&texels, w, h, comps);
+    let alpha = comps == 4 && padded.chunks_exact(4).any(|t| t[3] < 255);
+    let settings = if alpha {
+        itex::bc7::alpha_basic_settings()
+    } else {
+        itex::bc7::opaque_basic_settings()
+    };
+    let row_bytes = pw * comps;
+    let block_row_out = pw / 4 * format.block_bytes();
+    let strip_rows = 4 * STRIP_BLOCK_ROWS;
+    let mut out = vec![0u8; format.level_bytes(w, h)];
+    out.par_chunks_mut(block_row_out * STRIP_BLOCK_ROWS)
+        .zip(padded.par_chunks(row_bytes * strip_rows))
+        .for_each(|(dst, src)| {
+            let rows = src.len() / row_bytes;
+            debug_assert_eq!(rows % 4, 0);
+            match format {
+                BlockFormat::Bc7 { .. } => {
+                    let s = itex::RgbaSurface {
+                        data: src,
+                        width: pw as u32,
+                        height: rows as u32,
+                        stride: row_bytes as u32,
+                    };
+                    itex::bc7::compress_blocks_into(&settings, &s, dst);
+                }
+                BlockFormat::Bc5 => {
+                    let s = itex::RgSurface {
+                        data: src,
+                        width: pw as u32,
+                        height: rows as u32,
+                        stride: row_bytes as u32,
+                    };
+                    itex::bc5::compress_blocks_into(&s, dst);
+                }
+                BlockFormat::Bc4 => {
+                    let s = itex::RSurface {
+                        data: src,
+                        width: pw as u32,
+                        height: rows as u32,
+                        stride: row_bytes as u32,
+                    };
+                    itex::bc4::compress_blocks_into(&s, dst);
+                }
+            }
+        });
+    debug_assert_eq!(ph % 4, 0);
+    out
+}
+
+/// Compresses every level of a chain (stored values), level 0 first.
+pub fn compress_chain(levels: &[Image], format: BlockFormat) -> Vec<Vec<u8>> {
+    levels.iter().map(|l| compress(l, format)).collect()
+}

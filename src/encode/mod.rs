@@ -1,0 +1,296 @@
+//! GPU texture encodings of a mip chain: block compression (BC4, BC5, BC7 through
+//! `intel_tex_2`), Basis Universal UASTC (through `basis-universal`), or none.
+//!
+//! Every encoder takes the chain's *stored* levels (sRGB-encoded where the texture is sRGB, in
+//! `[0, 1]`; see [`crate::texture::Texture::to_stored`]), quantised to 8 bits per channel, and
+//! returns one buffer of blocks per level, level 0 first. The levels are pamip's: nothing here
+//! makes mip levels of its own.
+//!
+//! ```
+//! use pamip::encode::{BlockFormat, bc};
+//! use pamip::Image;
+//!
+//! // A 6x5 level: blocks cover 8x8 texels (the edge texels are repeated into the padding).
+//! let level = Image::filled(6, 5, &[1.0, 0.5, 0.0, 1.0]);
+//! let blocks = bc::compress(&level, BlockFormat::Bc7 { srgb: true });
+//! assert_eq!(blocks.len(), 2 * 2 * 16);
+//! ```
+
+pub mod bc;
+pub mod uastc;
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::color::ColorSpace;
+use crate::image::Image;
+use crate::write::quantize_u8;
+
+/// The GPU encoding of a chain in its container (`--codec`).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Codec {
+    /// Uncompressed texels (KTX2 `R8G8B8A8`, DDS `R8G8B8A8`).
+    None,
+    /// Block compression: BC7 for colour, BC5 for normal maps, BC4 for one channel.
+    Bc7,
+    /// Basis Universal UASTC 4x4, zstd-supercompressed (KTX2 only).
+    #[default]
+    Uastc,
+}
+
+impl Codec {
+    pub const NAMES: [&'static str; 3] = ["uastc", "bc7", "none"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Codec::None => "none",
+            Codec::Bc7 => "bc7",
+            Codec::Uastc => "uastc",
+        }
+    }
+}
+
+impl fmt::Display for Codec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Codec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(Codec::None),
+            "bc7" => Ok(Codec::Bc7),
+            "uastc" => Ok(Codec::Uastc),
+            _ => Err(format!(
+                "unknown codec '{s}' (expected one of: {})",
+                Codec::NAMES.join(", ")
+            )),
+        }
+    }
+}
+
+/// A block-compressed format of `intel_tex_2` (4x4 texel blocks).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BlockFormat {
+    /// RGBA, 16 bytes per block; `srgb` marks the texels as sRGB-encoded.
+    Bc7 { srgb: bool },
+    /// Two channels (R, G: a normal map's X and Y), 16 bytes per block.
+    Bc5,
+    /// One channel (R), 8 bytes per block.
+    Bc4,
+}
+
+impl BlockFormat {
+    /// Bytes per 4x4 block.
+    pub fn block_bytes(self) -> usize {
+        match self {
+            BlockFormat::Bc4 => 8,
+            BlockFormat::Bc5 | BlockFormat::Bc7 { .. } => 16,
+        }
+    }
+
+    /// The format pamip chooses for a chain: BC5 for a normal map, BC4 for a single channel,
+    /// else BC7 (sRGB when the stored values are).
+    pub fn choose(channels: usize, color: ColorSpace, normal_map: bool) -> BlockFormat {
+        if normal_map {
+            BlockFormat::Bc5
+        } else if channels == 1 {
+            BlockFormat::Bc4
+        } else {
+            BlockFormat::Bc7 {
+                srgb: color == ColorSpace::Srgb,
+            }
+        }
+    }
+
+    /// Bytes of a `w x h` level: whole blocks, partial ones padded.
+    pub fn level_bytes(self, w: usize, h: usize) -> usize {
+        w.div_ceil(4) * h.div_ceil(4) * self.block_bytes()
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BlockFormat::Bc7 { srgb: true } => "BC7_SRGB",
+            BlockFormat::Bc7 { srgb: false } => "BC7_UNORM",
+            BlockFormat::Bc5 => "BC5_UNORM",
+            BlockFormat::Bc4 => "BC4_UNORM",
+        }
+    }
+}
+
+/// Checks that `codec` can be written in the containers of a run (`dds`: a DDS output is
+/// asked for).
+pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
+    if dds && codec == Some(Codec::Uastc) {
+        return Err(crate::Error::Usage(
+            "--codec uastc needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Encodes a chain (stored values, level 0 first) as one KTX2 file, or as one DDS file when
+/// `dds`, with `codec` (default: none for KTX2, BC for DDS). Block-compressed and UASTC
+/// outputs take 8 bits per channel; BC5 is used for normal maps, BC4 for one channel, BC7
+/// (sRGB when `color` is) otherwise.
+///
+/// ```
+/// use pamip::encode::{encode_chain, Codec};
+/// use pamip::texture::{BitDepth, StoredFormat};
+/// use pamip::{ColorSpace, Image};
+/// let chain = [Image::filled(4, 4, &[0.5, 0.5, 1.0]), Image::filled(2, 2, &[0.5, 0.5, 1.0]), Image::filled(1, 1, &[0.5, 0.5, 1.0])];
+/// let format = StoredFormat { depth: BitDepth::U8, channels: 3 };
+/// let dds = encode_chain(&chain, format, ColorSpace::Linear, true, None, true).unwrap();
+/// assert_eq!(u32::from_le_bytes(dds[128..132].try_into().unwrap()), 83); // BC5_UNORM
+/// ```
+pub fn encode_chain(
+    levels: &[Image],
+    format: crate::texture::StoredFormat,
+    color: ColorSpace,
+    normal_map: bool,
+    codec: Option<Codec>,
+    dds: bool,
+) -> crate::Result<Vec<u8>> {
+    use crate::write::{dds as wdds, ktx2_block};
+    check_codec(codec, dds)?;
+    let first = levels
+        .first()
+        .ok_or_else(|| crate::Error::Usage("empty mip chain".into()))?;
+    let (w, h) = (first.width, first.height);
+    let block = || BlockFormat::choose(format.channels, color, normal_map);
+    match (dds, codec) {
+        (false, None | Some(Codec::None)) => crate::write::encode_ktx2(levels, format, color),
+        (false, Some(Codec::Bc7)) => {
+            let f = block();
+            ktx2_block::encode_ktx2_blocks(
+                ktx2_block::BlockKind::Bc(f),
+                w,
+                h,
+                &bc::compress_chain(levels, f),
+                None,
+            )
+        }
+        (false, Some(Codec::Uastc)) => {
+            let enc = uastc::encode(levels, color, &uastc::UastcOptions::default())?;
+            let blocks: Vec<Vec<u8>> = enc.into_iter().map(|l| l.blocks).collect();
+            let kind = ktx2_block::BlockKind::Uastc {
+                color,
+                alpha: has_alpha(levels),
+            };
+            ktx2_block::encode_ktx2_blocks(kind, w, h, &blocks, Some(18))
+        }
+        (true, None | Some(Codec::Bc7)) => {
+            let f = block();
+            wdds::encode_dds(
+                wdds::DdsFormat::Block(f),
+                w,
+                h,
+                &bc::compress_chain(levels, f),
+            )
+        }
+        (true, Some(Codec::None)) => wdds::encode_dds(
+            wdds::DdsFormat::Rgba8 {
+                srgb: color == ColorSpace::Srgb,
+            },
+            w,
+            h,
+            &wdds::rgba8_levels(levels),
+        ),
+        (true, Some(Codec::Uastc)) => unreachable!("refused by check_codec"),
+    }
+}
+
+/// The stored values of a level as RGBA8: grey is replicated to RGB, alpha is 255 where the
+/// level has none.
+pub fn to_rgba8(level: &Image) -> Vec<u8> {
+    let mut out = Vec::with_capacity(level.texels() * 4);
+    for t in level.data.chunks_exact(level.channels.max(1)) {
+        let q = |x: f32| quantize_u8(x);
+        let rgba = match *t {
+            [g] => [q(g), q(g), q(g), 255],
+            [g, a] => [q(g), q(g), q(g), q(a)],
+            [r, g, b] => [q(r), q(g), q(b), 255],
+            [r, g, b, a, ..] => [q(r), q(g), q(b), q(a)],
+            [] => [0, 0, 0, 255],
+        };
+        out.extend_from_slice(&rgba);
+    }
+    out
+}
+
+/// Whether any texel of any level has an alpha below 1 (as stored in 8 bits).
+pub fn has_alpha(levels: &[Image]) -> bool {
+    levels.iter().any(|l| {
+        (l.channels == 2 || l.channels == 4)
+            && l.data
+                .chunks_exact(l.channels)
+                .any(|t| quantize_u8(t[l.channels - 1]) < 255)
+    })
+}
+
+/// RGBA8 texels of a `w x h` level repeated into whole 4x4 blocks (edge texels extend into the
+/// padding, so a block's endpoints stay those of its real texels).
+pub(crate) fn pad_to_blocks(
+    rgba: &[u8],
+    w: usize,
+    h: usize,
+    comps: usize,
+) -> (Vec<u8>, usize, usize) {
+    let (pw, ph) = (w.div_ceil(4) * 4, h.div_ceil(4) * 4);
+    if (pw, ph) == (w, h) {
+        return (rgba.to_vec(), pw, ph);
+    }
+    let mut out = vec![0u8; pw * ph * comps];
+    for y in 0..ph {
+        let sy = y.min(h - 1);
+        for x in 0..pw {
+            let sx = x.min(w - 1);
+            let s = (sy * w + sx) * comps;
+            let d = (y * pw + x) * comps;
+            out[d..d + comps].copy_from_slice(&rgba[s..s + comps]);
+        }
+    }
+    (out, pw, ph)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codec_names_round_trip() {
+        for n in Codec::NAMES {
+            assert_eq!(n.parse::<Codec>().unwrap().name(), n);
+        }
+        assert!("bc1".parse::<Codec>().is_err());
+    }
+
+    #[test]
+    fn padding_repeats_edges() {
+        let rgba: Vec<u8> = (0..8).map(|i| i as u8).collect();
+        let (p, w, h) = pad_to_blocks(&rgba, 2, 1, 4);
+        assert_eq!((w, h), (4, 4));
+        // Row 3, column 3 repeats texel (1, 0).
+        let t = (3 * 4 + 3) * 4;
+        assert_eq!(&p[t..t + 4], &rgba[4..8]);
+    }
+
+    #[test]
+    fn grey_alpha_to_rgba() {
+        let img = Image {
+            width: 1,
+            height: 1,
+            channels: 2,
+            data: vec![0.5, 0.25],
+        };
+        assert_eq!(to_rgba8(&img), vec![128, 128, 128, 64]);
+        assert!(has_alpha(&[img]));
+    }
+}

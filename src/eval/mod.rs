@@ -1,0 +1,596 @@
+//! Render-space evaluation of mip methods (DESIGN.md section 7): every method's chain is
+//! rendered from every view at every distance exactly as a GPU samples it, compared with the
+//! supersampled truth, and reported as `report.json`, SVG plots, PNG renders with error heat
+//! maps, and one `index.html` that shows them.
+//!
+//! The protocol, fixed before any result:
+//!
+//! * **Chains.** Each method's chain is built by [`MipBuilder`] over one shared
+//!   [`SurfaceMeasure`] and then stored as the texture would be shipped: encoded to the input's
+//!   stored format (8-bit sRGB for 8-bit images) and decoded back, so that what is rendered is
+//!   what a GPU would read (clamped and quantised).
+//! * **Test render.** [`crate::render::render`]: one sample at each pixel centre, exact UV
+//!   Jacobian, trilinear or anisotropic filtering (the view's `aniso`).
+//! * **Truth.** [`crate::render::truth`]: the mean of level 0, bilinear, over `S x S` jittered
+//!   stratified samples of the pixel that hit the mesh.
+//! * **Metric.** Over the pixels whose centre covers the mesh (and, for the GPU renderer, that it
+//!   covered too): RMSE of display values (sRGB-encoded for sRGB textures, in `[0, 1]`, colour
+//!   channels only: alpha is left out), PSNR `= 20 log10(1 / RMSE)`, and the RMSE of the linear
+//!   working values.
+//! * **Views.** The scene's [`View`]s at distances `1, 2, 4, ...` times the distance at which the
+//!   bounding sphere fills the image height.
+
+pub mod html;
+pub mod images;
+pub mod plot;
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::chain::MipChain;
+use crate::color::ColorSpace;
+use crate::edge::Edges;
+use crate::error::{Error, Result};
+use crate::image::Image;
+use crate::measure::SurfaceMeasure;
+use crate::mesh::Mesh;
+use crate::method::{Method, MipBuilder};
+use crate::render::{self, scene, Frame, Orbit, Render, View};
+use crate::texture::{BitDepth, StoredFormat, Texture};
+
+/// What `pamip eval` compares when no method is named: every method that knows the surface,
+/// and `box`, the baseline (the image-space `tent` and `lanczos3` only when asked).
+pub fn default_methods() -> Vec<Method> {
+    Method::ALL
+        .into_iter()
+        .filter(|m| !matches!(m, Method::Tent | Method::Lanczos3))
+        .collect()
+}
+
+/// Which renderer makes the test renders (the truth is always the software one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Renderer {
+    /// [`crate::render::render`].
+    #[default]
+    Software,
+    /// `wgpu` with the chain as a real mip-mapped texture and the GPU's own sampler
+    /// ([`crate::render::gpu`]).
+    Gpu,
+}
+
+impl std::str::FromStr for Renderer {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "software" => Ok(Renderer::Software),
+            "gpu" => Ok(Renderer::Gpu),
+            _ => Err(format!("unknown renderer '{s}' (expected software or gpu)")),
+        }
+    }
+}
+
+/// A mesh with its texture and the views to evaluate it from.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// `"orbit"` (the asset's own) or `"plane"`.
+    pub kind: &'static str,
+    /// What the report calls the mesh (a path, or `"built-in nonuniform plane"`).
+    pub mesh_name: String,
+    pub texture_name: String,
+    pub mesh: Mesh,
+    pub texture: Texture,
+    pub edges: Edges,
+    pub views: Vec<View>,
+    pub orbit: Orbit,
+}
+
+impl Scene {
+    /// The asset's orbit: `views` directions on a Fibonacci sphere, all with `aniso`.
+    pub fn orbit(
+        mesh: Mesh,
+        texture: Texture,
+        edges: Edges,
+        views: usize,
+        aniso: u32,
+        fov_y_deg: f64,
+    ) -> Scene {
+        let orbit = Orbit::of(&mesh, fov_y_deg);
+        Scene {
+            kind: "orbit",
+            mesh_name: String::new(),
+            texture_name: String::new(),
+            mesh,
+            texture,
+            edges,
+            views: scene::fibonacci_views(views, aniso),
+            orbit,
+        }
+    }
+
+    /// The nonuniform plane with the built-in `texture_size`-texel texture (8-bit sRGB), or with
+    /// `texture` when given; views frontal and grazing, trilinear and `aniso`-x anisotropic
+    /// (16 when `aniso` is 1).
+    pub fn plane(
+        texture: Option<Texture>,
+        texture_size: usize,
+        edges: Edges,
+        aniso: u32,
+        fov_y_deg: f64,
+    ) -> Scene {
+        let mesh = scene::nonuniform_plane();
+        let (texture, texture_name) = match texture {
+            Some(t) => (t, String::new()),
+            None => (
+                Texture::from_stored(
+                    scene::plane_texture(texture_size),
+                    StoredFormat {
+                        depth: BitDepth::U8,
+                        channels: 3,
+                    },
+                    ColorSpace::Srgb,
+                ),
+                format!("built-in {texture_size}x{texture_size} checker"),
+            ),
+        };
+        let orbit = Orbit::of(&mesh, fov_y_deg);
+        Scene {
+            kind: "plane",
+            mesh_name: "built-in nonuniform plane".into(),
+            texture_name,
+            mesh,
+            texture,
+            edges,
+            views: scene::plane_views(if aniso > 1 { aniso } else { 16 }),
+            orbit,
+        }
+    }
+}
+
+/// How to evaluate.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub methods: Vec<Method>,
+    /// Distances per view (`1, 2, 4, ...` times the fit distance).
+    pub distances: usize,
+    /// Image width and height, pixels.
+    pub size: usize,
+    /// Truth samples per pixel axis (`S`).
+    pub samples: usize,
+    /// Write the renders and heat maps of the first `image_views` views (all distances).
+    pub image_views: usize,
+    pub renderer: Renderer,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            methods: default_methods(),
+            distances: 8,
+            size: 512,
+            samples: 8,
+            image_views: 4,
+            renderer: Renderer::Software,
+        }
+    }
+}
+
+/// One line of `results`: one method, view and distance.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Row {
+    pub method: String,
+    pub view: String,
+    /// Camera distance in units of the fit distance (`1, 2, 4, ...`).
+    pub distance: f64,
+    /// RMSE of display values against the truth.
+    pub rmse: f64,
+    /// `20 log10(1 / rmse)`; null when the render equals the truth.
+    pub psnr: Option<f64>,
+    /// RMSE of linear working values.
+    pub rmse_linear: f64,
+    /// Mean level of detail the test render's probes used.
+    pub mean_lod: f64,
+    /// Pixels compared.
+    pub pixels: usize,
+}
+
+/// One method's means over all rows.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct MethodSummary {
+    pub method: String,
+    /// 1 = lowest mean RMSE.
+    pub rank: usize,
+    /// Mean of the rows' RMSE (every view and distance counts alike).
+    pub rmse: f64,
+    /// Mean of the rows' PSNR.
+    pub psnr: f64,
+    /// Mean of the rows' linear RMSE.
+    pub rmse_linear: f64,
+    /// RMSE over every compared pixel of every row together (close views, with more pixels,
+    /// weigh more).
+    pub rmse_pooled: f64,
+    /// Rows (view, distance) where this method's RMSE is above `box`'s (null without `box`).
+    pub worse_than_box: Option<usize>,
+    /// The largest `rmse / rmse(box)` over rows (null without `box`).
+    pub max_ratio_to_box: Option<f64>,
+    /// Rows where this method has the lowest RMSE of all.
+    pub best: usize,
+    /// Seconds to build the chain.
+    pub build_seconds: f64,
+}
+
+/// Everything `report.json` holds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub settings: serde_json::Value,
+    pub results: Vec<Row>,
+    pub summary: Vec<MethodSummary>,
+    /// Seconds: `measure`, `chains`, `truth`, `render`, `images`, `total`.
+    pub timings: serde_json::Map<String, serde_json::Value>,
+}
+
+/// What a progress display hears.
+#[derive(Clone, Debug)]
+pub enum Progress {
+    /// Building `method`'s chain.
+    Chain(Method),
+    /// Renders start: `total` steps (truth and test renders).
+    Renders(usize),
+    /// One more render done; the message says which.
+    Render(String),
+}
+
+/// The stored form of a chain: each level encoded to `texture`'s stored format and decoded back
+/// (clamped and, for 8/16-bit formats, rounded), as a shipped texture is.
+pub fn as_stored(texture: &Texture, chain: &MipChain) -> Vec<Image> {
+    chain
+        .levels
+        .iter()
+        .map(|l| {
+            let mut s = texture.to_stored(l);
+            match texture.format.depth {
+                BitDepth::U8 => s
+                    .data
+                    .iter_mut()
+                    .for_each(|x| *x = crate::write::quantize_u8(*x) as f32 / 255.0),
+                BitDepth::U16 => s
+                    .data
+                    .iter_mut()
+                    .for_each(|x| *x = crate::write::quantize_u16(*x) as f32 / 65535.0),
+                BitDepth::F32 => {}
+            }
+            Texture::from_stored(s, texture.format, texture.color).image
+        })
+        .collect()
+}
+
+/// Squared-error sums of one render against the truth.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Errors {
+    pub rmse: f64,
+    pub rmse_linear: f64,
+    pub pixels: usize,
+}
+
+/// RMSE (display and linear) of `test` against `truth` over the pixels both cover; `display_*`
+/// are the [`Render::display`] values. Colour channels only (alpha left out).
+pub fn errors(
+    test: &Render,
+    truth: &Render,
+    display_test: &[f32],
+    display_truth: &[f32],
+) -> Errors {
+    let c = truth.channels;
+    let colour = if c == 2 || c == 4 { c - 1 } else { c };
+    let (mut sd, mut sl, mut n) = (0.0f64, 0.0f64, 0usize);
+    for p in 0..truth.mask.len() {
+        if !(truth.mask[p] && test.mask[p]) {
+            continue;
+        }
+        n += 1;
+        for k in 0..colour {
+            let i = p * c + k;
+            let d = (display_test[i] - display_truth[i]) as f64;
+            let l = (test.color[i] - truth.color[i]) as f64;
+            sd += d * d;
+            sl += l * l;
+        }
+    }
+    let m = (n * colour).max(1) as f64;
+    Errors {
+        rmse: (sd / m).sqrt(),
+        rmse_linear: (sl / m).sqrt(),
+        pixels: n,
+    }
+}
+
+fn psnr(rmse: f64) -> Option<f64> {
+    (rmse > 0.0).then(|| -20.0 * rmse.log10())
+}
+
+/// A method, its chain and the seconds it took to build.
+pub type BuiltChain = (Method, MipChain, f64);
+
+/// Builds each method's chain over one shared surface measure; returns the chains with their
+/// build times (seconds) and the measuring time.
+pub fn build_chains(
+    scene: &Scene,
+    methods: &[Method],
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(Vec<BuiltChain>, f64)> {
+    let img = &scene.texture.image;
+    let t = Instant::now();
+    let measure = if methods.iter().any(|m| m.needs_moments()) {
+        SurfaceMeasure::new(&scene.mesh, img.width, img.height, scene.edges)
+    } else {
+        SurfaceMeasure::areas(&scene.mesh, img.width, img.height, scene.edges)
+    };
+    let measure_s = t.elapsed().as_secs_f64();
+    let (lo, hi) = scene.texture.storable_range();
+    let builder = MipBuilder::new(img, scene.edges)
+        .with_measure(&measure)
+        .with_bounds(lo as f64, hi as f64);
+    let mut out: Vec<BuiltChain> = Vec::new();
+    for &m in methods {
+        if out.iter().any(|c| c.0 == m) {
+            continue;
+        }
+        progress(Progress::Chain(m));
+        let t = Instant::now();
+        let chain = builder.build(m)?;
+        out.push((m, chain, t.elapsed().as_secs_f64()));
+    }
+    Ok((out, measure_s))
+}
+
+/// The test renderer of one evaluation.
+enum TestRenderer {
+    Software,
+    #[cfg(feature = "gpu")]
+    Gpu(Box<render::gpu::GpuRenderer>, Vec<render::gpu::GpuTexture>),
+}
+
+/// Runs the evaluation of `scene` and writes everything into `out`: `report.json`,
+/// `plots/*.svg`, `images/*.png` and `index.html`.
+pub fn evaluate(
+    scene: &Scene,
+    opts: &Options,
+    out: &Path,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Report> {
+    if opts.methods.is_empty() {
+        return Err(Error::Usage("no method given".into()));
+    }
+    if opts.size == 0 || opts.samples == 0 || opts.distances == 0 || scene.views.is_empty() {
+        return Err(Error::Usage(
+            "size, samples, distances and views must all be at least 1".into(),
+        ));
+    }
+    let t_total = Instant::now();
+    let (chains, measure_s) = build_chains(scene, &opts.methods, progress)?;
+    let stored: Vec<Vec<Image>> = chains
+        .iter()
+        .map(|(_, c, _)| as_stored(&scene.texture, c))
+        .collect();
+    let level0 = &stored[0][0];
+
+    let mut tr = match opts.renderer {
+        Renderer::Software => TestRenderer::Software,
+        #[cfg(feature = "gpu")]
+        Renderer::Gpu => {
+            let g = render::gpu::GpuRenderer::new(&scene.mesh, opts.size, opts.size)?;
+            let tex = stored
+                .iter()
+                .map(|l| g.upload(l, scene.edges, scene.texture.format, scene.texture.color))
+                .collect::<Result<Vec<_>>>()?;
+            TestRenderer::Gpu(Box::new(g), tex)
+        }
+        #[cfg(not(feature = "gpu"))]
+        Renderer::Gpu => {
+            return Err(Error::Usage(
+                "this build has no GPU renderer (build with the `gpu` feature)".into(),
+            ))
+        }
+    };
+
+    let images_dir = out.join("images");
+    std::fs::create_dir_all(&images_dir).map_err(|e| Error::output(&images_dir, e))?;
+    let factors = scene::distance_factors(opts.distances);
+    progress(Progress::Renders(
+        scene.views.len() * factors.len() * (1 + chains.len()),
+    ));
+    let color = scene.texture.color;
+    let mut results = Vec::new();
+    let mut strips: Vec<images::Strip> = Vec::new();
+    let (mut truth_s, mut render_s, mut images_s) = (0.0, 0.0, 0.0);
+    for (vi, view) in scene.views.iter().enumerate() {
+        for &factor in &factors {
+            let camera = scene.orbit.camera(view, factor, opts.size);
+            let t = Instant::now();
+            let frame = Frame::new(&scene.mesh, &camera);
+            let truth = render::truth(&frame, level0, scene.edges, opts.samples);
+            let dtruth = truth.display(color);
+            truth_s += t.elapsed().as_secs_f64();
+            progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
+            let mut renders = Vec::new();
+            for (k, (m, _, _)) in chains.iter().enumerate() {
+                let t = Instant::now();
+                let test = match &mut tr {
+                    TestRenderer::Software => {
+                        render::render(&frame, &stored[k], scene.edges, view.aniso)
+                    }
+                    #[cfg(feature = "gpu")]
+                    TestRenderer::Gpu(g, tex) => {
+                        let mut r = g.render(&camera, &tex[k], view.aniso)?;
+                        // The level of detail reported is the exact one (same geometry).
+                        let (w0, h0, n) = (level0.width, level0.height, stored[k].len());
+                        r.set_exact_lod(&frame, w0, h0, n, view.aniso);
+                        r
+                    }
+                };
+                let dtest = test.display(color);
+                let e = errors(&test, &truth, &dtest, &dtruth);
+                render_s += t.elapsed().as_secs_f64();
+                progress(Progress::Render(format!("{} x{factor}: {m}", view.name)));
+                if e.pixels == 0 {
+                    continue;
+                }
+                results.push(Row {
+                    method: m.name().to_string(),
+                    view: view.name.clone(),
+                    distance: factor,
+                    rmse: e.rmse,
+                    psnr: psnr(e.rmse),
+                    rmse_linear: e.rmse_linear,
+                    mean_lod: test.mean_lod(),
+                    pixels: e.pixels,
+                });
+                if vi < opts.image_views {
+                    renders.push((m.name().to_string(), test, dtest));
+                }
+            }
+            if vi < opts.image_views && truth.pixels() > 0 {
+                let t = Instant::now();
+                strips.push(images::write_strip(
+                    &images_dir,
+                    &view.name,
+                    factor,
+                    &truth,
+                    &dtruth,
+                    &renders,
+                )?);
+                images_s += t.elapsed().as_secs_f64();
+            }
+        }
+    }
+
+    let summary = summarize(&results, &chains);
+    let mut timings = serde_json::Map::new();
+    timings.insert("measure".into(), measure_s.into());
+    timings.insert(
+        "chains".into(),
+        chains.iter().map(|(_, _, s)| s).sum::<f64>().into(),
+    );
+    timings.insert("truth".into(), truth_s.into());
+    timings.insert("render".into(), render_s.into());
+    timings.insert("images".into(), images_s.into());
+    let img = &scene.texture.image;
+    let settings = serde_json::json!({
+        "scene": scene.kind,
+        "mesh": scene.mesh_name,
+        "texture": scene.texture_name,
+        "texture_size": [img.width, img.height],
+        "triangles": scene.mesh.triangles.len(),
+        "color": scene.texture.color,
+        "edges": scene.edges,
+        "methods": chains.iter().map(|c| c.0.name()).collect::<Vec<_>>(),
+        "views": scene.views.iter().map(|v| serde_json::json!({
+            "name": v.name,
+            "direction": [v.direction.x, v.direction.y, v.direction.z],
+            "up": [v.up.x, v.up.y, v.up.z],
+            "aniso": v.aniso,
+        })).collect::<Vec<_>>(),
+        "distances": factors,
+        "fit_distance": scene.orbit.fit_distance(),
+        "bounding_sphere": {
+            "centre": [scene.orbit.centre.x, scene.orbit.centre.y, scene.orbit.centre.z],
+            "radius": scene.orbit.radius,
+        },
+        "fov_y_deg": scene.orbit.fov_y_deg,
+        "size": [opts.size, opts.size],
+        "samples": opts.samples,
+        "renderer": opts.renderer,
+        "stored_as": format!("{:?}", scene.texture.format.depth).to_lowercase(),
+        "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
+                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
+        "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \
+                  that hit the mesh",
+    });
+    let mut report = Report {
+        settings,
+        results,
+        summary,
+        timings,
+    };
+    let t = Instant::now();
+    let plots = plot::write_plots(&out.join("plots"), &report, &scene.views, &factors)?;
+    html::write_index(out, &report, &plots, &strips)?;
+    write_json(&out.join("report.json"), &report)?;
+    report
+        .timings
+        .insert("write".into(), t.elapsed().as_secs_f64().into());
+    report
+        .timings
+        .insert("total".into(), t_total.elapsed().as_secs_f64().into());
+    // Rewrite with the final timings.
+    write_json(&out.join("report.json"), &report)?;
+    Ok(report)
+}
+
+fn write_json(path: &Path, report: &Report) -> Result<()> {
+    let s = serde_json::to_string_pretty(report)
+        .map_err(|e| Error::Usage(format!("report.json: {e}")))?;
+    crate::write::atomic_write(path, s.as_bytes())
+}
+
+/// Per-method means over the rows, ranked by mean RMSE.
+pub fn summarize(rows: &[Row], chains: &[BuiltChain]) -> Vec<MethodSummary> {
+    use std::collections::HashMap;
+    let key = |r: &Row| (r.view.clone(), r.distance.to_bits());
+    let box_rmse: HashMap<_, f64> = rows
+        .iter()
+        .filter(|r| r.method == "box")
+        .map(|r| (key(r), r.rmse))
+        .collect();
+    let mut best: HashMap<_, (f64, &str)> = HashMap::new();
+    for r in rows {
+        let e = best.entry(key(r)).or_insert((f64::INFINITY, ""));
+        if r.rmse < e.0 {
+            *e = (r.rmse, &r.method);
+        }
+    }
+    let mut out: Vec<MethodSummary> = chains
+        .iter()
+        .map(|(m, _, secs)| {
+            let mine: Vec<&Row> = rows.iter().filter(|r| r.method == m.name()).collect();
+            let n = mine.len().max(1) as f64;
+            let has_box = !box_rmse.is_empty();
+            let ratios: Vec<f64> = mine
+                .iter()
+                .filter_map(|r| box_rmse.get(&key(r)).map(|b| r.rmse / b.max(1e-300)))
+                .collect();
+            MethodSummary {
+                method: m.name().to_string(),
+                rank: 0,
+                rmse: mine.iter().map(|r| r.rmse).sum::<f64>() / n,
+                psnr: mine.iter().filter_map(|r| r.psnr).sum::<f64>() / n,
+                rmse_linear: mine.iter().map(|r| r.rmse_linear).sum::<f64>() / n,
+                rmse_pooled: {
+                    let px: usize = mine.iter().map(|r| r.pixels).sum();
+                    let se: f64 = mine.iter().map(|r| r.rmse * r.rmse * r.pixels as f64).sum();
+                    (se / px.max(1) as f64).sqrt()
+                },
+                worse_than_box: has_box.then(|| {
+                    mine.iter()
+                        .filter(|r| box_rmse.get(&key(r)).is_some_and(|b| r.rmse > *b))
+                        .count()
+                }),
+                max_ratio_to_box: has_box
+                    .then(|| ratios.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
+                    .filter(|x| x.is_finite()),
+                best: mine
+                    .iter()
+                    .filter(|r| best.get(&key(r)).is_some_and(|b| b.1 == r.method))
+                    .count(),
+                build_seconds: *secs,
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.rmse.total_cmp(&b.rmse));
+    for (i, s) in out.iter_mut().enumerate() {
+        s.rank = i + 1;
+    }
+    out
+}

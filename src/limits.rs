@@ -1,0 +1,358 @@
+//! The limits of pamip, and the memory a run needs, estimated before the work starts.
+//!
+//! | limit | value | past it |
+//! | --- | --- | --- |
+//! | texture width and height | [`MAX_TEXTURE_SIZE`] | the texture's loader errors, before decoding |
+//! | size of one input file | [`MAX_INPUT_BYTES`] | the loader errors, before reading |
+//! | input files | regular files only | devices, FIFOs and directories are refused unread |
+//! | UV coordinates | `+-`[`MAX_UV`] | [`Error::Limit`] before the measurement |
+//! | cells a measurement visits | [`max_cell_visits`] | [`Error::Limit`] before the measurement |
+//! | memory of a run | [`Limits::max_memory`], default: physical memory | [`Error::Limit`] before decoding the texture |
+//!
+//! The glTF loader has its own caps on node instances, triangles and view-less accessors
+//! (`mesh::gltf`).
+
+use std::io::Read;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::image::{level_count, level_size};
+use crate::measure::grid::Axis;
+use crate::method::Method;
+use crate::pipeline::Format;
+use crate::texture::BitDepth;
+
+pub use crate::measure::{max_cell_visits, MeasurePlan, MAX_UV};
+pub use crate::texture::load::MAX_TEXTURE_SIZE;
+
+/// The largest input file (mesh, material library, buffer, image) read: 4 GiB.
+pub const MAX_INPUT_BYTES: u64 = 1 << 32;
+
+/// What a run may use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Limits {
+    /// The most memory (bytes) the run may need by [`estimate_memory`]; `None`: the machine's
+    /// physical memory ([`physical_memory`]), or no limit where that is unknown.
+    pub max_memory: Option<u64>,
+}
+
+impl Limits {
+    /// The memory budget in bytes (`u64::MAX` when there is none).
+    pub fn memory_budget(&self) -> u64 {
+        self.max_memory.or_else(physical_memory).unwrap_or(u64::MAX)
+    }
+}
+
+/// Reads an input file whole: only regular files (a device such as `/dev/zero` or a FIFO would
+/// never end, or block), at most [`MAX_INPUT_BYTES`]. The error is one line naming `path`.
+pub fn read_input(path: &Path) -> Result<Vec<u8>> {
+    read_bounded(path).map_err(|m| Error::input(path, m))
+}
+
+/// [`read_input`] with the message alone.
+pub(crate) fn read_bounded(path: &Path) -> std::result::Result<Vec<u8>, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a directory"
+        } else {
+            "a device, FIFO or socket"
+        };
+        return Err(format!("cannot read: not a regular file ({what})"));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(format!(
+            "the file has {} bytes; inputs may have at most {} ({})",
+            meta.len(),
+            MAX_INPUT_BYTES,
+            format_bytes(MAX_INPUT_BYTES)
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read: {e}"))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(format!(
+            "the file grew past {} while it was read",
+            format_bytes(MAX_INPUT_BYTES)
+        ));
+    }
+    Ok(bytes)
+}
+
+/// The machine's physical memory (Linux: `MemTotal` of `/proc/meminfo`), if known.
+pub fn physical_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// Parses a size: a number with an optional unit, `B`, `K`/`KiB`, `M`/`MiB`, `G`/`GiB`,
+/// `T`/`TiB` (powers of 1024) or `kB`, `MB`, `GB`, `TB` (powers of 1000); case-insensitive,
+/// space allowed: `4GiB`, `512M`, `1.5 GB`, `1000000`.
+pub fn parse_size(s: &str) -> std::result::Result<u64, String> {
+    let t = s.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let bad = || {
+        format!("invalid size '{s}' (expected a number and a unit, such as 4GiB, 512MiB or 2GB)")
+    };
+    let value: f64 = num.parse().map_err(|_| bad())?;
+    let scale: f64 = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1.0,
+        "k" | "kib" => 1024.0,
+        "m" | "mib" => 1024f64.powi(2),
+        "g" | "gib" => 1024f64.powi(3),
+        "t" | "tib" => 1024f64.powi(4),
+        "kb" => 1e3,
+        "mb" => 1e6,
+        "gb" => 1e9,
+        "tb" => 1e12,
+        _ => return Err(bad()),
+    };
+    let bytes = value * scale;
+    if !bytes.is_finite() || bytes < 1.0 || bytes >= u64::MAX as f64 {
+        return Err(format!("size '{s}' is out of range"));
+    }
+    Ok(bytes as u64)
+}
+
+/// `1536` -> `1.5 KiB`, with three significant figures.
+pub fn format_bytes(b: u64) -> String {
+    let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    let mut v = b as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < units.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{b} B")
+    } else if v >= 100.0 {
+        format!("{v:.0} {}", units[u])
+    } else if v >= 10.0 {
+        format!("{v:.1} {}", units[u])
+    } else {
+        format!("{v:.2} {}", units[u])
+    }
+}
+
+/// What a run is made of, as far as memory goes (known once the mesh has loaded and the
+/// texture's header has been read).
+#[derive(Clone, Debug)]
+pub struct RunShape<'a> {
+    pub width: usize,
+    pub height: usize,
+    pub channels: usize,
+    pub depth: BitDepth,
+    /// Bytes of the encoded texture held while it is decoded (the file, or the embedded image).
+    pub encoded_bytes: u64,
+    pub triangles: usize,
+    pub methods: &'a [Method],
+    pub formats: &'a [Format],
+    /// The measurement's plan, when some method uses the surface.
+    pub measure: Option<MeasurePlan>,
+    /// Threads of the parallel stages (each may hold scratch and an encoder's buffers).
+    pub threads: usize,
+}
+
+/// The peak memory of a run and of each of its stages, in bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryEstimate {
+    /// What the run needs: `heap`, plus an eighth for the allocator's own overhead, plus
+    /// [`PROCESS_BYTES`] for the program, its libraries and thread stacks.
+    pub bytes: u64,
+    /// The largest of the stages: the peak of the heap.
+    pub heap: u64,
+    /// Decoding the texture: the encoded bytes, the decoded image and its working copy.
+    pub load: u64,
+    /// Measuring the surface.
+    pub measure: u64,
+    /// Building the chains: every chain built so far, plus the largest method's working set.
+    pub methods: u64,
+    /// Writing: every chain, its stored copy and the encoders' buffers.
+    pub write: u64,
+}
+
+/// Bytes of one `f32` sample.
+const F32: u64 = 4;
+
+/// Memory of the process beside its heap: code, libraries, thread stacks.
+pub const PROCESS_BYTES: u64 = 32 << 20;
+
+/// Estimates the peak memory of a run (see `README.md`, "Limits and errors", for the formula).
+/// It is an upper bound for the methods and sizes the tests calibrate it on, within a factor
+/// of about two.
+pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
+    let (w, h, c) = (s.width as u64, s.height as u64, s.channels as u64);
+    let n = w * h;
+    let levels = level_count(s.width, s.height);
+    let chain_texels: u64 = (0..levels)
+        .map(|l| {
+            let (a, b) = level_size(s.width, s.height, l);
+            (a * b) as u64
+        })
+        .sum();
+    let chain = chain_texels * c * F32;
+    let stored_sample = match s.depth {
+        BitDepth::U8 => 1,
+        BitDepth::U16 => 2,
+        BitDepth::F32 => 4,
+    };
+    let mesh = s.triangles as u64 * std::mem::size_of::<crate::mesh::Triangle>() as u64;
+    let texture = n * c * F32;
+    let threads = s.threads.max(1) as u64;
+
+    let load = mesh + s.encoded_bytes + n * c * stored_sample + texture;
+    let base = mesh + texture;
+    let measure_held = s.measure.map_or(0, |p| p.storage_bytes());
+    let measure = base + s.measure.map_or(0, |p| p.working_bytes(s.threads));
+
+    let mut methods: Vec<Method> = s.methods.to_vec();
+    methods.sort();
+    methods.dedup();
+    let chains = methods.len() as u64 * chain;
+    let largest = methods
+        .iter()
+        .map(|&m| method_bytes(m, s.width, s.height, s.channels))
+        .max()
+        .unwrap_or(0);
+    let built = base + measure_held + chains;
+    let methods_peak = built + largest;
+
+    // Encoders: one file per thread at a time, raw samples plus the encoded output.
+    // PNG: one level per file, 8 or 16 bits. The other formats (KTX2, DDS): the whole chain in
+    // one file, RGBA whatever the channels, at most 4 bytes a sample.
+    let out_sample = |f: Format| match (f, s.depth) {
+        (_, BitDepth::U8) => 1,
+        (Format::Png, _) | (_, BitDepth::U16) => 2,
+        _ => 4,
+    };
+    let file = s
+        .formats
+        .iter()
+        .map(|&f| match f {
+            Format::Png => 2 * n * c * out_sample(f) + (1 << 16),
+            _ => 2 * chain_texels * 4 * out_sample(f) + (1 << 12),
+        })
+        .max()
+        .unwrap_or(0);
+    let write = built + chains + threads.min(files(s, levels)) * file;
+
+    let heap = load.max(measure).max(methods_peak).max(write);
+    MemoryEstimate {
+        bytes: heap + heap / 8 + PROCESS_BYTES,
+        heap,
+        load,
+        measure,
+        methods: methods_peak,
+        write,
+    }
+}
+
+fn files(s: &RunShape, levels: usize) -> u64 {
+    let per_method: u64 = s
+        .formats
+        .iter()
+        .map(|f| match f {
+            Format::Png => levels as u64,
+            _ => 1,
+        })
+        .sum();
+    (per_method * s.methods.len() as u64).max(1)
+}
+
+/// Cells of the coarse grid `G_1` (dense per-cell moments of the surface methods that
+/// integrate hats) of a `w x h` texture.
+fn coarse_cells(w: usize, h: usize) -> u64 {
+    let levels = level_count(w, h);
+    if levels < 2 {
+        return 0;
+    }
+    let mode = crate::edge::EdgeMode::Repeat;
+    let nx = Axis::coarse(w, 1, levels, mode).cells() as u64;
+    let ny = Axis::coarse(h, 1, levels, mode).cells() as u64;
+    nx * ny
+}
+
+/// The working set of one method beyond its finished chain and the surface measure: the
+/// temporaries it holds at its peak. Calibrated against the counting allocator
+/// (`tests/limits.rs`); a method added to [`Method`] without its own line gets the largest.
+pub fn method_bytes(m: Method, w: usize, h: usize, channels: usize) -> u64 {
+    let n = (w * h) as u64;
+    let c = channels as u64;
+    // Dense per-cell moments on `G_1`: nine `rho` moments and four `f rho` moments per channel.
+    let grid = coarse_cells(w, h) * (72 + 32 * c);
+    match m {
+        Method::Box => 12 * n + 2 * n * c * F32,
+        Method::Tent | Method::Lanczos3 => 4 * n * c * F32,
+        Method::BoxIgnore | Method::PamBox => 24 * n + 2 * n * c * F32,
+        Method::PamTent => grid + grid * 3 / 4 + 2 * n * c * F32,
+        #[allow(unreachable_patterns)]
+        _ => grid + 24 * n + 2 * n * c * F32,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_size("4GiB"), Ok(4 << 30));
+        assert_eq!(parse_size("4 gib"), Ok(4 << 30));
+        assert_eq!(parse_size("512M"), Ok(512 << 20));
+        assert_eq!(parse_size("1.5GB"), Ok(1_500_000_000));
+        assert_eq!(parse_size("1000"), Ok(1000));
+        assert_eq!(parse_size("2kB"), Ok(2000));
+        assert_eq!(parse_size("1T"), Ok(1 << 40));
+        for bad in [
+            "",
+            "GiB",
+            "4 parsecs",
+            "-1G",
+            "0",
+            "1e3",
+            "1.2.3G",
+            "99999999999T",
+        ] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn bytes_format() {
+        assert_eq!(format_bytes(12), "12 B");
+        assert_eq!(format_bytes(1536), "1.50 KiB");
+        assert_eq!(format_bytes(4 << 30), "4.00 GiB");
+        assert_eq!(format_bytes(300 << 20), "300 MiB");
+    }
+
+    #[test]
+    fn estimate_grows_with_the_texture_and_the_methods() {
+        let shape = |w: usize, methods: &'static [Method]| RunShape {
+            width: w,
+            height: w,
+            channels: 4,
+            depth: BitDepth::U8,
+            encoded_bytes: 0,
+            triangles: 2,
+            methods,
+            formats: &[Format::Png, Format::Ktx2],
+            measure: None,
+            threads: 2,
+        };
+        let a = estimate_memory(&shape(256, &[Method::Box])).bytes;
+        let b = estimate_memory(&shape(512, &[Method::Box])).bytes;
+        let c = estimate_memory(&shape(512, &[Method::Box, Method::Tent])).bytes;
+        assert!(b > 3 * a && c > b, "{a} {b} {c}");
+        // The largest texture with every method needs far more than a small machine has.
+        let big = estimate_memory(&shape(MAX_TEXTURE_SIZE, &Method::ALL)).bytes;
+        assert!(big > 64 << 30, "{big}");
+    }
+}

@@ -1,0 +1,527 @@
+//! Additive Schwarz preconditioning over overlapping 2 x 2 texel patches.
+//!
+//! `P^-1 = sum over patches p of R_p' A_pp^-1 R_p`, `A_pp` the 4 x 4 block of a level's
+//! diagonal block (`same M_ll + tau`) on the patch's texels. Mass matrices are well conditioned
+//! except where a chart cuts texel supports into slivers or is only a few texels wide: there
+//! the hats that share the cut cells are nearly dependent, which Jacobi scaling cannot see. A
+//! patch holds exactly the four hats of a cell, so exact patch inverses remove that
+//! near-dependence (as for the finite cell method, de Prenter et al., CMAME 2017); in uniform
+//! regions they halve Jacobi's condition number.
+//!
+//! Storage stays small: where the block is close to the *scaled model* `S (Ky (x) Kx) S`
+//! (`K` the exact 1-D integrals of the level's hats, `S = diag(sqrt(K_jj / A_jj))`; exact for a
+//! constant density) its inverse is applied axis by axis from per-axis 2 x 2 inverses and one
+//! scale per texel, and only the other patches keep a packed inverse. Patches overlap, so their
+//! contributions add up texel by texel in a fixed order: two or three colour passes of patch
+//! rows that touch disjoint texel rows. `r' z` comes out of the same passes as the sum of the
+//! patches' `r_p' A_pp^-1 r_p`.
+
+use rayon::prelude::*;
+
+use super::system::LevelSystem;
+
+/// Marks a patch that uses the scaled model in [`LevelPrecond::rec`].
+const MODEL: u32 = u32::MAX;
+
+/// A patch whose scaled block `S^-1 A S^-1` differs from the uniform-density shape `K` by at
+/// most this, off the diagonal and relative to `K`'s diagonal, uses the model instead of an
+/// exact inverse. With 0.1 the iteration counts equal those of exact inverses everywhere
+/// (measured on the spot asset; 0.25 costs one more iteration per level), and only patches at
+/// chart borders keep an inverse.
+const MODEL_DEVIATION: f64 = 0.1;
+
+/// Patches along one axis: pairs of neighbouring texels (one texel when the axis has one).
+fn axis_patches(n: usize, wrap: bool) -> Vec<[u32; 2]> {
+    if n == 1 {
+        vec![[0, 0]]
+    } else if wrap && n > 2 {
+        (0..n as u32).map(|i| [i, (i + 1) % n as u32]).collect()
+    } else {
+        (0..n as u32 - 1).map(|i| [i, i + 1]).collect()
+    }
+}
+
+/// One level's patches and their inverse blocks.
+pub(crate) struct LevelPrecond {
+    px: Vec<[u32; 2]>,
+    py: Vec<[u32; 2]>,
+    /// Per-axis inverses of the 2 x 2 blocks of the 1-D integrals `k` on each axis patch
+    /// (row-major; a one-texel patch has `[1 / k, 0, 0, 0]`).
+    ix: Vec<[f64; 4]>,
+    iy: Vec<[f64; 4]>,
+    /// Per patch (`py * px.len() + px`): `MODEL` when its block is close to the scaled model
+    /// `S (Ky (x) Kx) S` (exact for a uniform density), else the index of its inverse in `inv`.
+    rec: Vec<Vec<u32>>,
+    /// Per texel: `sqrt(K_jj / A_jj)` (0 for unused texels), the model's scaling (a
+    /// preconditioner needs no more precision).
+    sigma: Vec<f32>,
+    /// Per patch row, the inverse blocks of its other patches, packed upper triangle over the
+    /// corners `(x0,y0), (x1,y0), (x0,y1), (x1,y1)` (corners repeating an earlier one carry
+    /// zeros).
+    inv: Vec<Vec<[f64; 10]>>,
+    /// Colour of each patch row: rows of one colour touch disjoint texel rows.
+    colour: Vec<u8>,
+}
+
+/// The texels of a patch as `(x, y)`, with `None` for a corner repeating an earlier one.
+fn corners(px: [u32; 2], py: [u32; 2]) -> [Option<(usize, usize)>; 4] {
+    let (x0, x1, y0, y1) = (px[0] as usize, px[1] as usize, py[0] as usize, py[1] as usize);
+    [
+        Some((x0, y0)),
+        (x1 != x0).then_some((x1, y0)),
+        (y1 != y0).then_some((x0, y1)),
+        (x1 != x0 && y1 != y0).then_some((x1, y1)),
+    ]
+}
+
+/// Index of `(i, k)` in a packed symmetric 4 x 4 block.
+const PACK: [[usize; 4]; 4] = {
+    let mut t = [[0; 4]; 4];
+    let mut n = 0;
+    let mut i = 0;
+    while i < 4 {
+        let mut k = i;
+        while k < 4 {
+            t[i][k] = n;
+            t[k][i] = n;
+            n += 1;
+            k += 1;
+        }
+        i += 1;
+    }
+    t
+};
+
+/// Inverses of the 2 x 2 blocks of `k` on each patch of one axis.
+fn axis_inverses(pat: &[[u32; 2]], t: &super::system::AxisTables) -> Vec<[f64; 4]> {
+    let k = |a: u32, b: u32| {
+        let s = t.part[a as usize].iter().position(|&p| p == b).unwrap();
+        t.k[a as usize][s]
+    };
+    pat.iter()
+        .map(|&[a, b]| {
+            if a == b {
+                [1.0 / k(a, a), 0.0, 0.0, 0.0]
+            } else {
+                let (p, q, r, s) = (k(a, a), k(a, b), k(b, a), k(b, b));
+                let det = p * s - q * r;
+                [s / det, -q / det, -r / det, p / det]
+            }
+        })
+        .collect()
+}
+
+impl LevelPrecond {
+    pub fn new(s: &LevelSystem, same: f64, tau: &[f64], used: &[bool]) -> LevelPrecond {
+        let (w, h) = (s.width(), s.height());
+        let px = axis_patches(w, s.x.wrap);
+        let py = axis_patches(h, s.y.wrap);
+        let n_odd_wrap = s.y.wrap && h > 2 && h % 2 == 1;
+        let colour: Vec<u8> = (0..py.len())
+            .map(|i| {
+                if n_odd_wrap && i == py.len() - 1 {
+                    2
+                } else {
+                    (i % 2) as u8
+                }
+            })
+            .collect();
+        debug_assert!((0..py.len()).all(|i| colour[i] != 0
+            || (i % 2 == 0 && py[i][0] as usize == i && (py[i][1] as usize == i + 1 || h == 1))));
+        let ix = axis_inverses(&px, &s.x);
+        let iy = axis_inverses(&py, &s.y);
+        let kdiag = |x: usize, y: usize| s.x.k[x][0] * s.y.k[y][0];
+        let sigma: Vec<f32> = (0..w * h)
+            .into_par_iter()
+            .map(|j| {
+                let (x, y) = (j % w, j / w);
+                if used[j] {
+                    (kdiag(x, y) / (same * s.diag(x, y) + tau[j])).sqrt() as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let k1 = |t: &super::system::AxisTables, a: usize, b: usize| {
+            t.part[a].iter().position(|&p| p as usize == b).map_or(0.0, |s| t.k[a][s])
+        };
+        // Per patch: None for the model, Some(inverse) otherwise.
+        let block = |p: usize| -> Option<[f64; 10]> {
+                let c = corners(px[p % px.len()], py[p / px.len()]);
+                // One density on all four texels: the model is exact.
+                let rho = |(x, y): (usize, usize)| {
+                    let row = &s.rows[y];
+                    (row.rec[x] == super::system::UNIFORM && used[y * w + x]).then_some(row.rho[x])
+                };
+                let r0 = rho(c[0].unwrap());
+                if r0.is_some_and(|r| r > 0.0) && c.iter().flatten().all(|&t| rho(t) == r0) {
+                    return None;
+                }
+                let mut a = [[0.0; 4]; 4];
+                let mut live = [false; 4];
+                let mut all = true;
+                for i in 0..4 {
+                    let Some((ax, ay)) = c[i] else { continue };
+                    if !used[ay * w + ax] {
+                        all = false;
+                        continue;
+                    }
+                    live[i] = true;
+                    for k in 0..4 {
+                        if let Some((bx, by)) = c[k] {
+                            if used[by * w + bx] {
+                                a[i][k] = same * s.entry_to(ax, ay, bx, by);
+                            }
+                        }
+                    }
+                    a[i][i] += tau[ay * w + ax];
+                }
+                if all {
+                    // Deviation of S^-1 A S^-1 from K off the diagonal, relative to K's diagonal.
+                    let mut dev: f64 = 0.0;
+                    for i in 0..4 {
+                        let Some((ax, ay)) = c[i] else { continue };
+                        for k in 0..4 {
+                            let Some((bx, by)) = c[k] else { continue };
+                            if i == k {
+                                continue;
+                            }
+                            let kk = k1(&s.x, ax, bx) * k1(&s.y, ay, by);
+                            let n = a[i][k] * sigma[ay * w + ax] as f64 * sigma[by * w + bx] as f64;
+                            dev = dev.max((n - kk).abs() / (kdiag(ax, ay) * kdiag(bx, by)).sqrt());
+                        }
+                    }
+                    if dev <= MODEL_DEVIATION {
+                        return None;
+                    }
+                }
+                let full = invert(a, live);
+                let mut packed = [0.0; 10];
+                for i in 0..4 {
+                    for k in i..4 {
+                        packed[PACK[i][k]] = full[4 * i + k];
+                    }
+                }
+                Some(packed)
+        };
+        // Patch rows in parallel, each compact (a model patch costs no storage).
+        let (rec, inv): (Vec<Vec<u32>>, Vec<Vec<[f64; 10]>>) = (0..py.len())
+            .into_par_iter()
+            .map(|i| {
+                let (mut rec, mut inv) = (Vec::with_capacity(px.len()), Vec::new());
+                for j in 0..px.len() {
+                    match block(i * px.len() + j) {
+                        None => rec.push(MODEL),
+                        Some(b) => {
+                            rec.push(inv.len() as u32);
+                            inv.push(b);
+                        }
+                    }
+                }
+                inv.shrink_to_fit();
+                (rec, inv)
+            })
+            .unzip();
+        LevelPrecond {
+            px,
+            py,
+            ix,
+            iy,
+            rec,
+            sigma,
+            inv,
+            colour,
+        }
+    }
+
+    /// `y_p = A_pp^-1 r_p` for patch row `i`, patch `j`, with `r` holding texel rows from
+    /// `y0` on: the corners, `y_p` at them, and `r_p' y_p` (the patch's share of `r' z`).
+    #[inline]
+    #[allow(clippy::type_complexity)]
+    fn solve<const G: usize>(
+        &self,
+        w: usize,
+        i: usize,
+        j: usize,
+        r: &[f64],
+        y0: usize,
+    ) -> ([Option<(usize, usize)>; 4], [[f64; G]; 4], [f64; G]) {
+        let c = corners(self.px[j], self.py[i]);
+        let mut rv = [[0.0; G]; 4];
+        for (k, c) in c.iter().enumerate() {
+            if let Some((x, y)) = c {
+                let t = ((y - y0) * w + x) * G;
+                rv[k].copy_from_slice(&r[t..t + G]);
+            }
+        }
+        let mut zv = [[0.0; G]; 4];
+        match self.rec[i][j] {
+            MODEL => {
+                // S (Iy (x) Ix) S r: scale, along x, along y, scale.
+                let (ix, iy) = (&self.ix[j], &self.iy[i]);
+                let sg = c.map(|c| c.map_or(0.0, |(x, y)| self.sigma[y * w + x] as f64));
+                for g in 0..G {
+                    let v = [
+                        sg[0] * rv[0][g],
+                        sg[1] * rv[1][g],
+                        sg[2] * rv[2][g],
+                        sg[3] * rv[3][g],
+                    ];
+                    let t0 = [ix[0] * v[0] + ix[1] * v[1], ix[2] * v[0] + ix[3] * v[1]];
+                    let t1 = [ix[0] * v[2] + ix[1] * v[3], ix[2] * v[2] + ix[3] * v[3]];
+                    zv[0][g] = sg[0] * (iy[0] * t0[0] + iy[1] * t1[0]);
+                    zv[1][g] = sg[1] * (iy[0] * t0[1] + iy[1] * t1[1]);
+                    zv[2][g] = sg[2] * (iy[2] * t0[0] + iy[3] * t1[0]);
+                    zv[3][g] = sg[3] * (iy[2] * t0[1] + iy[3] * t1[1]);
+                }
+            }
+            rec => {
+                let b = &self.inv[i][rec as usize];
+                for (k, zv) in zv.iter_mut().enumerate() {
+                    let row = [b[PACK[k][0]], b[PACK[k][1]], b[PACK[k][2]], b[PACK[k][3]]];
+                    for g in 0..G {
+                        zv[g] = row[0] * rv[0][g]
+                            + row[1] * rv[1][g]
+                            + row[2] * rv[2][g]
+                            + row[3] * rv[3][g];
+                    }
+                }
+            }
+        }
+        let mut rz = [0.0; G];
+        for k in 0..4 {
+            for g in 0..G {
+                rz[g] += rv[k][g] * zv[k][g];
+            }
+        }
+        (c, zv, rz)
+    }
+
+    /// One conjugate-gradient update fused with the preconditioner, on this level:
+    /// `x += alpha p`, `r -= alpha q`, then `q = P^-1 r` (the buffer of `q` becomes `z`).
+    /// Returns per channel `(||r||_W^2, r' z)`; texel rows are owned by the tasks of the
+    /// first colour, which update them before they apply their patches.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_apply<const G: usize>(
+        &self,
+        w: usize,
+        inv_diag: &[f64],
+        alpha: [f64; G],
+        x: &mut [f64],
+        r: &mut [f64],
+        p: &[f64],
+        q: &mut [f64],
+    ) -> ([f64; G], [f64; G]) {
+        let rl = w * G;
+        let parallel = self.px.len() * self.py.len() >= 4096;
+        let npx = self.px.len();
+        // First colour: chunk c holds texel rows 2c and 2c + 1 (and patch row 2c if it is
+        // first-colour and spans exactly those rows).
+        let body0 = |(c, (((x, r), q), p)): (usize, (((&mut [f64], &mut [f64]), &mut [f64]), &[f64]))| {
+            let mut rw = [0.0; G];
+            for (t, ((x, r), (q, p))) in x
+                .chunks_exact_mut(G)
+                .zip(r.chunks_exact_mut(G))
+                .zip(q.chunks_exact_mut(G).zip(p.chunks_exact(G)))
+                .enumerate()
+            {
+                let d = inv_diag[2 * c * w + t];
+                for g in 0..G {
+                    x[g] += alpha[g] * p[g];
+                    r[g] -= alpha[g] * q[g];
+                    rw[g] += r[g] * r[g] * d;
+                    q[g] = 0.0;
+                }
+            }
+            let mut rz = [0.0; G];
+            let i = 2 * c;
+            let rows = r.len() / rl;
+            let own = i < self.py.len()
+                && self.colour[i] == 0
+                && (self.py[i][0] as usize == i)
+                && (self.py[i][1] as usize == i + rows - 1);
+            if own {
+                for j in 0..npx {
+                    // Local rows: the patch's texels lie in this chunk.
+                    let (c4, zv, d) = self.solve::<G>(w, i, j, r, i);
+                    for (k, c4) in c4.iter().enumerate() {
+                        if let Some((xx, yy)) = c4 {
+                            let t = ((yy - i) * w + xx) * G;
+                            for g in 0..G {
+                                q[t + g] += zv[k][g];
+                            }
+                        }
+                    }
+                    for g in 0..G {
+                        rz[g] += d[g];
+                    }
+                }
+            }
+            (rw, rz)
+        };
+        let parts: Vec<([f64; G], [f64; G])> = if parallel {
+            x.par_chunks_mut(2 * rl)
+                .zip(r.par_chunks_mut(2 * rl))
+                .zip(q.par_chunks_mut(2 * rl))
+                .zip(p.par_chunks(2 * rl))
+                .enumerate()
+                .map(body0)
+                .collect()
+        } else {
+            x.chunks_mut(2 * rl)
+                .zip(r.chunks_mut(2 * rl))
+                .zip(q.chunks_mut(2 * rl))
+                .zip(p.chunks(2 * rl))
+                .enumerate()
+                .map(body0)
+                .collect()
+        };
+        let (mut rw, mut rz) = ([0.0; G], [0.0; G]);
+        for (a, b) in parts {
+            for g in 0..G {
+                rw[g] += a[g];
+                rz[g] += b[g];
+            }
+        }
+        // The first-colour patch rows are exactly the chunks' (see `new`); the others follow.
+        let later: Vec<Vec<usize>> = (1..3u8)
+            .map(|k| (0..self.py.len()).filter(|&i| self.colour[i] == k).collect())
+            .collect();
+        let r: &[f64] = r;
+        for rows in later {
+            if rows.is_empty() {
+                continue;
+            }
+            let zp = SyncPtr(q.as_mut_ptr());
+            let body = |&i: &usize| {
+                let zp = &zp;
+                let mut rz = [0.0; G];
+                for j in 0..npx {
+                    let (c4, zv, d) = self.solve::<G>(w, i, j, r, 0);
+                    for (k, c4) in c4.iter().enumerate() {
+                        if let Some((xx, yy)) = c4 {
+                            let t = (yy * w + xx) * G;
+                            for g in 0..G {
+                                // SAFETY: patch rows of one colour write disjoint texel rows,
+                                // and `t + g` is inside `z` (a texel of this level).
+                                unsafe { *zp.0.add(t + g) += zv[k][g] };
+                            }
+                        }
+                    }
+                    for g in 0..G {
+                        rz[g] += d[g];
+                    }
+                }
+                rz
+            };
+            let parts: Vec<[f64; G]> = if parallel {
+                rows.par_iter().map(body).collect()
+            } else {
+                rows.iter().map(body).collect()
+            };
+            for part in parts {
+                for g in 0..G {
+                    rz[g] += part[g];
+                }
+            }
+        }
+        (rw, rz)
+    }
+
+    /// `z = P^-1 r` on this level (`G` channels interleaved); returns `r' z` per channel.
+    pub fn apply<const G: usize>(&self, w: usize, r: &[f64], z: &mut [f64]) -> [f64; G] {
+        let npx = self.px.len();
+        let parallel = self.px.len() * self.py.len() >= 4096;
+        z.fill(0.0);
+        let mut rz = [0.0; G];
+        for colour in 0..3u8 {
+            let rows: Vec<usize> = (0..self.py.len())
+                .filter(|&i| self.colour[i] == colour)
+                .collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let zp = SyncPtr(z.as_mut_ptr());
+            let body = |&i: &usize| {
+                let zp = &zp;
+                let mut rz = [0.0; G];
+                for j in 0..npx {
+                    let (c4, zv, d) = self.solve::<G>(w, i, j, r, 0);
+                    for (k, c4) in c4.iter().enumerate() {
+                        if let Some((xx, yy)) = c4 {
+                            let t = (yy * w + xx) * G;
+                            for g in 0..G {
+                                // SAFETY: patch rows of one colour write disjoint texel rows,
+                                // and `t + g` is inside `z` (a texel of this level).
+                                unsafe { *zp.0.add(t + g) += zv[k][g] };
+                            }
+                        }
+                    }
+                    for g in 0..G {
+                        rz[g] += d[g];
+                    }
+                }
+                rz
+            };
+            let parts: Vec<[f64; G]> = if parallel {
+                rows.par_iter().map(body).collect()
+            } else {
+                rows.iter().map(body).collect()
+            };
+            for part in parts {
+                for g in 0..G {
+                    rz[g] += part[g];
+                }
+            }
+        }
+        rz
+    }
+}
+
+struct SyncPtr(*mut f64);
+unsafe impl Sync for SyncPtr {}
+unsafe impl Send for SyncPtr {}
+
+/// The inverse of the SPD block on its `live` corners (zeros elsewhere), by Cholesky.
+fn invert(a: [[f64; 4]; 4], live: [bool; 4]) -> [f64; 16] {
+    let idx: Vec<usize> = (0..4).filter(|&i| live[i]).collect();
+    let n = idx.len();
+    let mut l = [[0.0; 4]; 4];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[idx[i]][idx[j]];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                l[i][i] = s.max(1e-300 * a[idx[i]][idx[i]].abs().max(1e-300)).sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    // inv = L^-T L^-1, column by column.
+    let mut out = [0.0; 16];
+    for c in 0..n {
+        let mut y = [0.0; 4];
+        for i in 0..n {
+            let mut s = if i == c { 1.0 } else { 0.0 };
+            for k in 0..i {
+                s -= l[i][k] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        let mut x = [0.0; 4];
+        for i in (0..n).rev() {
+            let mut s = y[i];
+            for k in i + 1..n {
+                s -= l[k][i] * x[k];
+            }
+            x[i] = s / l[i][i];
+        }
+        for r in 0..n {
+            out[4 * idx[r] + idx[c]] = x[r];
+        }
+    }
+    out
+}

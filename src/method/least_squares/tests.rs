@@ -1,0 +1,306 @@
+//! The assembly against an independent dense one made straight from the base grid, where the
+//! hats of every level are polynomial (no bands, no coarse grids, no compact storage).
+
+use glam::{DVec2, DVec3};
+
+use super::system::{assemble, Assembly};
+use super::*;
+use crate::edge::EdgeMode;
+use crate::image::level_count;
+use crate::measure::grid::{level_len, Tap};
+use crate::measure::CellGrid;
+use crate::mesh::{Mesh, Triangle};
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn random_mesh(n: usize, seed: u64, lo: f64, hi: f64) -> Mesh {
+    let mut r = Lcg(seed);
+    let mut triangles = Vec::new();
+    for _ in 0..n {
+        let span = hi - lo - 0.3;
+        let c = DVec2::new(lo + 0.15 + span * r.next(), lo + 0.15 + span * r.next());
+        let (theta, radius) = (r.next() * 6.3, 0.05 + 0.15 * r.next());
+        let mut uv = [DVec2::ZERO; 3];
+        let mut pos = [DVec3::ZERO; 3];
+        for k in 0..3 {
+            let a = theta + k as f64 * 2.1 + 0.3 * r.next();
+            uv[k] = c + DVec2::new(a.cos(), a.sin()) * radius;
+            pos[k] = DVec3::new(r.next(), r.next(), r.next()) * 2.0;
+        }
+        triangles.push(Triangle { pos, uv });
+    }
+    Mesh { triangles }
+}
+
+fn noise(w: usize, h: usize, ch: usize, seed: u64) -> Image {
+    let mut r = Lcg(seed);
+    let mut img = Image::new(w, h, ch);
+    img.data.iter_mut().for_each(|x| *x = r.next() as f32);
+    img
+}
+
+fn product(t: &Tap, u: &Tap) -> [f64; 3] {
+    [t.a * u.a, t.a * u.b + t.b * u.a, t.b * u.b]
+}
+
+/// Dense `M_ll`, `M_l,l+1` and `b_l` of level `l` from the base cells.
+fn reference(
+    m: &SurfaceMeasure,
+    img: &Image,
+    l: usize,
+    coarsest: bool,
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let (w, h) = (m.width(), m.height());
+    let (wl, hl) = (level_len(w, l), level_len(h, l));
+    let (wu, hu) = (level_len(w, l + 1), level_len(h, l + 1));
+    let ch = img.channels;
+    let mut mll = vec![vec![0.0; wl * hl]; wl * hl];
+    let mut mlu = vec![vec![0.0; wu * hu]; wl * hl];
+    let mut b = vec![vec![0.0; ch]; wl * hl];
+    let nx = m.xa.cells();
+    let mut row = vec![[0.0; 9]; nx];
+    for q in 0..m.ya.cells() {
+        m.row_moments(q, &mut row);
+        let (ty, tuy, t0y) = (m.ya.taps(l, q), m.ya.taps(l + 1, q), m.ya.taps(0, q));
+        for (p, mm) in row.iter().enumerate() {
+            let (tx, tux, t0x) = (m.xa.taps(l, p), m.xa.taps(l + 1, p), m.xa.taps(0, p));
+            let int = |cx: [f64; 3], cy: [f64; 3]| {
+                let mut s = 0.0;
+                for a in 0..3 {
+                    for bb in 0..3 {
+                        s += cx[a] * cy[bb] * mm[3 * a + bb];
+                    }
+                }
+                s
+            };
+            for iy in &ty {
+                for ix in &tx {
+                    let j = iy.texel * wl + ix.texel;
+                    for ky in &ty {
+                        for kx in &tx {
+                            mll[j][ky.texel * wl + kx.texel] +=
+                                int(product(ix, kx), product(iy, ky));
+                        }
+                    }
+                    if !coarsest {
+                        for ky in &tuy {
+                            for kx in &tux {
+                                mlu[j][ky.texel * wu + kx.texel] +=
+                                    int(product(ix, kx), product(iy, ky));
+                            }
+                        }
+                    }
+                    for ky in &t0y {
+                        for kx in &t0x {
+                            let v = int(product(ix, kx), product(iy, ky));
+                            for (c, bo) in b[j].iter_mut().enumerate() {
+                                *bo += v * img.texel(kx.texel, ky.texel)[c] as f64;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (mll, mlu, b)
+}
+
+fn check(asm: &Assembly, m: &SurfaceMeasure, img: &Image, what: &str) {
+    let levels = level_count(m.width(), m.height());
+    assert_eq!(asm.levels.len(), levels - 1);
+    let scale = m.total();
+    for (li, s) in asm.levels.iter().enumerate() {
+        let l = li + 1;
+        let coarsest = l + 1 == levels;
+        let (mll, mlu, b) = reference(m, img, l, coarsest);
+        let (w, h) = (s.width(), s.height());
+        let wu = level_len(m.width(), l + 1);
+        let mut got = vec![vec![0.0; mll.len()]; mll.len()];
+        let mut got_u = vec![vec![0.0; mlu[0].len()]; mll.len()];
+        for jy in 0..h {
+            for jx in 0..w {
+                let j = jy * w + jx;
+                for sy in 0..3 {
+                    for sx in 0..3 {
+                        let k = s.y.part[jy][sy] as usize * w + s.x.part[jx][sx] as usize;
+                        got[j][k] += s.entry(jx, jy, sy, sx);
+                        if !coarsest {
+                            let k = s.y.up[jy][sy] as usize * wu + s.x.up[jx][sx] as usize;
+                            got_u[j][k] += s.coupling(jx, jy, sy, sx);
+                        }
+                    }
+                }
+                let den: f64 = mll[j].iter().sum();
+                assert!((s.rows[jy].den[jx] - den).abs() <= 1e-11 * scale, "{what} l{l} den {jx},{jy}: {} vs {den}", s.rows[jy].den[jx]);
+                for c in 0..img.channels {
+                    let v = s.rows[jy].b[jx * img.channels + c];
+                    assert!((v - b[j][c]).abs() <= 1e-11 * scale, "{what} l{l} b");
+                }
+            }
+        }
+        for j in 0..mll.len() {
+            for k in 0..mll.len() {
+                let d = (got[j][k] - mll[j][k]).abs();
+                assert!(d <= 1e-11 * scale, "{what} l{l} M[{j},{k}] {} vs {}", got[j][k], mll[j][k]);
+            }
+            for k in 0..mlu[j].len() {
+                let d = (got_u[j][k] - mlu[j][k]).abs();
+                assert!(d <= 1e-11 * scale, "{what} l{l} C[{j},{k}] {} vs {}", got_u[j][k], mlu[j][k]);
+            }
+        }
+    }
+}
+
+#[test]
+fn assembly_matches_a_dense_one_from_the_base_grid() {
+    let modes = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
+    for (w, h) in [(8, 8), (5, 3), (13, 6), (2, 7), (1, 4), (64, 32)] {
+        for (i, mode) in modes.into_iter().enumerate() {
+            // Triangles past the border exercise the folds of every mode.
+            let mesh = random_mesh(25, 7 + i as u64, -0.2, 1.2);
+            let m = SurfaceMeasure::new(&mesh, w, h, Edges::both(mode));
+            let img = noise(w, h, 2, 3);
+            let asm = assemble(&m, &img);
+            check(&asm, &m, &img, &format!("{w}x{h} {mode}"));
+        }
+    }
+    // Mixed modes.
+    let mesh = random_mesh(25, 11, -0.2, 1.2);
+    let edges = Edges {
+        u: EdgeMode::Repeat,
+        v: EdgeMode::Clamp,
+    };
+    let m = SurfaceMeasure::new(&mesh, 12, 10, edges);
+    let img = noise(12, 10, 1, 4);
+    check(&assemble(&m, &img), &m, &img, "mixed");
+}
+
+#[test]
+fn compact_texels_are_the_common_case_inside_charts() {
+    // One big isometric chart: most level-1 texels have a constant density on their support.
+    let v = DVec2::new;
+    let t = |a: DVec2, b: DVec2, c: DVec2| Triangle {
+        pos: [a, b, c].map(|p| DVec3::new(p.x, p.y, 0.0)),
+        uv: [a, b, c],
+    };
+    let mesh = Mesh {
+        triangles: vec![
+            t(v(0.1, 0.1), v(0.9, 0.1), v(0.9, 0.9)),
+            t(v(0.1, 0.1), v(0.9, 0.9), v(0.1, 0.9)),
+        ],
+    };
+    let m = SurfaceMeasure::new(&mesh, 128, 128, Edges::both(EdgeMode::Repeat));
+    let img = noise(128, 128, 3, 5);
+    let asm = assemble(&m, &img);
+    let s = &asm.levels[0];
+    let compact: usize = s
+        .rows
+        .iter()
+        .map(|r| r.rec.iter().filter(|&&r| r == system::UNIFORM).count())
+        .sum();
+    assert!(compact as f64 > 0.8 * s.texels() as f64, "{compact} of {}", s.texels());
+    check(&asm, &m, &img, "one chart");
+}
+
+#[test]
+fn warm_start_is_pam_tent() {
+    let mesh = random_mesh(30, 5, 0.0, 1.0);
+    let m = SurfaceMeasure::new(&mesh, 40, 24, Edges::both(EdgeMode::Clamp));
+    let img = noise(40, 24, 3, 9);
+    let asm = assemble(&m, &img);
+    let tent = crate::method::pam::tent_levels(&img, &m, Edges::both(EdgeMode::Clamp));
+    for (li, t) in tent.iter().enumerate() {
+        let sys = System::new(&asm, Kind::Bilinear(li), 1e-4);
+        for j in 0..t.texels() {
+            if sys.used[0][j] {
+                for c in 0..3 {
+                    let d = sys.tent(0, j, c) - t.data[j * 3 + c] as f64;
+                    assert!(d.abs() < 1e-6, "level {} texel {j}: {d}", li + 1);
+                }
+            }
+        }
+    }
+}
+
+/// Phase timings on the spot asset: `PHASE=stream|assemble|bilinear|trilinear|...` runs that
+/// phase `REPEAT` times (for `perf stat`); without it, prints wall times.
+#[test]
+#[ignore]
+fn phases() {
+    let path = std::path::Path::new("/work/shared/assets/spot/spot_triangulated.obj");
+    let mesh = crate::mesh::load(path, &Default::default()).unwrap().mesh;
+    let tex = crate::texture::load::load_texture_file(
+        std::path::Path::new("/work/shared/assets/spot/spot_texture.png"),
+        None,
+    )
+    .unwrap();
+    let size: usize = std::env::var("SIZE").map_or(1024, |s| s.parse().unwrap());
+    let img = if size == tex.image.width {
+        tex.image
+    } else {
+        // Nearest-neighbour resampling (the content only matters for timing).
+        let src = &tex.image;
+        let mut out = Image::new(size, size, src.channels);
+        for y in 0..size {
+            for x in 0..size {
+                let (sx, sy) = (x * src.width / size, y * src.height / size);
+                out.texel_mut(x, y).copy_from_slice(src.texel(sx, sy));
+            }
+        }
+        out
+    };
+    let hwm = || {
+        let s = std::fs::read_to_string("/proc/self/status").unwrap();
+        s.lines().find(|l| l.starts_with("VmHWM")).unwrap().to_string()
+    };
+    let edges = Edges::default();
+    let t = std::time::Instant::now();
+    let m = SurfaceMeasure::new(&mesh, img.width, img.height, edges);
+    eprintln!("measure {:.3}s {}", t.elapsed().as_secs_f64(), hwm());
+    let phase = std::env::var("PHASE").unwrap_or_default();
+    let repeat: usize = std::env::var("REPEAT").map_or(3, |s| s.parse().unwrap());
+    let opts = SolveOptions::default();
+    let t = std::time::Instant::now();
+    let asm = assemble(&m, &img);
+    eprintln!(
+        "assemble {:.3}s {} holds {} MB, explicit {:?}",
+        t.elapsed().as_secs_f64(),
+        hwm(),
+        asm.bytes() >> 20,
+        asm.explicit_count()
+    );
+    if phase == "system" {
+        let t = std::time::Instant::now();
+        let sys = System::new(&asm, Kind::Trilinear, 1e-6);
+        eprintln!("system {:.3}s {} {}", t.elapsed().as_secs_f64(), hwm(), sys.used.len());
+    }
+    for _ in 0..repeat {
+        let t = std::time::Instant::now();
+        let what = match phase.as_str() {
+            "stream" => {
+                let mut n = 0;
+                CellGrid::stream(&m, &img, |b| b.rho.len(), |_, k| n += k);
+                format!("{n}")
+            }
+            "assemble" => format!("{}", assemble(&m, &img).levels.len()),
+            "bilinear" | "trilinear" | "bilinear-c" | "trilinear-c" => {
+                let method = LsMethod {
+                    trilinear: phase.starts_with("tri"),
+                    constrained: phase.ends_with("-c"),
+                };
+                format!("{:?}", solve_assembly(&asm, 3, edges, method, &opts).1)
+            }
+            _ => String::new(),
+        };
+        eprintln!("{phase} {:.3}s {what} {}", t.elapsed().as_secs_f64(), hwm());
+    }
+}

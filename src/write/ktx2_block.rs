@@ -1,0 +1,250 @@
+//! KTX 2.0 files of block-compressed chains: BC4, BC5, BC7 (`vkFormat` of the block format,
+//! no supercompression) and Basis Universal UASTC (`VK_FORMAT_UNDEFINED`, colour model
+//! `KHR_DF_MODEL_UASTC`, zstd supercompression), the form `KHR_texture_basisu` requires.
+//!
+//! The layout is that of [`super::ktx2`]: header, level index, one Basic data format
+//! descriptor, `KTXwriter`, then the levels from the smallest to level 0. Level data is aligned
+//! to the block size without supercompression and not at all with it (KTX 2.0 section 3.9.7).
+
+use std::path::Path;
+
+use super::atomic_write;
+use super::ktx2::IDENTIFIER;
+use crate::color::ColorSpace;
+use crate::encode::BlockFormat;
+use crate::error::{Error, Result};
+use crate::image::{level_count, level_size};
+
+pub const VK_FORMAT_UNDEFINED: u32 = 0;
+pub const VK_FORMAT_BC4_UNORM_BLOCK: u32 = 139;
+pub const VK_FORMAT_BC5_UNORM_BLOCK: u32 = 141;
+pub const VK_FORMAT_BC7_UNORM_BLOCK: u32 = 145;
+pub const VK_FORMAT_BC7_SRGB_BLOCK: u32 = 146;
+
+/// `supercompressionScheme` values (KTX 2.0 section 3.1.6).
+pub const SUPERCOMPRESSION_NONE: u32 = 0;
+pub const SUPERCOMPRESSION_ZSTD: u32 = 2;
+
+const KHR_DF_MODEL_BC4: u8 = 131;
+const KHR_DF_MODEL_BC5: u8 = 132;
+const KHR_DF_MODEL_BC7: u8 = 134;
+const KHR_DF_MODEL_UASTC: u8 = 166;
+/// UASTC channel ids (Khronos Data Format 1.3, section 5.6.16).
+const UASTC_RGB: u8 = 0;
+const UASTC_RGBA: u8 = 3;
+
+/// What the blocks of a compressed chain are.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BlockKind {
+    /// BC4/BC5/BC7; the sRGB flag of BC7 says how its texels are encoded.
+    Bc(BlockFormat),
+    /// UASTC 4x4, in colour space `color`; `alpha`: whether the blocks carry alpha.
+    Uastc { color: ColorSpace, alpha: bool },
+}
+
+impl BlockKind {
+    pub fn vk_format(self) -> u32 {
+        match self {
+            BlockKind::Bc(BlockFormat::Bc4) => VK_FORMAT_BC4_UNORM_BLOCK,
+            BlockKind::Bc(BlockFormat::Bc5) => VK_FORMAT_BC5_UNORM_BLOCK,
+            BlockKind::Bc(BlockFormat::Bc7 { srgb: false }) => VK_FORMAT_BC7_UNORM_BLOCK,
+            BlockKind::Bc(BlockFormat::Bc7 { srgb: true }) => VK_FORMAT_BC7_SRGB_BLOCK,
+            BlockKind::Uastc { .. } => VK_FORMAT_UNDEFINED,
+        }
+    }
+
+    fn block_bytes(self) -> usize {
+        match self {
+            BlockKind::Bc(f) => f.block_bytes(),
+            BlockKind::Uastc { .. } => 16,
+        }
+    }
+
+    fn srgb(self) -> bool {
+        match self {
+            BlockKind::Bc(BlockFormat::Bc7 { srgb }) => srgb,
+            BlockKind::Bc(_) => false,
+            BlockKind::Uastc { color, .. } => color == ColorSpace::Srgb,
+        }
+    }
+
+    /// `(colorModel, [(bitOffset, bitLength - 1, channelType)])` of the DFD.
+    fn model(self) -> (u8, Vec<(u16, u8, u8)>) {
+        match self {
+            BlockKind::Bc(BlockFormat::Bc4) => (KHR_DF_MODEL_BC4, vec![(0, 63, 0)]),
+            BlockKind::Bc(BlockFormat::Bc5) => (KHR_DF_MODEL_BC5, vec![(0, 63, 0), (64, 63, 1)]),
+            BlockKind::Bc(BlockFormat::Bc7 { .. }) => (KHR_DF_MODEL_BC7, vec![(0, 127, 0)]),
+            BlockKind::Uastc { alpha, .. } => (
+                KHR_DF_MODEL_UASTC,
+                vec![(0, 127, if alpha { UASTC_RGBA } else { UASTC_RGB })],
+            ),
+        }
+    }
+}
+
+/// Encodes a block-compressed chain as KTX2. `levels[l]` holds the blocks of level `l` of a
+/// `width x height` chain (level sizes by the GPU rule); `zstd`: the zstd level to
+/// supercompress every level with (`None`: no supercompression).
+///
+/// ```
+/// use pamip::encode::{bc, BlockFormat};
+/// use pamip::write::ktx2_block::{encode_ktx2_blocks, BlockKind};
+/// use pamip::Image;
+/// let chain = [Image::filled(4, 4, &[0.2]), Image::filled(2, 2, &[0.4]), Image::filled(1, 1, &[0.6])];
+/// let blocks: Vec<Vec<u8>> = chain.iter().map(|l| bc::compress(l, BlockFormat::Bc4)).collect();
+/// let file = encode_ktx2_blocks(BlockKind::Bc(BlockFormat::Bc4), 4, 4, &blocks, None).unwrap();
+/// let reader = ktx2::Reader::new(&file[..]).unwrap();
+/// assert_eq!(reader.header().level_count, 3);
+/// assert_eq!(reader.header().format, Some(ktx2::Format::BC4_UNORM_BLOCK));
+/// ```
+pub fn encode_ktx2_blocks(
+    kind: BlockKind,
+    width: usize,
+    height: usize,
+    levels: &[Vec<u8>],
+    zstd: Option<i32>,
+) -> Result<Vec<u8>> {
+    let n = levels.len();
+    if n == 0 || width == 0 || height == 0 {
+        return Err(Error::Usage("KTX2 output: empty mip chain".into()));
+    }
+    if n > level_count(width, height) {
+        return Err(Error::Usage(format!(
+            "KTX2 output: {n} levels given, but a {width}x{height} chain has at most {}",
+            level_count(width, height)
+        )));
+    }
+    if u32::try_from(width).is_err() || u32::try_from(height).is_err() {
+        return Err(Error::Usage(format!(
+            "KTX2 output: {width}x{height} is too large"
+        )));
+    }
+    for (l, data) in levels.iter().enumerate() {
+        let (w, h) = level_size(width, height, l);
+        let want = w.div_ceil(4) * h.div_ceil(4) * kind.block_bytes();
+        if data.len() != want {
+            return Err(Error::Usage(format!(
+                "KTX2 output: level {l} ({w}x{h}) has {} bytes of blocks, expected {want}",
+                data.len()
+            )));
+        }
+    }
+    let stored: Vec<std::borrow::Cow<[u8]>> = match zstd {
+        None => levels.iter().map(|d| d.as_slice().into()).collect(),
+        Some(z) => {
+            use rayon::prelude::*;
+            levels
+                .par_iter()
+                .map(|d| zstd::bulk::compress(d, z).map(Into::into))
+                .collect::<std::io::Result<_>>()
+                .map_err(|e| Error::Usage(format!("KTX2 output: zstd failed: {e}")))?
+        }
+    };
+    let scheme = if zstd.is_some() {
+        SUPERCOMPRESSION_ZSTD
+    } else {
+        SUPERCOMPRESSION_NONE
+    };
+    let align = if zstd.is_some() {
+        1
+    } else {
+        kind.block_bytes()
+    };
+
+    let dfd = dfd(kind);
+    let kvd = key_value_data();
+    let dfd_offset = 80 + 24 * n;
+    let kvd_offset = dfd_offset + dfd.len();
+    let data_start = kvd_offset + kvd.len();
+    let mut offsets = vec![0usize; n];
+    let mut end = data_start;
+    for l in (0..n).rev() {
+        let start = end.next_multiple_of(align);
+        offsets[l] = start;
+        end = start + stored[l].len();
+    }
+
+    let mut out = Vec::with_capacity(end);
+    out.extend_from_slice(&IDENTIFIER);
+    for v in [
+        kind.vk_format(),
+        1, // typeSize: 1 for block-compressed formats
+        width as u32,
+        height as u32,
+        0, // pixelDepth
+        0, // layerCount
+        1, // faceCount
+        n as u32,
+        scheme,
+        dfd_offset as u32,
+        dfd.len() as u32,
+        kvd_offset as u32,
+        kvd.len() as u32,
+    ] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&0u64.to_le_bytes()); // sgdByteOffset
+    out.extend_from_slice(&0u64.to_le_bytes()); // sgdByteLength
+    for l in 0..n {
+        for v in [offsets[l], stored[l].len(), levels[l].len()] {
+            out.extend_from_slice(&(v as u64).to_le_bytes());
+        }
+    }
+    debug_assert_eq!(out.len(), dfd_offset);
+    out.extend_from_slice(&dfd);
+    out.extend_from_slice(&kvd);
+    for l in (0..n).rev() {
+        out.resize(offsets[l], 0);
+        out.extend_from_slice(&stored[l]);
+    }
+    debug_assert_eq!(out.len(), end);
+    Ok(out)
+}
+
+/// Encodes and writes atomically (see [`encode_ktx2_blocks`]).
+pub fn write_ktx2_blocks(
+    path: &Path,
+    kind: BlockKind,
+    width: usize,
+    height: usize,
+    levels: &[Vec<u8>],
+    zstd: Option<i32>,
+) -> Result<()> {
+    let bytes = encode_ktx2_blocks(kind, width, height, levels, zstd)?;
+    atomic_write(path, &bytes)
+}
+
+/// The Basic DFD of a block format (Khronos Data Format Specification 1.3, section 5.6):
+/// 4x4 texel blocks, BT.709 primaries, sRGB or linear transfer, straight alpha.
+fn dfd(kind: BlockKind) -> Vec<u8> {
+    let (model, samples) = kind.model();
+    let block_len = 24 + 16 * samples.len();
+    let mut out = Vec::with_capacity(4 + block_len);
+    out.extend_from_slice(&((4 + block_len) as u32).to_le_bytes()); // dfdTotalSize
+    out.extend_from_slice(&0u32.to_le_bytes()); // vendorId 0, descriptorType 0
+    out.extend_from_slice(&2u16.to_le_bytes()); // versionNumber
+    out.extend_from_slice(&(block_len as u16).to_le_bytes());
+    let transfer = if kind.srgb() { 2 } else { 1 };
+    out.extend_from_slice(&[model, 1, transfer, 0]);
+    out.extend_from_slice(&[3, 3, 0, 0]); // texelBlockDimension: 4x4x1x1, stored minus one
+    out.extend_from_slice(&[kind.block_bytes() as u8, 0, 0, 0, 0, 0, 0, 0]);
+    for (offset, len, channel) in samples {
+        out.extend_from_slice(&offset.to_le_bytes());
+        out.push(len);
+        out.push(channel);
+        out.extend_from_slice(&[0; 4]); // samplePosition
+        out.extend_from_slice(&0u32.to_le_bytes()); // sampleLower
+        out.extend_from_slice(&u32::MAX.to_le_bytes()); // sampleUpper
+    }
+    out
+}
+
+fn key_value_data() -> Vec<u8> {
+    let mut kv = b"KTXwriter\0".to_vec();
+    kv.extend_from_slice(concat!("pamip ", env!("CARGO_PKG_VERSION")).as_bytes());
+    kv.push(0);
+    let mut out = (kv.len() as u32).to_le_bytes().to_vec();
+    out.extend_from_slice(&kv);
+    out.resize(out.len().next_multiple_of(4), 0);
+    out
+}

@@ -1,0 +1,982 @@
+//! A corpus of broken inputs, run through the `pamip` binary, each with the exact error line it
+//! must produce: exit status 2, one line on stderr naming the file and the problem, nothing
+//! written (no output directory, no temporary file), no panic, inputs untouched. Then what
+//! must never be lost: inputs that an output would replace, outputs replaced only whole, a
+//! failing method that leaves the others' outputs, and Ctrl-C.
+//!
+//! Every input is generated here. `{d}` in arguments and expected lines stands for the case's
+//! temporary directory. `PAMIP_CORPUS_PRINT=1` prints what each case gives instead of checking.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::{json, Value};
+
+fn pamip(args: &[String], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run pamip")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inputs
+
+fn png(w: u32, h: u32) -> Vec<u8> {
+    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 9) as u8, (y * 5) as u8, 99]));
+    encode(img.into(), image::ImageFormat::Png)
+}
+
+fn encode(img: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, format).unwrap();
+    out.into_inner()
+}
+
+fn jpeg() -> Vec<u8> {
+    let img =
+        image::RgbImage::from_fn(16, 16, |x, y| image::Rgb([(x * 9) as u8, (y * 5) as u8, 9]));
+    encode(img.into(), image::ImageFormat::Jpeg)
+}
+
+fn exr() -> Vec<u8> {
+    let img = image::Rgb32FImage::from_fn(8, 4, |x, y| image::Rgb([x as f32, y as f32, 0.5]));
+    encode(img.into(), image::ImageFormat::OpenExr)
+}
+
+/// A PNG chunk with its CRC.
+fn chunk(kind: &[u8; 4], body: &[u8]) -> Vec<u8> {
+    let mut crc_in = kind.to_vec();
+    crc_in.extend_from_slice(body);
+    let mut out = (body.len() as u32).to_be_bytes().to_vec();
+    out.extend_from_slice(&crc_in);
+    out.extend_from_slice(&crc32(&crc_in).to_be_bytes());
+    out
+}
+
+fn crc32(data: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in data {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb88320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
+/// A PNG whose IHDR says `w x h` (RGB, 8 bits) and whose data is one tiny IDAT.
+fn png_header_only(w: u32, h: u32) -> Vec<u8> {
+    png_header(w, h, 8)
+}
+
+fn png_header(w: u32, h: u32, depth: u8) -> Vec<u8> {
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend_from_slice(&h.to_be_bytes());
+    ihdr.extend_from_slice(&[depth, 2, 0, 0, 0]);
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    out.extend(chunk(b"IHDR", &ihdr));
+    out.extend(chunk(
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    ));
+    out.extend(chunk(b"IEND", &[]));
+    out
+}
+
+const OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+                   f 1/1 2/2 3/3 4/4\n";
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            s.push(if k <= c.len() {
+                A[(n >> (18 - 6 * k) & 63) as usize] as char
+            } else {
+                '='
+            });
+        }
+    }
+    s
+}
+
+/// The binary buffer of the glTF square: positions (48 bytes), UVs (32), u16 indices (12).
+fn gltf_bin() -> Vec<u8> {
+    let pos: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
+    let uv: [[f32; 2]; 4] = [[0., 0.], [1., 0.], [1., 1.], [0., 1.]];
+    let mut b: Vec<u8> = pos.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
+    b.extend(uv.iter().flatten().flat_map(|x| x.to_le_bytes()));
+    b.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()));
+    b
+}
+
+/// A valid `.gltf`: a textured square, buffer and image as data URIs.
+fn gltf() -> Value {
+    let bin = gltf_bin();
+    json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{
+            "attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0
+        }]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "samplers": [{"wrapS": 33071, "wrapT": 33071}],
+        "images": [{"uri": format!("data:image/png;base64,{}", base64(&png(4, 4)))}],
+        "buffers": [{
+            "byteLength": bin.len(),
+            "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))
+        }],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [0, 0, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    })
+}
+
+fn gltf_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
+    let mut d = gltf();
+    f(&mut d);
+    serde_json::to_vec(&d).unwrap()
+}
+
+/// A `.glb` of the square: the buffer is the BIN chunk.
+fn glb(total_len_delta: i64, with_bin: bool) -> Vec<u8> {
+    let mut d = gltf();
+    let bin = gltf_bin();
+    d["buffers"] = json!([{"byteLength": bin.len()}]);
+    let mut text = serde_json::to_vec(&d).unwrap();
+    while text.len() % 4 != 0 {
+        text.push(b' ');
+    }
+    let mut body = (text.len() as u32).to_le_bytes().to_vec();
+    body.extend_from_slice(b"JSON");
+    body.extend_from_slice(&text);
+    if with_bin {
+        body.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        body.extend_from_slice(b"BIN\0");
+        body.extend_from_slice(&bin);
+    }
+    let total = (12 + body.len()) as i64 + total_len_delta;
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&body);
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// The corpus
+
+struct Case {
+    name: &'static str,
+    /// Files of the case (beside `tex.png` and `quad.obj`, which every case has).
+    files: Vec<(&'static str, Vec<u8>)>,
+    /// Arguments after `generate`; `-o {d}/out` is added.
+    args: Vec<&'static str>,
+    /// The whole stderr line.
+    expected: &'static str,
+}
+
+fn case(
+    name: &'static str,
+    files: Vec<(&'static str, Vec<u8>)>,
+    args: &[&'static str],
+    expected: &'static str,
+) -> Case {
+    Case {
+        name,
+        files,
+        args: args.to_vec(),
+        expected,
+    }
+}
+
+/// A texture case: `bad.<ext>` as the texture of the valid quad.
+fn texture(name: &'static str, file: &'static str, bytes: Vec<u8>, expected: &'static str) -> Case {
+    case(
+        name,
+        vec![(file, bytes)],
+        &["quad.obj", "-t", file],
+        expected,
+    )
+}
+
+fn obj(name: &'static str, text: &str, expected: &'static str) -> Case {
+    case(
+        name,
+        vec![("bad.obj", text.as_bytes().to_vec())],
+        &["bad.obj", "-t", "tex.png"],
+        expected,
+    )
+}
+
+fn gltf_case(name: &'static str, bytes: Vec<u8>, expected: &'static str) -> Case {
+    case(name, vec![("bad.gltf", bytes)], &["bad.gltf"], expected)
+}
+
+fn corpus() -> Vec<Case> {
+    let good_png = png(8, 8);
+    let mut crc = good_png.clone();
+    crc[29] ^= 0xff; // IHDR's CRC
+    let mut idat = good_png.clone();
+    let at = idat.windows(4).position(|w| w == b"IDAT").unwrap() + 6;
+    for b in &mut idat[at..at + 8] {
+        *b ^= 0x5a;
+    }
+    let depth = png_header(4, 4, 3); // bit depth 3 for RGB: invalid
+    let jpg = jpeg();
+    let mut sof = jpg.clone();
+    let at = sof.windows(2).position(|w| w == [0xff, 0xc0]).unwrap();
+    sof[at + 9] = 0; // no components
+    let mut huge_jpg = jpg.clone();
+    huge_jpg[at + 5..at + 9].copy_from_slice(&[0xfd, 0xe8, 0xfd, 0xe8]); // 65000 x 65000
+    let ex = exr();
+    let mut exr_bad = ex.clone();
+    exr_bad[4] = 99; // version
+
+    let mut v = vec![
+        // --- PNG
+        texture("png: signature only", "bad.png", good_png[..8].to_vec(), "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): unexpected end of file"),
+        texture(
+            "png: truncated IHDR",
+            "bad.png",
+            good_png[..20].to_vec(),
+            "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): unexpected end of file",
+        ),
+        texture(
+            "png: truncated data",
+            "bad.png",
+            good_png[..good_png.len() / 2].to_vec(),
+            "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): unexpected end of file",
+        ),
+        texture("png: IHDR CRC mismatch", "bad.png", crc, "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Png: CRC error: expected 0xb46d29dc have 0x4b6d29dc while decoding ChunkType { type: IHDR, critical: true, private: false, reserved: false, safecopy: false } chunk."),
+        texture("png: corrupted zlib data", "bad.png", idat, "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Png: Corrupt deflate stream. InvalidBlockType"),
+        texture("png: invalid bit depth", "bad.png", depth, "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Png: Invalid bit depth 3."),
+        texture("png: zero width", "bad.png", png_header_only(0, 4), "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Png: Invalid image dimensions"),
+        texture("png: zero height", "bad.png", png_header_only(4, 0), "error: bad.png: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Png: Invalid image dimensions"),
+        texture("png: wider than the limit", "wide.png", png(16385, 1), "error: wide.png: texture is 16385x1; the largest supported is 16384 x 16384"),
+        texture("png: taller than the limit", "tall.png", png(1, 16385), "error: tall.png: texture is 1x16385; the largest supported is 16384 x 16384"),
+        texture(
+            "png: header claims 100000^2",
+            "bomb.png",
+            png_header_only(100_000, 100_000),
+            "error: bomb.png: texture is 100000x100000; the largest supported is 16384 x 16384",
+        ),
+        // --- JPEG
+        texture("jpeg: SOI only", "bad.jpg", jpg[..2].to_vec(), "error: bad.jpg: not a supported image (PNG, JPEG or OpenEXR): the format could not be determined from the content"),
+        texture(
+            "jpeg: truncated",
+            "bad.jpg",
+            jpg[..jpg.len() / 3].to_vec(),
+            "error: bad.jpg: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Jpeg: I/O errors Not enough bytes, expected 16 but found 8",
+        ),
+        texture("jpeg: no components", "bad.jpg", sof, "error: bad.jpg: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Jpeg: Error parsing SOF segment. Reason:Number of components cannot be zero."),
+        texture("jpeg: header claims 65000^2", "bomb.jpg", huge_jpg, "error: bomb.jpg: texture is 65000x65000; the largest supported is 16384 x 16384"),
+        // --- OpenEXR
+        texture("exr: magic only", "bad.exr", ex[..4].to_vec(), "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): Format error decoding OpenExr: invalid: reference to missing bytes"),
+        texture("exr: truncated", "bad.exr", ex[..ex.len() / 2].to_vec(), "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): Format error decoding OpenExr: invalid: reference to missing bytes"),
+        texture("exr: unknown version", "bad.exr", exr_bad, "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): Format error decoding OpenExr: not supported: file versions other than 2.0 are not supported"),
+        // --- not images
+        texture("empty file", "empty.png", Vec::new(), "error: empty.png: not a supported image (PNG, JPEG or OpenEXR): the format could not be determined from the content"),
+        texture(
+            "text named .png",
+            "text.png",
+            b"hello, world\n".to_vec(),
+            "error: text.png: not a supported image (PNG, JPEG or OpenEXR): the format could not be determined from the content",
+        ),
+        texture(
+            "a GIF",
+            "anim.png",
+            b"GIF89a\x02\0\x02\0\0\0\0;".to_vec(),
+            "error: anim.png: not a supported image (PNG, JPEG or OpenEXR): the content is Gif",
+        ),
+        texture(
+            "a BMP",
+            "pic.png",
+            [b"BM".as_slice(), &[0u8; 60]].concat(),
+            "error: pic.png: not a supported image (PNG, JPEG or OpenEXR): the content is Bmp",
+        ),
+        case(
+            "texture is a directory",
+            vec![],
+            &["quad.obj", "-t", "."],
+            "error: .: cannot read: not a regular file (a directory)",
+        ),
+        case(
+            "texture is /dev/zero",
+            vec![],
+            &["quad.obj", "-t", "/dev/zero"],
+            "error: /dev/zero: cannot read: not a regular file (a device, FIFO or socket)",
+        ),
+        // --- OBJ
+        obj(
+            "obj: vertex index past the end",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 9/1\n",
+            "error: bad.obj: line 5: face refers to vertex 9 but the file has 3 vertices (v); index out of range",
+        ),
+        obj(
+            "obj: vt index past the end",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n",
+            "error: bad.obj: line 5: face refers to texture vertex 2 but the file has 1 (vt); index out of range",
+        ),
+        obj(
+            "obj: index 0",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 0/1 2/1 3/1\n",
+            "error: bad.obj: line 5: face index 0 for a vertex (v) (OBJ indices start at 1); index out of range",
+        ),
+        obj(
+            "obj: relative index before the first",
+            "v 0 0 0\nvt 0 0\nf -2/1 -1/1 -1/1\n",
+            "error: bad.obj: line 3: relative face index -2 for a vertex (v) reaches before the first one (1 read so far); index out of range",
+        ),
+        obj(
+            "obj: unreadable index",
+            "v 0 0 0\nvt 0 0\nf 1/1 x/1 1/1\n",
+            "error: bad.obj: line 3: cannot read face index 'x'",
+        ),
+        obj(
+            "obj: face without a v index",
+            "v 0 0 0\nvt 0 0\nf /1 1/1 1/1\n",
+            "error: bad.obj: line 3: face vertex without a v index",
+        ),
+        obj("obj: no vt", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "error: bad.obj: has no texture coordinates (vt): none of its 1 faces gives v/vt indices"),
+        obj(
+            "obj: NaN position",
+            "v 0 0 0\nv nan 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+            "error: bad.obj: line 2: non-finite coordinate at vertex 2",
+        ),
+        obj(
+            "obj: infinite vt",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt inf 0\nf 1/1 2/1 3/1\n",
+            "error: bad.obj: line 4: non-finite coordinate at texture vertex 1 (vt)",
+        ),
+        obj(
+            "obj: overflowing position",
+            "v 1e400 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+            "error: bad.obj: line 1: non-finite coordinate at vertex 1",
+        ),
+        obj(
+            "obj: zero w",
+            "v 0 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+            "error: bad.obj: line 1: non-finite coordinate at vertex 1 (w = 0)",
+        ),
+        obj("obj: short vertex line", "v 0 0\n", "error: bad.obj: line 1: cannot read the vertex position (v x y z)"),
+        obj(
+            "obj: faces of two vertices",
+            "v 0 0 0\nv 1 0 0\nvt 0 0\nf 1/1 2/1\n",
+            "error: bad.obj: no triangles (the file has no faces with three or more vertices)",
+        ),
+        obj(
+            "obj: empty file",
+            "",
+            "error: bad.obj: no triangles (the file has no faces with three or more vertices)",
+        ),
+        obj(
+            "obj: binary garbage",
+            "\u{0}\u{1}\u{2}\u{ff}garbage\u{7f}\n",
+            "error: bad.obj: no triangles (the file has no faces with three or more vertices)",
+        ),
+        obj(
+            "obj: only degenerate triangles",
+            "v 0 0 0\nv 1 0 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+            "error: bad.obj: none of its 1 triangles has both a 3-D and a UV area; nothing to measure",
+        ),
+        obj(
+            "obj: UV beyond 2^24",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 3e7 1\nf 1/1 2/2 3/3\n",
+            "error: bad.obj: triangle 0 has the UV coordinate 30000000, beyond the supported range of +-16777216 (2^24)",
+        ),
+        obj(
+            "obj: UVs over a million tiles",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt -1e5 -1e5\nvt 1e5 -1e5\nvt -1e5 1e5\nf 1/1 2/2 3/3\n",
+            "error: bad.obj: the surface measurement would visit more than 67112960 grid cells (16 times the 16 x 16 grid, plus 2^26), reached at triangle 0: the UVs cover the texture too many times over, or span too many tiles in repeat or mirror mode",
+        ),
+        case(
+            "obj: map_Kd names a missing texture",
+            vec![
+                (
+                    "m.obj",
+                    format!("mtllib m.mtl\nusemtl a\n{OBJ}").into_bytes(),
+                ),
+                ("m.mtl", b"newmtl a\nmap_Kd missing.png\n".to_vec()),
+            ],
+            &["m.obj"],
+            "error: missing.png: cannot read: No such file or directory (os error 2)",
+        ),
+        case(
+            "obj: map_Kd names /dev/zero",
+            vec![
+                (
+                    "m.obj",
+                    format!("mtllib m.mtl\nusemtl a\n{OBJ}").into_bytes(),
+                ),
+                ("m.mtl", b"newmtl a\nmap_Kd /dev/zero\n".to_vec()),
+            ],
+            &["m.obj"],
+            "error: /dev/zero: cannot read: not a regular file (a device, FIFO or socket)",
+        ),
+        case("obj: no texture anywhere", vec![], &["quad.obj"], "error: quad.obj: names no texture; pass one with --texture <IMAGE>"),
+        case(
+            "mesh: unknown extension",
+            vec![("m.stl", b"solid".to_vec())],
+            &["m.stl", "-t", "tex.png"],
+            "error: m.stl: unsupported mesh format (expected .obj, .gltf or .glb)",
+        ),
+        case("mesh: missing", vec![], &["nope.obj", "-t", "tex.png"], "error: nope.obj: cannot read: No such file or directory (os error 2)"),
+        // --- glTF
+        gltf_case("gltf: not JSON", b"{\"asset\": ".to_vec(), "error: bad.gltf: not a valid glTF 2.0 file: EOF while parsing a value at line 1 column 10"),
+        gltf_case("gltf: JSON but not glTF", b"[1, 2, 3]".to_vec(), "error: bad.gltf: not a valid glTF 2.0 file: invalid type: integer `1`, expected a sequence at line 1 column 2"),
+        gltf_case(
+            "gltf: POSITION as VEC2",
+            gltf_with(|d| d["accessors"][0]["type"] = json!("VEC2")),
+            "error: bad.gltf: mesh 0 primitive 0 POSITION (accessor 0): has type Vec2 of F32, expected Vec3 of F32",
+        ),
+        gltf_case(
+            "gltf: TEXCOORD_0 as VEC3",
+            gltf_with(|d| d["accessors"][1]["type"] = json!("VEC3")),
+            "error: bad.gltf: mesh 0 primitive 0 TEXCOORD_0 (accessor 1): has type Vec3 of F32, expected Vec2 of F32 or U8 or U16",
+        ),
+        gltf_case(
+            "gltf: float indices",
+            gltf_with(|d| d["accessors"][2]["componentType"] = json!(5126)),
+            "error: bad.gltf: mesh 0 primitive 0 indices (accessor 2): has type Scalar of F32, expected Scalar of U8 or U16 or U32",
+        ),
+        gltf_case(
+            "gltf: unknown component type",
+            gltf_with(|d| d["accessors"][0]["componentType"] = json!(1234)),
+            "error: bad.gltf: not a valid glTF 2.0 file: accessors[0].componentType: Invalid value",
+        ),
+        gltf_case(
+            "gltf: accessor offset past its view",
+            gltf_with(|d| d["accessors"][1]["byteOffset"] = json!(64)),
+            "error: bad.gltf: mesh 0 primitive 0 TEXCOORD_0 (accessor 1): 4 elements at byte 64 reach past the end of buffer view 1 (32 bytes)",
+        ),
+        gltf_case(
+            "gltf: accessor count past its view",
+            gltf_with(|d| d["accessors"][0]["count"] = json!(1000)),
+            "error: bad.gltf: mesh 0 primitive 0 POSITION (accessor 0): 1000 elements at byte 0 reach past the end of buffer view 0 (48 bytes)",
+        ),
+        gltf_case(
+            "gltf: view past the buffer",
+            gltf_with(|d| d["bufferViews"][2]["byteOffset"] = json!(4000)),
+            "error: bad.gltf: mesh 0 primitive 0 indices (accessor 2): buffer view 2 (bytes 4000..+12) reaches past the end of buffer 0 (92 bytes)",
+        ),
+        gltf_case(
+            "gltf: view names a missing buffer",
+            gltf_with(|d| d["bufferViews"][0]["buffer"] = json!(3)),
+            "error: bad.gltf: not a valid glTF 2.0 file: bufferViews[0].buffer: Index out of bounds",
+        ),
+        gltf_case(
+            "gltf: no buffers at all",
+            gltf_with(|d| {
+                d.as_object_mut().unwrap().remove("buffers");
+            }),
+            "error: bad.gltf: not a valid glTF 2.0 file: bufferViews[0].buffer: Index out of bounds; bufferViews[1].buffer: Index out of bounds; bufferViews[2].buffer: Index out of bounds",
+        ),
+        gltf_case(
+            "gltf: external buffer missing",
+            gltf_with(|d| d["buffers"][0]["uri"] = json!("missing.bin")),
+            "error: bad.gltf: buffer 0 (missing.bin): cannot read: No such file or directory (os error 2)",
+        ),
+        gltf_case(
+            "gltf: buffer is /dev/zero",
+            gltf_with(|d| d["buffers"][0]["uri"] = json!("/dev/zero")),
+            "error: bad.gltf: buffer 0 (/dev/zero): cannot read: not a regular file (a device, FIFO or socket)",
+        ),
+        gltf_case(
+            "gltf: buffer shorter than byteLength",
+            gltf_with(|d| d["buffers"][0]["byteLength"] = json!(400)),
+            "error: bad.gltf: buffer 0 (data URI): byteLength is 400 but the data has only 92 bytes",
+        ),
+        gltf_case(
+            "gltf: buffer data URI does not decode",
+            gltf_with(|d| {
+                d["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,AAA*AAAA")
+            }),
+            "error: bad.gltf: buffer 0 (data URI): the data URI does not decode as base64: Invalid byte 42, offset 3.",
+        ),
+        gltf_case(
+            "gltf: image data URI does not decode",
+            gltf_with(|d| d["images"][0]["uri"] = json!("data:image/png;base64,iVBO!!")),
+            "error: bad.gltf: images[0]: the data URI does not decode as base64: invalid character '!' at offset 4",
+        ),
+        gltf_case(
+            "gltf: image is not an image",
+            gltf_with(|d| {
+                d["images"][0]["uri"] =
+                    json!(format!("data:image/png;base64,{}", base64(b"plain text")))
+            }),
+            "error: bad.gltf#images[0]: not a supported image (PNG, JPEG or OpenEXR): the format could not be determined from the content",
+        ),
+        gltf_case(
+            "gltf: image view holds vertex data",
+            gltf_with(|d| d["images"][0] = json!({"bufferView": 0, "mimeType": "image/png"})),
+            "error: bad.gltf#images[0]: not a supported image (PNG, JPEG or OpenEXR): the format could not be determined from the content",
+        ),
+        gltf_case(
+            "gltf: image names a missing file",
+            gltf_with(|d| d["images"][0]["uri"] = json!("missing.png")),
+            "error: missing.png: cannot read: No such file or directory (os error 2)",
+        ),
+        gltf_case(
+            "gltf: material names a missing texture",
+            gltf_with(|d| {
+                d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = json!(3)
+            }),
+            "error: bad.gltf: not a valid glTF 2.0 file: materials[0].pbrMetallicRoughness.baseColorTexture.index: Index out of bounds",
+        ),
+        gltf_case(
+            "gltf: texture names a missing image",
+            gltf_with(|d| d["textures"][0]["source"] = json!(7)),
+            "error: bad.gltf: not a valid glTF 2.0 file: textures[0].source: Index out of bounds",
+        ),
+        gltf_case(
+            "gltf: texture names a missing sampler",
+            gltf_with(|d| d["textures"][0]["sampler"] = json!(2)),
+            "error: bad.gltf: not a valid glTF 2.0 file: textures[0].sampler: Index out of bounds",
+        ),
+        case(
+            "gltf: --texture-index out of range",
+            vec![("ok.gltf", gltf_with(|_| ()))],
+            &["ok.gltf", "--texture-index", "5"],
+            "error: ok.gltf: texture index 5 out of range (the file has 1 textures)",
+        ),
+        gltf_case(
+            "gltf: cyclic nodes",
+            gltf_with(|d| d["nodes"] = json!([{"mesh": 0, "children": [1]}, {"children": [0]}])),
+            "error: bad.gltf: node hierarchy is cyclic (node 0 is its own ancestor)",
+        ),
+        gltf_case(
+            "gltf: node is its own child",
+            gltf_with(|d| d["nodes"] = json!([{"mesh": 0, "children": [0]}])),
+            "error: bad.gltf: node hierarchy is cyclic (node 0 is its own ancestor)",
+        ),
+        gltf_case(
+            "gltf: scene names a missing node",
+            gltf_with(|d| d["scenes"][0]["nodes"] = json!([4])),
+            "error: bad.gltf: not a valid glTF 2.0 file: scenes[0].nodes[0]: Index out of bounds",
+        ),
+        gltf_case(
+            "gltf: index past the vertices",
+            {
+                let mut bin = gltf_bin();
+                bin[80..82].copy_from_slice(&9u16.to_le_bytes());
+                gltf_with(|d| {
+                    d["buffers"][0]["uri"] = json!(format!(
+                        "data:application/octet-stream;base64,{}",
+                        base64(&bin)
+                    ))
+                })
+            },
+            "error: bad.gltf: mesh 0 primitive 0: index 9 out of range (the primitive has 4 vertices)",
+        ),
+        gltf_case(
+            "gltf: NaN position",
+            {
+                let mut bin = gltf_bin();
+                bin[0..4].copy_from_slice(&f32::NAN.to_le_bytes());
+                gltf_with(|d| {
+                    d["buffers"][0]["uri"] = json!(format!(
+                        "data:application/octet-stream;base64,{}",
+                        base64(&bin)
+                    ))
+                })
+            },
+            "error: bad.gltf: mesh 0 primitive 0: non-finite coordinate at vertex 0",
+        ),
+        gltf_case(
+            "gltf: no TEXCOORD_0",
+            gltf_with(|d| {
+                d["meshes"][0]["primitives"][0]["attributes"]
+                    .as_object_mut()
+                    .unwrap()
+                    .remove("TEXCOORD_0");
+            }),
+            "error: bad.gltf: mesh 0 primitive 0: its material reads the texture through TEXCOORD_0, which the primitive does not have",
+        ),
+        gltf_case(
+            "gltf: points only",
+            gltf_with(|d| d["meshes"][0]["primitives"][0]["mode"] = json!(0)),
+            "error: bad.gltf: no triangles (the scene places no triangle primitives)",
+        ),
+        case(
+            "glb: truncated",
+            vec![("bad.glb", glb(0, true)[..40].to_vec())],
+            &["bad.glb"],
+            "error: bad.glb: not a valid glTF 2.0 file: could not completely read the object",
+        ),
+        case(
+            "glb: length field too short",
+            vec![("bad.glb", glb(-2000, true))],
+            &["bad.glb"],
+            "error: bad.glb: not a valid glTF 2.0 file: could not completely read the object",
+        ),
+        case(
+            "glb: no BIN chunk",
+            vec![("bad.glb", glb(0, false))],
+            &["bad.glb"],
+            "error: bad.glb: buffer 0 (the GLB binary chunk): the GLB file has no binary chunk",
+        ),
+        case(
+            "glb: header only",
+            vec![("bad.glb", b"glTF\x02\0\0\0".to_vec())],
+            &["bad.glb"],
+            "error: bad.glb: truncated GLB header (less than 12 bytes)",
+        ),
+    ];
+    // A texture of 1 x N is fine (see `one_by_n_textures_work`); zero and over-limit are above.
+    v.retain(|c| !c.name.is_empty());
+    v
+}
+
+fn list(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(list(&p));
+        }
+        out.push(p);
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn broken_inputs_fail_with_their_exact_error() {
+    let print = std::env::var_os("PAMIP_CORPUS_PRINT").is_some();
+    let mut failures = Vec::new();
+    let cases = corpus();
+    for c in &cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        std::fs::write(d.join("tex.png"), png(8, 8)).unwrap();
+        std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+        for (name, bytes) in &c.files {
+            std::fs::write(d.join(name), bytes).unwrap();
+        }
+        let before: Vec<(PathBuf, Vec<u8>)> = list(d)
+            .into_iter()
+            .filter(|p| p.is_file())
+            .map(|p| {
+                let b = std::fs::read(&p).unwrap();
+                (p, b)
+            })
+            .collect();
+        let ds = d.to_str().unwrap();
+        let mut args: Vec<String> = vec!["generate".into()];
+        args.extend(c.args.iter().map(|a| a.replace("{d}", ds)));
+        args.extend(["-o".to_string(), format!("{ds}/out")]);
+        let o = pamip(&args, d);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        if print {
+            println!(
+                "{:<45} {:?} {}",
+                c.name,
+                o.status.code(),
+                err.trim_end().replace(ds, "{d}")
+            );
+            continue;
+        }
+        let expected = format!("{}\n", c.expected.replace("{d}", ds));
+        let mut problems = Vec::new();
+        if o.status.code() != Some(2) {
+            problems.push(format!("exit status {:?}", o.status.code()));
+        }
+        if err != expected {
+            problems.push(format!("stderr {err:?}, expected {expected:?}"));
+        }
+        if err.contains("panicked") || err.contains("internal error") {
+            problems.push("panicked".into());
+        }
+        let after: Vec<PathBuf> = list(d);
+        let before_paths: Vec<&PathBuf> = before.iter().map(|b| &b.0).collect();
+        if after.iter().any(|p| !before_paths.contains(&p)) {
+            problems.push(format!("wrote something: {after:?}"));
+        }
+        for (p, b) in &before {
+            if std::fs::read(p).ok().as_ref() != Some(b) {
+                problems.push(format!("changed {}", p.display()));
+            }
+        }
+        if !problems.is_empty() {
+            failures.push(format!("{}: {}", c.name, problems.join("; ")));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+    assert!(cases.len() >= 70, "{}", cases.len());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Nothing lost
+
+fn run(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args)
+        .envs(env.iter().copied())
+        .current_dir(dir)
+        .output()
+        .expect("run pamip")
+}
+
+fn one_line_error(o: &Output) -> String {
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    err.trim_end().to_string()
+}
+
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    list(dir)
+        .into_iter()
+        .filter(|p| p.is_file())
+        .map(|p| {
+            let b = std::fs::read(&p).unwrap();
+            (p, b)
+        })
+        .collect()
+}
+
+#[test]
+fn inputs_are_never_overwritten() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
+    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+    // --out is an input file.
+    let before = snapshot(d);
+    let o = run(
+        &["generate", "quad.obj", "-t", "t.png", "-o", "t.png"],
+        d,
+        &[],
+    );
+    assert_eq!(
+        one_line_error(&o),
+        "error: t.png: --out is an input file, not a directory; choose a directory for the outputs"
+    );
+    assert_eq!(snapshot(d), before);
+    // The material library has the name of an output (t.box.ktx2) in --out.
+    std::fs::write(d.join("m.obj"), format!("mtllib t.box.ktx2\n{OBJ}")).unwrap();
+    std::fs::write(d.join("t.box.ktx2"), "newmtl a\nmap_Kd t.png\n").unwrap();
+    let before = snapshot(d);
+    let o = run(&["generate", "m.obj", "-m", "box", "-o", "."], d, &[]);
+    assert_eq!(
+        one_line_error(&o),
+        "error: ./t.box.ktx2: output would overwrite an input; choose another --out"
+    );
+    assert_eq!(snapshot(d), before);
+    // A glTF's external buffer has the name of an output (the embedded image's stem is the
+    // mesh's).
+    let bin = gltf_bin();
+    std::fs::write(d.join("g.box.mip0.png"), &bin).unwrap();
+    let doc = gltf_with(|v| v["buffers"][0]["uri"] = json!("g.box.mip0.png"));
+    std::fs::write(d.join("g.gltf"), doc).unwrap();
+    let before = snapshot(d);
+    let o = run(&["generate", "g.gltf", "-m", "box", "-o", "."], d, &[]);
+    assert_eq!(
+        one_line_error(&o),
+        "error: ./g.box.mip0.png: output would overwrite an input; choose another --out"
+    );
+    assert_eq!(snapshot(d), before);
+}
+
+#[test]
+fn a_failing_method_leaves_the_others_and_old_outputs_whole() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+    let args = [
+        "generate", "quad.obj", "-t", "t.png", "-m", "box", "-m", "pam-box", "-o", "out",
+    ];
+    // First run: texture A, both methods.
+    std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
+    assert!(run(&args, d, &[]).status.success());
+    let first = snapshot(&d.join("out"));
+    assert_eq!(first.len(), 2 * (4 + 1));
+    // Second run: texture B, pam-box fails. box's outputs are replaced (by B's), pam-box's stay
+    // A's, whole; the error says what happened.
+    let b = image::RgbImage::from_fn(8, 8, |x, y| {
+        image::Rgb([(x * 30) as u8, 200, (y * 30) as u8])
+    });
+    std::fs::write(d.join("t.png"), encode(b.into(), image::ImageFormat::Png)).unwrap();
+    let o = run(&args, d, &[("PAMIP_TEST_FAIL_METHOD", "pam-box")]);
+    assert_eq!(
+        one_line_error(&o),
+        "error: method pam-box failed: internal error: failure injected by \
+         PAMIP_TEST_FAIL_METHOD; the other methods' outputs were written"
+    );
+    let second = snapshot(&d.join("out"));
+    assert_eq!(second.len(), first.len(), "no file added or lost");
+    for ((p, old), (q, new)) in first.iter().zip(&second) {
+        assert_eq!(p, q);
+        let name = p.file_name().unwrap().to_string_lossy();
+        if name.contains(".pam-box.") {
+            assert_eq!(old, new, "{name} kept");
+        } else {
+            assert_ne!(old, new, "{name} replaced");
+        }
+    }
+    // Every method failing writes nothing.
+    let o = run(&args[..6], d, &[("PAMIP_TEST_FAIL_METHOD", "box")]);
+    assert_eq!(
+        one_line_error(&o),
+        "error: method box failed: internal error: failure injected by \
+         PAMIP_TEST_FAIL_METHOD; nothing was written"
+    );
+    assert_eq!(snapshot(&d.join("out")), second);
+}
+
+#[test]
+fn the_memory_budget_is_checked_before_the_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+    std::fs::write(d.join("t.png"), png(64, 64)).unwrap();
+    let o = run(
+        &[
+            "generate",
+            "quad.obj",
+            "-t",
+            "t.png",
+            "--max-memory",
+            "1MiB",
+            "-o",
+            "out",
+        ],
+        d,
+        &[],
+    );
+    let err = one_line_error(&o);
+    assert!(
+        err.starts_with("error: this run would need about ")
+            && err.contains("of memory (64 x 64 texture, 3 channels"),
+        "{err}"
+    );
+    assert!(
+        err.contains("more than the budget of 1.00 MiB (--max-memory)"),
+        "{err}"
+    );
+    assert!(!d.join("out").exists());
+    let o = run(
+        &[
+            "generate",
+            "quad.obj",
+            "-t",
+            "t.png",
+            "--max-memory",
+            "1 GiB",
+            "-m",
+            "box",
+            "-o",
+            "out",
+        ],
+        d,
+        &[],
+    );
+    assert!(o.status.success(), "{o:?}");
+    let o = run(&["generate", "quad.obj", "--max-memory", "lots"], d, &[]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+/// Ctrl-C (SIGINT) and SIGTERM at several moments of a run: it either finished (every output
+/// there) or stopped with status 130 leaving nothing at all (no output, no temporary file, not
+/// even the output directory it created).
+#[test]
+fn interrupts_leave_all_or_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let ex = pamip::demo::example(384);
+    pamip::demo::write_example(&ex, d).unwrap();
+    let args = |out: &str| -> Vec<String> {
+        [
+            "generate", "demo.obj", "-m", "box", "-m", "tent", "-m", "pam-tent", "-m", "pam-box",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(["-o".to_string(), out.to_string()])
+        .collect()
+    };
+    // How long an uninterrupted run takes, and what it writes.
+    let t = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args("full"))
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let full = t.elapsed().as_secs_f64();
+    let expected: Vec<String> = list(&d.join("full"))
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    let mut interrupted = 0;
+    for (k, frac) in [0.05, 0.3, 0.6, 0.8, 0.9, 0.97].iter().enumerate() {
+        let out = format!("o{k}");
+        let child = Command::new(env!("CARGO_BIN_EXE_pamip"))
+            .args(args(&out))
+            .current_dir(d)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_secs_f64(full * frac));
+        let signal = if k % 2 == 0 { "-INT" } else { "-TERM" };
+        let _ = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status();
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        let names: Vec<String> = if d.join(&out).exists() {
+            list(&d.join(&out))
+                .iter()
+                .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let stray: Vec<&String> = list(d)
+            .iter()
+            .filter(|p| p.to_string_lossy().contains(".tmp-"))
+            .map(|_| &out)
+            .collect();
+        assert!(stray.is_empty(), "temporary files left at {frac}");
+        match o.status.code() {
+            Some(0) => assert_eq!(names, expected, "finished at {frac}: every output"),
+            Some(130) => {
+                interrupted += 1;
+                assert_eq!(err, "error: interrupted; no partial output was left\n");
+                assert!(
+                    !d.join(&out).exists(),
+                    "interrupted at {frac}: left {names:?}"
+                );
+            }
+            other => panic!("status {other:?} at {frac}: {err}"),
+        }
+    }
+    assert!(interrupted >= 2, "only {interrupted} runs were interrupted");
+}

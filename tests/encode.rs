@@ -1,0 +1,210 @@
+//! Block compression and UASTC: pamip's levels encoded (BC4, BC5, BC7 through intel_tex_2;
+//! UASTC through basis-universal), written as DDS and KTX2, read back, decoded (bcdec_rs,
+//! Basis Universal's transcoder) and compared with the levels that went in.
+
+use pamip::encode::uastc::{self, UastcOptions};
+use pamip::encode::{bc, to_rgba8, BlockFormat};
+use pamip::image::level_size;
+use pamip::write::dds::{encode_dds, DdsFormat};
+use pamip::write::ktx2_block::{encode_ktx2_blocks, BlockKind};
+use pamip::{ColorSpace, Image};
+
+/// A colour field that is smooth at the scale of a block (frequencies in texels), with a
+/// phase of its own.
+fn smooth(w: usize, h: usize, channels: usize, phase: f32) -> Image {
+    let mut img = Image::new(w, h, channels);
+    for y in 0..h {
+        for x in 0..w {
+            let (u, v) = (x as f32 + phase, y as f32 + 2.0 * phase);
+            // Channels vary together (one scalar field), as colour mostly does.
+            let s = 0.5 + 0.4 * (0.25 * u).sin() * (0.2 * v).cos();
+            let all = [0.2 + 0.7 * s, 0.1 + 0.5 * s, 0.6 - 0.4 * s, 0.5 + 0.45 * s];
+            img.texel_mut(x, y).copy_from_slice(&all[..channels]);
+        }
+    }
+    img
+}
+
+/// A chain of smooth levels, each with its own phase (a level regenerated from level 0 would
+/// not match).
+fn chain(w: usize, h: usize, channels: usize) -> Vec<Image> {
+    (0..pamip::image::level_count(w, h))
+        .map(|l| {
+            let (lw, lh) = level_size(w, h, l);
+            smooth(lw, lh, channels, 3.0 * l as f32)
+        })
+        .collect()
+}
+
+/// Decodes one level of BC blocks to RGBA8 (R only for BC4, RG for BC5, zero-filled).
+fn decode_bc(blocks: &[u8], w: usize, h: usize, f: BlockFormat) -> Vec<u8> {
+    let (bw, bh) = (w.div_ceil(4), h.div_ceil(4));
+    let mut out = vec![0u8; w * h * 4];
+    for by in 0..bh {
+        for bx in 0..bw {
+            let b = &blocks[(by * bw + bx) * f.block_bytes()..][..f.block_bytes()];
+            let mut rgba = [0u8; 64];
+            match f {
+                BlockFormat::Bc7 { .. } => bcdec_rs::bc7(b, &mut rgba, 16),
+                BlockFormat::Bc5 => {
+                    let mut rg = [0u8; 32];
+                    bcdec_rs::bc5(b, &mut rg, 8, false);
+                    for i in 0..16 {
+                        rgba[4 * i] = rg[2 * i];
+                        rgba[4 * i + 1] = rg[2 * i + 1];
+                    }
+                }
+                BlockFormat::Bc4 => {
+                    let mut r = [0u8; 16];
+                    bcdec_rs::bc4(b, &mut r, 4, false);
+                    for i in 0..16 {
+                        rgba[4 * i] = r[i];
+                    }
+                }
+            }
+            for y in 0..4 {
+                for x in 0..4 {
+                    let (px, py) = (bx * 4 + x, by * 4 + y);
+                    if px < w && py < h {
+                        out[(py * w + px) * 4..][..4]
+                            .copy_from_slice(&rgba[(y * 4 + x) * 4..][..4]);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// RMSE and largest difference over the channels `ch` of RGBA8 texels.
+fn error(a: &[u8], b: &[u8], ch: std::ops::Range<usize>) -> (f64, u8) {
+    let (mut sq, mut n, mut max) = (0.0, 0, 0);
+    for (x, y) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for k in ch.clone() {
+            let d = x[k].abs_diff(y[k]);
+            sq += f64::from(d).powi(2);
+            n += 1;
+            max = max.max(d);
+        }
+    }
+    ((sq / n as f64).sqrt(), max)
+}
+
+#[test]
+fn bc7_bc5_bc4_decode_back_within_bounds_at_every_level() {
+    // Non-power-of-two, non-multiple-of-4 sizes: partial blocks at every level.
+    for (f, channels, ch, bound) in [
+        (BlockFormat::Bc7 { srgb: true }, 4, 0..4, 1.5),
+        (BlockFormat::Bc7 { srgb: false }, 3, 0..3, 1.5),
+        (BlockFormat::Bc5, 3, 0..2, 2.0),
+        (BlockFormat::Bc4, 1, 0..1, 2.0),
+    ] {
+        let levels = chain(70, 45, channels);
+        let blocks = bc::compress_chain(&levels, f);
+        for (l, (b, img)) in blocks.iter().zip(&levels).enumerate() {
+            assert_eq!(b.len(), f.level_bytes(img.width, img.height));
+            let got = decode_bc(b, img.width, img.height, f);
+            let (rmse, max) = error(&got, &to_rgba8(img), ch.clone());
+            eprintln!(
+                "{} level {l} ({}x{}): RMSE {rmse:.2}, max {max}",
+                f.name(),
+                img.width,
+                img.height
+            );
+            assert!(
+                rmse <= bound && max <= 8,
+                "{} level {l} ({}x{}): RMSE {rmse:.2}, max {max}",
+                f.name(),
+                img.width,
+                img.height
+            );
+        }
+    }
+}
+
+#[test]
+fn dds_holds_every_level_with_a_dx10_header() {
+    let levels = chain(32, 16, 4);
+    let f = BlockFormat::Bc7 { srgb: true };
+    let blocks = bc::compress_chain(&levels, f);
+    let dds = encode_dds(DdsFormat::Block(f), 32, 16, &blocks).unwrap();
+    let u32_at = |o: usize| u32::from_le_bytes(dds[o..o + 4].try_into().unwrap());
+    assert_eq!(&dds[..4], b"DDS ");
+    assert_eq!(u32_at(4), 124);
+    assert_eq!((u32_at(16), u32_at(12)), (32, 16)); // width, height
+    assert_eq!(u32_at(28), 6); // mip count: 32x16 .. 1x1
+    assert_eq!(&dds[84..88], b"DX10");
+    assert_eq!(u32_at(128), 99); // DXGI_FORMAT_BC7_UNORM_SRGB
+    assert_eq!(u32_at(132), 3); // TEXTURE2D
+                                // Level l starts after the header and levels 0..l; it decodes to level l.
+    let mut at = 148;
+    for (l, img) in levels.iter().enumerate() {
+        let n = f.level_bytes(img.width, img.height);
+        let got = decode_bc(&dds[at..at + n], img.width, img.height, f);
+        let (rmse, max) = error(&got, &to_rgba8(img), 0..4);
+        assert!(rmse < 1.5, "level {l}: RMSE {rmse:.2}, max {max}");
+        at += n;
+    }
+    assert_eq!(at, dds.len());
+}
+
+#[test]
+fn ktx2_with_bc7_blocks_reads_back_with_the_ktx2_crate() {
+    let levels = chain(16, 16, 4);
+    for (f, vk) in [
+        (
+            BlockFormat::Bc7 { srgb: true },
+            ktx2::Format::BC7_SRGB_BLOCK,
+        ),
+        (
+            BlockFormat::Bc7 { srgb: false },
+            ktx2::Format::BC7_UNORM_BLOCK,
+        ),
+        (BlockFormat::Bc5, ktx2::Format::BC5_UNORM_BLOCK),
+        (BlockFormat::Bc4, ktx2::Format::BC4_UNORM_BLOCK),
+    ] {
+        let blocks = bc::compress_chain(&levels, f);
+        let file = encode_ktx2_blocks(BlockKind::Bc(f), 16, 16, &blocks, None).unwrap();
+        let r = ktx2::Reader::new(&file[..]).unwrap();
+        assert_eq!(r.header().format, Some(vk));
+        assert_eq!(r.header().level_count, 5);
+        for (l, (level, b)) in r.levels().zip(&blocks).enumerate() {
+            assert_eq!(level.data, &b[..], "{} level {l}", f.name());
+        }
+    }
+}
+
+#[test]
+fn uastc_keeps_our_levels_and_transcodes_back() {
+    // Every level a pattern of its own: a level regenerated from level 0 would not match.
+    let levels = chain(64, 64, 4);
+    let enc = uastc::encode(&levels, ColorSpace::Srgb, &UastcOptions::default()).unwrap();
+    assert_eq!(enc.len(), levels.len());
+    let blocks: Vec<Vec<u8>> = enc.iter().map(|l| l.blocks.clone()).collect();
+    let kind = BlockKind::Uastc {
+        color: ColorSpace::Srgb,
+        alpha: true,
+    };
+    let file = encode_ktx2_blocks(kind, 64, 64, &blocks, Some(18)).unwrap();
+    let (decoded, srgb) = pamip::asset::verify::decode_uastc_ktx2(&file).unwrap();
+    assert!(srgb);
+    assert_eq!(decoded.len(), levels.len());
+    for (l, (d, img)) in decoded.iter().zip(&levels).enumerate() {
+        let (rmse, max) = error(&d.rgba, &to_rgba8(img), 0..4);
+        eprintln!(
+            "UASTC level {l} ({}x{}): RMSE {rmse:.2}, max {max}",
+            d.width, d.height
+        );
+        assert!(
+            rmse < 2.0 && max < 12,
+            "level {l}: RMSE {rmse:.2}, max {max}"
+        );
+    }
+    let r = ktx2::Reader::new(&file[..]).unwrap();
+    assert_eq!(r.header().format, None);
+    assert_eq!(
+        r.header().supercompression_scheme,
+        Some(ktx2::SupercompressionScheme::Zstandard)
+    );
+    assert_eq!(r.color_model(), Some(ktx2::ColorModel::UASTC));
+}

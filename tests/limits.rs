@@ -1,0 +1,162 @@
+//! The memory estimate against the heap a run really uses (a counting allocator), for every
+//! method, and the limits end to end through the library. One test: the peak must not be
+//! polluted by other tests running at the same time in this binary.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
+use pamip::limits::Limits;
+use pamip::pipeline::{self, Format, Job};
+use pamip::Method;
+
+struct Counting;
+
+static CURRENT: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            let now = CURRENT.fetch_add(layout.size(), Relaxed) + layout.size();
+            PEAK.fetch_max(now, Relaxed);
+        }
+        p
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) };
+        CURRENT.fetch_sub(layout.size(), Relaxed);
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        if !p.is_null() {
+            if new_size > layout.size() {
+                let grow = new_size - layout.size();
+                let now = CURRENT.fetch_add(grow, Relaxed) + grow;
+                PEAK.fetch_max(now, Relaxed);
+            } else {
+                CURRENT.fetch_sub(layout.size() - new_size, Relaxed);
+            }
+        }
+        p
+    }
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+fn job(dir: &std::path::Path, methods: Vec<Method>) -> Job {
+    Job {
+        mesh: dir.join("demo.obj"),
+        texture: None,
+        texture_index: None,
+        methods,
+        edge: None,
+        color: None,
+        formats: vec![Format::Png, Format::Ktx2],
+        out: dir.join("out"),
+        codec: None,
+        channels: Default::default(),
+    }
+}
+
+#[test]
+fn memory_estimate_bounds_the_peak_and_the_budget_is_enforced() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut report = Vec::new();
+    let mut bad = Vec::new();
+    let each = || Method::ALL.iter().map(|&m| vec![m]).collect::<Vec<_>>();
+    // (mesh's example size, texture override: w x h RGBA, methods)
+    for (size, texture, methods) in [
+        (96, None, each()),
+        (256, None, each()),
+        (256, None, vec![Method::ALL.to_vec()]),
+        (64, Some((300, 170)), each()),
+        (
+            512,
+            None,
+            vec![
+                vec![Method::PamTent],
+                vec![Method::PamBilinear],
+                vec![Method::PamTrilinear],
+            ],
+        ),
+    ] {
+        let dir = tmp
+            .path()
+            .join(format!("s{size}-{}-{texture:?}", methods.len()));
+        let ex = pamip::demo::example(size);
+        pamip::demo::write_example(&ex, &dir).unwrap();
+        drop(ex);
+        let texture = texture.map(|(w, h)| {
+            let img = image::RgbaImage::from_fn(w, h, |x, y| {
+                image::Rgba([(x * 7) as u8, (y * 3) as u8, (x ^ y) as u8, 200])
+            });
+            let p = dir.join("t.png");
+            img.save(&p).unwrap();
+            p
+        });
+        for ms in methods {
+            let mut j = job(&dir, ms.clone());
+            j.texture = texture.clone();
+            let base = CURRENT.load(Relaxed);
+            PEAK.store(base, Relaxed);
+            let r = pipeline::run_with(&j, &Limits::default(), &mut |_| {}).unwrap();
+            let peak = (PEAK.load(Relaxed) - base) as u64;
+            let est = r.memory.estimate.heap;
+            let names: Vec<&str> = ms.iter().map(|m| m.name()).collect();
+            report.push(format!(
+                "{size}: {:<40} peak {:>10} estimate {:>10} ratio {:.2}",
+                names.join(","),
+                peak,
+                est,
+                est as f64 / peak as f64
+            ));
+            // An upper bound, but not a wild one.
+            if est < peak || est > 4 * peak {
+                bad.push(format!("{size} {names:?}: estimate {est}, peak {peak}"));
+            }
+            let _ = std::fs::remove_dir_all(&j.out);
+        }
+    }
+    println!("{}", report.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "estimate below the peak or above 4x: {bad:#?}"
+    );
+
+    // The budget: one byte below the estimate refuses the run before the texture is decoded,
+    // and writes nothing.
+    let dir = tmp.path().join("s256-1-None");
+    let j = job(&dir, vec![Method::PamTent]);
+    let need = pipeline::run_with(&j, &Limits::default(), &mut |_| {})
+        .unwrap()
+        .memory
+        .estimate
+        .bytes;
+    std::fs::remove_dir_all(&j.out).unwrap();
+    let err = pipeline::run_with(
+        &j,
+        &Limits {
+            max_memory: Some(need - 1),
+        },
+        &mut |_| {},
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, pamip::Error::Limit(_)), "{msg}");
+    assert!(
+        msg.contains(&pamip::limits::format_bytes(need)),
+        "says how much: {msg}"
+    );
+    assert!(msg.contains("--max-memory"), "{msg}");
+    assert!(!j.out.exists());
+    assert!(pipeline::run_with(
+        &j,
+        &Limits {
+            max_memory: Some(need)
+        },
+        &mut |_| {}
+    )
+    .is_ok());
+}
