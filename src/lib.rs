@@ -11,6 +11,10 @@
 //!
 //! The mathematics is in `DESIGN.md` of the project; comments cite its sections.
 
+// The numerical kernels index several arrays by the same texel, tap or channel: index loops
+// read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod asset;
 pub mod batch;
 pub mod chain;
@@ -26,9 +30,9 @@ pub mod image;
 pub mod limits;
 pub mod measure;
 pub mod mesh;
+pub mod method;
 pub mod pipeline;
 pub mod render;
-pub mod method;
 pub mod texture;
 pub mod write;
 

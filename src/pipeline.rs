@@ -9,10 +9,10 @@ use crate::chain::MipChain;
 use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
 use crate::error::{Error, Result};
+use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, SurfaceMeasure};
 use crate::mesh::{self, LoadOptions, TextureRef};
 use crate::method::{Method, MipBuilder};
-use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::texture::load::{load_texture_checked, TextureInfo};
 use crate::texture::{StoredFormat, Texture};
 use crate::write;
@@ -196,11 +196,7 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
 /// Policy when something fails: an input error, a limit or a failure to write stops the run
 /// with nothing replaced (outputs are staged and committed together); a method that fails or
 /// panics is reported in [`Report::failed`] and the other methods' outputs are still written.
-pub fn run_with(
-    job: &Job,
-    limits: &Limits,
-    progress: &mut dyn FnMut(Stage),
-) -> Result<Report> {
+pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
     if job.methods.is_empty() {
         return Err(Error::Usage("no method given".into()));
     }
@@ -258,7 +254,8 @@ pub fn run_with(
         // A method that fails (or panics) loses its own chain only: the others are written.
         match build_guarded(&builder, m) {
             Ok(mut chain) => {
-                job.channels.after(&mut chain, level0.as_ref(), tex, loaded.edges);
+                job.channels
+                    .after(&mut chain, level0.as_ref(), tex, loaded.edges);
                 chains.push((m, chain))
             }
             Err(error) => failed.push(MethodFailure {

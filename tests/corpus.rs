@@ -164,7 +164,7 @@ fn glb(total_len_delta: i64, with_bin: bool) -> Vec<u8> {
     let bin = gltf_bin();
     d["buffers"] = json!([{"byteLength": bin.len()}]);
     let mut text = serde_json::to_vec(&d).unwrap();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let mut body = (text.len() as u32).to_le_bytes().to_vec();

@@ -25,7 +25,7 @@ fn triangles(order_seed: u64) -> Vec<Tri> {
         let (cu, cv) = (next() * 1.2 - 0.1, next() * 1.2 - 0.1);
         let r = 0.02 + 0.15 * next();
         let scale = 10f64.powf(next() * 6.0 - 3.0);
-        let a = next() * 6.283;
+        let a = next() * std::f64::consts::TAU;
         let uv: Vec<(f64, f64)> = (0..3)
             .map(|k| {
                 let t = a + k as f64 * 2.1 + next() * 0.5;

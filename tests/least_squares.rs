@@ -2,6 +2,9 @@
 //! the public API only: gradients come from finite differences of the exact objective, the
 //! dual-basis prefilter from a dense solve, the objective from quadrature.
 
+// Dense reference solvers index like the formulas they check.
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 mod common;
 
 use pamip::method::objective::Objective;
@@ -129,7 +132,10 @@ fn relative_residual(ne: &[(usize, usize, f64, f64, f64)]) -> f64 {
 fn normal_equations_hold() {
     // Full-coverage meshes (no slivers): the exact normal equations, without regularisation.
     let opts = exact(SolveOptions::default());
-    for (mesh, name) in [(common::square(1.0), "isometric"), (common::square(2.0), "stretched")] {
+    for (mesh, name) in [
+        (common::square(1.0), "isometric"),
+        (common::square(2.0), "stretched"),
+    ] {
         for (w, h) in [(16, 16), (12, 10)] {
             for mode in MODES {
                 let edges = Edges::both(mode);
@@ -180,7 +186,10 @@ fn constrained_forms_satisfy_kkt() {
             let measure = SurfaceMeasure::new(&mesh, w, h, edges);
             let obj = Objective::new(&measure, &img);
             let n = pamip::image::level_count(w, h);
-            for m in [Method::PamBilinearConstrained, Method::PamTrilinearConstrained] {
+            for m in [
+                Method::PamBilinearConstrained,
+                Method::PamTrilinearConstrained,
+            ] {
                 let chain = build(&mesh, &img, edges, m, opts);
                 let mut checks = Vec::new();
                 if m == Method::PamTrilinearConstrained {
@@ -193,7 +202,11 @@ fn constrained_forms_satisfy_kkt() {
                 }
                 let mut bound = 0;
                 for ne in checks {
-                    let b2: f64 = ne.iter().filter(|e| e.3 > 0.0).map(|e| e.4 * e.4 / e.3).sum();
+                    let b2: f64 = ne
+                        .iter()
+                        .filter(|e| e.3 > 0.0)
+                        .map(|e| e.4 * e.4 / e.3)
+                        .sum();
                     for &(l, i, g, a, _) in &ne {
                         // The gradient in the W norm, per coefficient: at most the tolerance.
                         let tol = 2e-6 * (b2 * a).sqrt();
@@ -208,10 +221,16 @@ fn constrained_forms_satisfy_kkt() {
                         } else {
                             g.abs() <= tol
                         };
-                        assert!(ok, "{m} {w}x{h} {mode} level {l} coef {i} = {c}: gradient {g}, tol {tol}");
+                        assert!(
+                            ok,
+                            "{m} {w}x{h} {mode} level {l} coef {i} = {c}: gradient {g}, tol {tol}"
+                        );
                     }
                 }
-                assert!(bound > 0, "{m}: no bound was active, the test shows nothing");
+                assert!(
+                    bound > 0,
+                    "{m}: no bound was active, the test shows nothing"
+                );
             }
         }
     }
@@ -220,15 +239,26 @@ fn constrained_forms_satisfy_kkt() {
 fn all_chains(mesh: &Mesh, img: &Image, edges: Edges) -> Vec<(Method, MipChain)> {
     let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
     let b = MipBuilder::new(img, edges).with_measure(&measure);
-    Method::ALL.iter().map(|&m| (m, b.build(m).unwrap())).collect()
+    Method::ALL
+        .iter()
+        .map(|&m| (m, b.build(m).unwrap()))
+        .collect()
 }
 
 #[test]
 fn pam_trilinear_has_the_least_objective() {
     for (mesh, img, mode) in [
-        (common::atlas(), common::noise(64, 64, 3, 7), EdgeMode::Repeat),
+        (
+            common::atlas(),
+            common::noise(64, 64, 3, 7),
+            EdgeMode::Repeat,
+        ),
         (common::atlas(), smooth(48, 40, 2), EdgeMode::Clamp),
-        (common::square(2.0), edge_texture(32, 32, 1), EdgeMode::Mirror),
+        (
+            common::square(2.0),
+            edge_texture(32, 32, 1),
+            EdgeMode::Mirror,
+        ),
     ] {
         let edges = Edges::both(mode);
         let measure = SurfaceMeasure::new(&mesh, img.width, img.height, edges);
@@ -245,14 +275,20 @@ fn pam_trilinear_has_the_least_objective() {
         // ||r||_W^2 / lambda_min <= (1e-6)^2 F / eps: allow 1e-9 F, far below any real gap.
         let slack = 1e-9 * obj.f_squared();
         for &(m, v) in &e {
-            assert!(best <= v + slack, "{mode}: pam-trilinear E = {best} > {m} E = {v}");
+            assert!(
+                best <= v + slack,
+                "{mode}: pam-trilinear E = {best} > {m} E = {v}"
+            );
             // Among chains within the range, the constrained one is best.
             if matches!(
                 m,
                 Method::Box | Method::Tent | Method::BoxIgnore | Method::PamBox | Method::PamTent
             ) || m == Method::PamBilinearConstrained
             {
-                assert!(best_c <= v + slack, "{mode}: pam-trilinear-constrained {best_c} > {m} {v}");
+                assert!(
+                    best_c <= v + slack,
+                    "{mode}: pam-trilinear-constrained {best_c} > {m} {v}"
+                );
             }
         }
         // Each level of pam-bilinear is the best of its level.
@@ -261,7 +297,11 @@ fn pam_trilinear_has_the_least_objective() {
         let best = &bl.iter().find(|x| x.0 == Method::PamBilinear).unwrap().1;
         for (m, v) in &bl {
             for (l, (b, x)) in best.iter().zip(v).enumerate() {
-                assert!(*b <= x + slack, "{mode} level {}: pam-bilinear {b} > {m} {x}", l + 1);
+                assert!(
+                    *b <= x + slack,
+                    "{mode} level {}: pam-bilinear {b} > {m} {x}",
+                    l + 1
+                );
             }
         }
     }
@@ -292,7 +332,9 @@ fn periodic_hat(n: usize, i: usize, u: f64) -> f64 {
 fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
     let n = b.len();
     for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs())).unwrap();
+        let p = (c..n)
+            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
+            .unwrap();
         a.swap(c, p);
         b.swap(c, p);
         for r in c + 1..n {
@@ -357,7 +399,10 @@ fn isometric_repeat_is_the_dual_basis_prefilter() {
             let x = dense_solve(a, b);
             for (j, want) in x.iter().enumerate() {
                 let got = chain.levels[l].data[j * 2 + c] as f64;
-                assert!((got - want).abs() < 2e-6, "level {l} texel {j}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() < 2e-6,
+                    "level {l} texel {j}: {got} vs {want}"
+                );
             }
         }
     }
@@ -462,7 +507,10 @@ fn every_size_and_edge_mode_converges() {
                 };
                 assert_eq!(r.iterations.len(), solves, "{m} {w}x{h}");
                 assert!(r.relative_residual <= 1e-6, "{m} {w}x{h} {mode}: {r:?}");
-                assert!(chain.levels.iter().all(|l| l.data.iter().all(|x| x.is_finite())));
+                assert!(chain
+                    .levels
+                    .iter()
+                    .all(|l| l.data.iter().all(|x| x.is_finite())));
             }
         }
     }
@@ -481,7 +529,11 @@ fn sample(img: &Image, u: f64, v: f64, edges: Edges, c: usize) -> f64 {
 }
 
 /// `(E, bilinear objectives)` of `chain` by quadrature: `rule(f)` integrates `f(u, v) rho`.
-fn quadrature(chain: &MipChain, edges: Edges, rule: &dyn Fn(&dyn Fn(f64, f64) -> f64) -> f64) -> (f64, Vec<f64>) {
+fn quadrature(
+    chain: &MipChain,
+    edges: Edges,
+    rule: &dyn Fn(&dyn Fn(f64, f64) -> f64) -> f64,
+) -> (f64, Vec<f64>) {
     let n = chain.levels.len();
     let ch = chain.levels[0].channels;
     let g = |l: usize, u: f64, v: f64, c: usize| sample(&chain.levels[l], u, v, edges, c);
@@ -497,7 +549,13 @@ fn quadrature(chain: &MipChain, edges: Edges, rule: &dyn Fn(&dyn Fn(f64, f64) ->
         s
     });
     let bl = (1..n)
-        .map(|l| rule(&|u, v| (0..ch).map(|c| (g(l, u, v, c) - g(0, u, v, c)).powi(2)).sum()))
+        .map(|l| {
+            rule(&|u, v| {
+                (0..ch)
+                    .map(|c| (g(l, u, v, c) - g(0, u, v, c)).powi(2))
+                    .sum()
+            })
+        })
         .collect();
     (e, bl)
 }
@@ -507,7 +565,10 @@ fn objective_matches_quadrature() {
     // Full isometric square: rho = 1 and the integrand is a polynomial of degree <= 2 per axis
     // on every cell of the half-texel grid, so 3-point Gauss per cell is exact.
     let gauss = |n: usize, f: &dyn Fn(f64, f64) -> f64| {
-        let (p, w) = ([-0.7745966692414834, 0.0, 0.7745966692414834], [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0]);
+        let (p, w) = (
+            [-0.7745966692414834, 0.0, 0.7745966692414834],
+            [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0],
+        );
         let h = 1.0 / (2 * n) as f64;
         let mut s = 0.0;
         for i in 0..2 * n {
@@ -533,9 +594,15 @@ fn objective_matches_quadrature() {
             let chain = b.build(m).unwrap();
             let (e, bl) = quadrature(&chain, edges, &|f| gauss(8, f));
             let got = obj.trilinear(&chain);
-            assert!((got - e).abs() < 1e-12 * obj.f_squared(), "{m} {mode}: {got} vs {e}");
+            assert!(
+                (got - e).abs() < 1e-12 * obj.f_squared(),
+                "{m} {mode}: {got} vs {e}"
+            );
             for (x, y) in obj.bilinear(&chain).iter().zip(&bl) {
-                assert!((x - y).abs() < 1e-12 * obj.f_squared(), "{m} {mode}: {x} vs {y}");
+                assert!(
+                    (x - y).abs() < 1e-12 * obj.f_squared(),
+                    "{m} {mode}: {x} vs {y}"
+                );
             }
         }
     }
@@ -551,10 +618,14 @@ fn objective_matches_quadrature() {
         let mut s = 0.0;
         for t in &mesh.triangles {
             let rho = t.area() / t.uv_signed_area().abs();
-            let (lo, hi) = (t.uv[0].min(t.uv[1]).min(t.uv[2]), t.uv[0].max(t.uv[1]).max(t.uv[2]));
+            let (lo, hi) = (
+                t.uv[0].min(t.uv[1]).min(t.uv[2]),
+                t.uv[0].max(t.uv[1]).max(t.uv[2]),
+            );
             for i in (lo.x * k as f64) as usize..=(hi.x * k as f64) as usize {
                 for j in (lo.y * k as f64) as usize..=(hi.y * k as f64) as usize {
-                    let p = glam::DVec2::new((i as f64 + 0.5) / k as f64, (j as f64 + 0.5) / k as f64);
+                    let p =
+                        glam::DVec2::new((i as f64 + 0.5) / k as f64, (j as f64 + 0.5) / k as f64);
                     let inside = (0..3).all(|e| {
                         let (a, b) = (t.uv[e], t.uv[(e + 1) % 3]);
                         (b - a).perp_dot(p - a) * t.uv_signed_area().signum() >= 0.0
@@ -609,12 +680,19 @@ fn regularisation_leaves_well_covered_texels_alone() {
                 for x in 0..lw {
                     // Well covered: every level-0 texel under the hat's support, and one more
                     // around it, carries surface.
-                    let (x0, x1) = ((x * s) as i64 - s as i64 / 2 - 1, ((x + 1) * s + s / 2) as i64 + 1);
-                    let (y0, y1) = ((y * s) as i64 - s as i64 / 2 - 1, ((y + 1) * s + s / 2) as i64 + 1);
+                    let (x0, x1) = (
+                        (x * s) as i64 - s as i64 / 2 - 1,
+                        ((x + 1) * s + s / 2) as i64 + 1,
+                    );
+                    let (y0, y1) = (
+                        (y * s) as i64 - s as i64 / 2 - 1,
+                        ((y + 1) * s + s / 2) as i64 + 1,
+                    );
                     if x0 < 0 || y0 < 0 || x1 > w as i64 || y1 > h as i64 {
                         continue;
                     }
-                    let covered = (y0..y1).all(|yy| (x0..x1).all(|xx| areas[yy as usize * w + xx as usize] > 0.0));
+                    let covered = (y0..y1)
+                        .all(|yy| (x0..x1).all(|xx| areas[yy as usize * w + xx as usize] > 0.0));
                     if !covered {
                         continue;
                     }

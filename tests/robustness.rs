@@ -18,8 +18,8 @@ const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirro
 
 fn tri(p: [[f64; 3]; 3], uv: [[f64; 2]; 3]) -> Triangle {
     Triangle {
-        pos: p.map(|v| DVec3::from_array(v)),
-        uv: uv.map(|v| DVec2::from_array(v)),
+        pos: p.map(DVec3::from_array),
+        uv: uv.map(DVec2::from_array),
     }
 }
 
@@ -176,8 +176,10 @@ fn every_method_stays_finite_and_in_range() {
                     let chain = builder
                         .build(m)
                         .unwrap_or_else(|e| panic!("{what}, {m}: {e}"));
-                    std::panic::catch_unwind(|| harness::check_chain(m, &img, &chain.levels, false))
-                        .unwrap_or_else(|_| panic!("{what}, {m}"));
+                    std::panic::catch_unwind(|| {
+                        harness::check_chain(m, &img, &chain.levels, false)
+                    })
+                    .unwrap_or_else(|_| panic!("{what}, {m}"));
                     checked += 1;
                 }
             }
@@ -261,6 +263,7 @@ fn fuzz_seeds_and_regressions() {
         default(info);
     }));
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
+    #[allow(clippy::type_complexity)]
     let targets: [(&str, fn(&[u8])); 3] = [
         ("obj", harness::obj),
         ("gltf", harness::gltf),

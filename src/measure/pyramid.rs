@@ -332,7 +332,8 @@ impl CellGrid {
                     .into_par_iter()
                     .map_init(Pool::default, |pool, b| {
                         // Rows of G_l inside G_kb row b, finest first.
-                        let mut ranges = vec![b..b + 1];
+                        let mut ranges = Vec::with_capacity(2);
+                        ranges.push(b..b + 1);
                         for l in (1..kb).rev() {
                             let r = coarsen[l - 1].fine_rows(ranges.last().unwrap().clone());
                             ranges.push(r);
@@ -609,14 +610,23 @@ impl<'a> FirstBands<'a> {
                     let tx = &self.taps_x[p];
                     let (i0, i1) = (tx[0].texel * CH, tx[1].texel * CH);
                     // Weights of the four texels for the four moments S^A T^B.
-                    let wy = [[yf[0][0] * s0, yf[0][1] * s0], [yf[1][0] * s0, yf[1][1] * s0]];
+                    let wy = [
+                        [yf[0][0] * s0, yf[0][1] * s0],
+                        [yf[1][0] * s0, yf[1][1] * s0],
+                    ];
                     let fo = &mut f[pc * 4 * CH..(pc + 1) * 4 * CH];
                     for k in 0..CH {
                         let (c00, c01) = (r0[i0 + k] as f64, r0[i1 + k] as f64);
                         let (c10, c11) = (r1[i0 + k] as f64, r1[i1 + k] as f64);
                         // u[x tap][B]
-                        let u0 = [c00 * wy[0][0] + c10 * wy[1][0], c00 * wy[0][1] + c10 * wy[1][1]];
-                        let u1 = [c01 * wy[0][0] + c11 * wy[1][0], c01 * wy[0][1] + c11 * wy[1][1]];
+                        let u0 = [
+                            c00 * wy[0][0] + c10 * wy[1][0],
+                            c00 * wy[0][1] + c10 * wy[1][1],
+                        ];
+                        let u1 = [
+                            c01 * wy[0][0] + c11 * wy[1][0],
+                            c01 * wy[0][1] + c11 * wy[1][1],
+                        ];
                         fo[k] += xf[0][0] * u0[0] + xf[1][0] * u1[0];
                         fo[CH + k] += xf[0][0] * u0[1] + xf[1][0] * u1[1];
                         fo[2 * CH + k] += xf[0][1] * u0[0] + xf[1][1] * u1[0];

@@ -271,11 +271,9 @@ fn load_buffers(
         // External files are read here, not by the gltf crate: only regular files, bounded in
         // size (a URI such as /dev/zero or a FIFO would never end).
         let external = match buffer.source() {
-            gl::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
-                external_file(base, uri).map(Some).map_err(|m| {
-                    Error::input(path, format!("buffer {i} (URI '{uri}'): {m}"))
-                })?
-            }
+            gl::buffer::Source::Uri(uri) if !uri.starts_with("data:") => external_file(base, uri)
+                .map(Some)
+                .map_err(|m| Error::input(path, format!("buffer {i} (URI '{uri}'): {m}")))?,
             _ => None,
         };
         let data = match external {
@@ -286,9 +284,7 @@ fn load_buffers(
                 bytes.resize(bytes.len().next_multiple_of(4), 0);
                 Ok(gl::buffer::Data(bytes))
             }
-            None => {
-                gl::buffer::Data::from_source_and_blob(buffer.source(), Some(base), &mut blob)
-            }
+            None => gl::buffer::Data::from_source_and_blob(buffer.source(), Some(base), &mut blob),
         }
         .map_err(|e| {
             let e = match e {

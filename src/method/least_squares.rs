@@ -149,9 +149,7 @@ impl<'a> System<'a> {
                 .iter()
                 .flat_map(|r| r.den.iter().map(|&d| d > asm.floor))
                 .collect();
-            let diag: Vec<f64> = (0..w * h)
-                .map(|j| c.same * s.diag(j % w, j / w))
-                .collect();
+            let diag: Vec<f64> = (0..w * h).map(|j| c.same * s.diag(j % w, j / w)).collect();
             let tau: Vec<f64> = (0..w * h)
                 .into_par_iter()
                 .map(|j| {
@@ -172,7 +170,13 @@ impl<'a> System<'a> {
                 })
                 .collect();
             let inv_diag = (0..w * h)
-                .map(|j| if used[j] { 1.0 / (diag[j] + tau[j]) } else { 0.0 })
+                .map(|j| {
+                    if used[j] {
+                        1.0 / (diag[j] + tau[j])
+                    } else {
+                        0.0
+                    }
+                })
                 .collect();
             sys.coefs.push(c);
             sys.weight.push(c.same + c.up + c.down);
@@ -428,7 +432,11 @@ fn pcg<const G: usize>(
         ps.par_iter_mut().zip(zs.par_iter()).for_each(|(p, z)| {
             for (p, z) in p.chunks_exact_mut(G).zip(z.chunks_exact(G)) {
                 for k in 0..G {
-                    p[k] = if active[k] { z[k] + beta[k] * p[k] } else { 0.0 };
+                    p[k] = if active[k] {
+                        z[k] + beta[k] * p[k]
+                    } else {
+                        0.0
+                    };
                 }
             }
         });
@@ -436,9 +444,7 @@ fn pcg<const G: usize>(
     // The residual reached, from scratch.
     sys.apply::<G>(x, &mut r, false);
     let s = residual::<G>(sys, c0, &mut r);
-    let residual = (0..G)
-        .map(|k| relative(s[k], s[4 + k]))
-        .fold(0.0, f64::max);
+    let residual = (0..G).map(|k| relative(s[k], s[4 + k])).fold(0.0, f64::max);
     Outcome {
         iterations: it,
         residual,
@@ -456,7 +462,9 @@ fn split_ref(v: &[Vec<f64>], g: usize) -> Vec<&[f64]> {
 enum Step {
     Done,
     /// Conjugate gradient step on the free set (`fresh`: restart from the free gradient).
-    Cg { fresh: bool },
+    Cg {
+        fresh: bool,
+    },
     /// Release coefficients that the chopped gradient pulls off their bounds.
     Proportion,
 }
@@ -580,7 +588,10 @@ fn mprgp<const G: usize>(
         }
         // Directions that restart: D^-1 phi, D^-1 beta, or 0.
         let restart: [bool; G] = std::array::from_fn(|k| {
-            matches!(step[k], Step::Done | Step::Proportion | Step::Cg { fresh: true })
+            matches!(
+                step[k],
+                Step::Done | Step::Proportion | Step::Cg { fresh: true }
+            )
         });
         {
             let (xs, gs) = (split_ref(x, G), split_ref(&g, G));
@@ -757,9 +768,7 @@ fn mprgp<const G: usize>(
     sys.apply::<G>(x, &mut g, false);
     residual::<G>(sys, c0, &mut g);
     let kkt = kkt_residual::<G>(sys, x, &g, (lo, hi));
-    let residual = (0..G)
-        .map(|k| relative(kkt[k], b2[k]))
-        .fold(0.0, f64::max);
+    let residual = (0..G).map(|k| relative(kkt[k], b2[k])).fold(0.0, f64::max);
     Outcome {
         iterations: it,
         residual,
@@ -799,7 +808,9 @@ fn kkt_residual<const G: usize>(
 /// Channels solved together: as many as fit [`VECTOR_BUDGET`], at most 4.
 fn group_size(channels: usize, texels: usize) -> usize {
     let per_channel = 4 * 8 * texels.max(1);
-    (VECTOR_BUDGET / per_channel).clamp(1, 4).min(channels.max(1))
+    (VECTOR_BUDGET / per_channel)
+        .clamp(1, 4)
+        .min(channels.max(1))
 }
 
 /// Solves `sys` for every channel, writing the used texels of `out` (images of its levels).
@@ -842,16 +853,13 @@ fn solve_group<const G: usize>(
     for (pos, (img, x)) in out.iter_mut().zip(&x).enumerate() {
         let ch = img.channels;
         let used = &sys.used[pos];
-        img.data
-            .par_chunks_mut(ch)
-            .enumerate()
-            .for_each(|(j, t)| {
-                if used[j] {
-                    for k in 0..G {
-                        t[c0 + k] = x[j * G + k] as f32;
-                    }
+        img.data.par_chunks_mut(ch).enumerate().for_each(|(j, t)| {
+            if used[j] {
+                for k in 0..G {
+                    t[c0 + k] = x[j * G + k] as f32;
                 }
-            });
+            }
+        });
     }
     o
 }
@@ -887,7 +895,9 @@ fn solve_assembly(
         .iter()
         .map(|s| Image::new(s.width(), s.height(), channels))
         .collect();
-    let bounds = method.constrained.then(|| opts.bounds.unwrap_or((0.0, 1.0)));
+    let bounds = method
+        .constrained
+        .then(|| opts.bounds.unwrap_or((0.0, 1.0)));
     let eps = opts.regularization;
     let mut report = SolverReport {
         iterations: Vec::new(),
@@ -922,13 +932,16 @@ fn solve_assembly(
     (out, report)
 }
 
-
 /// The quadratic forms `Q_l = c_l' M_ll c_l`, `X_l = c_l' M_l,l+1 c_(l+1)` and `B_l = b_l' c_l`
 /// of the levels `1..L` given, summed over channels (see [`super::objective`]).
 pub(crate) fn objective_terms(asm: &Assembly, levels: &[Image]) -> super::objective::Terms {
     assert_eq!(levels.len(), asm.levels.len(), "wrong number of levels");
     for (img, s) in levels.iter().zip(&asm.levels) {
-        assert_eq!((img.width, img.height), (s.width(), s.height()), "level size");
+        assert_eq!(
+            (img.width, img.height),
+            (s.width(), s.height()),
+            "level size"
+        );
     }
     match asm.channels {
         1 => terms::<1>(asm, levels),

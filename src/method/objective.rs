@@ -65,13 +65,20 @@ impl Objective {
 
     fn terms(&self, chain: &MipChain) -> Terms {
         let n = crate::image::level_count(self.width, self.height);
-        assert_eq!(chain.levels.len(), n, "chain has the wrong number of levels");
+        assert_eq!(
+            chain.levels.len(),
+            n,
+            "chain has the wrong number of levels"
+        );
         assert_eq!(
             (chain.levels[0].width, chain.levels[0].height),
             (self.width, self.height),
             "chain is for another texture size"
         );
-        assert_eq!(chain.levels[0].channels, self.asm.channels, "channel count differs");
+        assert_eq!(
+            chain.levels[0].channels, self.asm.channels,
+            "channel count differs"
+        );
         objective_terms(&self.asm, &chain.levels[1..])
     }
 

@@ -45,15 +45,17 @@ pub fn load_texture_checked(
             let bytes = crate::limits::read_input(path)?;
             decode(path, &bytes, color, check)
         }
-        TextureRef::Embedded { name, bytes } => {
-            decode(&PathBuf::from(name), bytes, color, check)
-        }
+        TextureRef::Embedded { name, bytes } => decode(&PathBuf::from(name), bytes, color, check),
     }
 }
 
 /// Decodes an image file (see [`load_texture`]).
 pub fn load_texture_file(path: &Path, color: Option<ColorSpace>) -> Result<Texture> {
-    load_texture_checked(&TextureRef::File(path.to_path_buf()), color, &mut |_| Ok(()))
+    load_texture_checked(
+        &TextureRef::File(path.to_path_buf()),
+        color,
+        &mut |_| Ok(()),
+    )
 }
 
 fn unsupported(path: &Path, detail: impl std::fmt::Display) -> Error {

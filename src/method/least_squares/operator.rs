@@ -72,7 +72,11 @@ impl Block<'_> {
                 let t = tau.map_or(0.0, |t| t[j]);
                 for k in 0..G {
                     let i = jx * G + k;
-                    let v = if keep { buf[i] + t * xl[j * G + k] } else { 0.0 };
+                    let v = if keep {
+                        buf[i] + t * xl[j * G + k]
+                    } else {
+                        0.0
+                    };
                     dot[k] += xl[j * G + k] * v;
                     if accumulate {
                         yr[i] += v;
@@ -281,6 +285,6 @@ pub(crate) fn reduce<const N: usize>(
 }
 
 /// Splits every level of `v` (`G` values per texel) at the chunk boundaries.
-pub(crate) fn split_mut<'a>(v: &'a mut [Vec<f64>], g: usize) -> Vec<&'a mut [f64]> {
+pub(crate) fn split_mut(v: &mut [Vec<f64>], g: usize) -> Vec<&mut [f64]> {
     v.iter_mut().flat_map(|l| l.chunks_mut(CHUNK * g)).collect()
 }

@@ -65,7 +65,12 @@ pub(crate) struct LevelPrecond {
 
 /// The texels of a patch as `(x, y)`, with `None` for a corner repeating an earlier one.
 fn corners(px: [u32; 2], py: [u32; 2]) -> [Option<(usize, usize)>; 4] {
-    let (x0, x1, y0, y1) = (px[0] as usize, px[1] as usize, py[0] as usize, py[1] as usize);
+    let (x0, x1, y0, y1) = (
+        px[0] as usize,
+        px[1] as usize,
+        py[0] as usize,
+        py[1] as usize,
+    );
     [
         Some((x0, y0)),
         (x1 != x0).then_some((x1, y0)),
@@ -143,66 +148,69 @@ impl LevelPrecond {
             })
             .collect();
         let k1 = |t: &super::system::AxisTables, a: usize, b: usize| {
-            t.part[a].iter().position(|&p| p as usize == b).map_or(0.0, |s| t.k[a][s])
+            t.part[a]
+                .iter()
+                .position(|&p| p as usize == b)
+                .map_or(0.0, |s| t.k[a][s])
         };
         // Per patch: None for the model, Some(inverse) otherwise.
         let block = |p: usize| -> Option<[f64; 10]> {
-                let c = corners(px[p % px.len()], py[p / px.len()]);
-                // One density on all four texels: the model is exact.
-                let rho = |(x, y): (usize, usize)| {
-                    let row = &s.rows[y];
-                    (row.rec[x] == super::system::UNIFORM && used[y * w + x]).then_some(row.rho[x])
-                };
-                let r0 = rho(c[0].unwrap());
-                if r0.is_some_and(|r| r > 0.0) && c.iter().flatten().all(|&t| rho(t) == r0) {
-                    return None;
+            let c = corners(px[p % px.len()], py[p / px.len()]);
+            // One density on all four texels: the model is exact.
+            let rho = |(x, y): (usize, usize)| {
+                let row = &s.rows[y];
+                (row.rec[x] == super::system::UNIFORM && used[y * w + x]).then_some(row.rho[x])
+            };
+            let r0 = rho(c[0].unwrap());
+            if r0.is_some_and(|r| r > 0.0) && c.iter().flatten().all(|&t| rho(t) == r0) {
+                return None;
+            }
+            let mut a = [[0.0; 4]; 4];
+            let mut live = [false; 4];
+            let mut all = true;
+            for i in 0..4 {
+                let Some((ax, ay)) = c[i] else { continue };
+                if !used[ay * w + ax] {
+                    all = false;
+                    continue;
                 }
-                let mut a = [[0.0; 4]; 4];
-                let mut live = [false; 4];
-                let mut all = true;
+                live[i] = true;
+                for k in 0..4 {
+                    if let Some((bx, by)) = c[k] {
+                        if used[by * w + bx] {
+                            a[i][k] = same * s.entry_to(ax, ay, bx, by);
+                        }
+                    }
+                }
+                a[i][i] += tau[ay * w + ax];
+            }
+            if all {
+                // Deviation of S^-1 A S^-1 from K off the diagonal, relative to K's diagonal.
+                let mut dev: f64 = 0.0;
                 for i in 0..4 {
                     let Some((ax, ay)) = c[i] else { continue };
-                    if !used[ay * w + ax] {
-                        all = false;
-                        continue;
-                    }
-                    live[i] = true;
                     for k in 0..4 {
-                        if let Some((bx, by)) = c[k] {
-                            if used[by * w + bx] {
-                                a[i][k] = same * s.entry_to(ax, ay, bx, by);
-                            }
+                        let Some((bx, by)) = c[k] else { continue };
+                        if i == k {
+                            continue;
                         }
-                    }
-                    a[i][i] += tau[ay * w + ax];
-                }
-                if all {
-                    // Deviation of S^-1 A S^-1 from K off the diagonal, relative to K's diagonal.
-                    let mut dev: f64 = 0.0;
-                    for i in 0..4 {
-                        let Some((ax, ay)) = c[i] else { continue };
-                        for k in 0..4 {
-                            let Some((bx, by)) = c[k] else { continue };
-                            if i == k {
-                                continue;
-                            }
-                            let kk = k1(&s.x, ax, bx) * k1(&s.y, ay, by);
-                            let n = a[i][k] * sigma[ay * w + ax] as f64 * sigma[by * w + bx] as f64;
-                            dev = dev.max((n - kk).abs() / (kdiag(ax, ay) * kdiag(bx, by)).sqrt());
-                        }
-                    }
-                    if dev <= MODEL_DEVIATION {
-                        return None;
+                        let kk = k1(&s.x, ax, bx) * k1(&s.y, ay, by);
+                        let n = a[i][k] * sigma[ay * w + ax] as f64 * sigma[by * w + bx] as f64;
+                        dev = dev.max((n - kk).abs() / (kdiag(ax, ay) * kdiag(bx, by)).sqrt());
                     }
                 }
-                let full = invert(a, live);
-                let mut packed = [0.0; 10];
-                for i in 0..4 {
-                    for k in i..4 {
-                        packed[PACK[i][k]] = full[4 * i + k];
-                    }
+                if dev <= MODEL_DEVIATION {
+                    return None;
                 }
-                Some(packed)
+            }
+            let full = invert(a, live);
+            let mut packed = [0.0; 10];
+            for i in 0..4 {
+                for k in i..4 {
+                    packed[PACK[i][k]] = full[4 * i + k];
+                }
+            }
+            Some(packed)
         };
         // Patch rows in parallel, each compact (a model patch costs no storage).
         let (rec, inv): (Vec<Vec<u32>>, Vec<Vec<[f64; 10]>>) = (0..py.len())
@@ -317,48 +325,50 @@ impl LevelPrecond {
         let npx = self.px.len();
         // First colour: chunk c holds texel rows 2c and 2c + 1 (and patch row 2c if it is
         // first-colour and spans exactly those rows).
-        let body0 = |(c, (((x, r), q), p)): (usize, (((&mut [f64], &mut [f64]), &mut [f64]), &[f64]))| {
-            let mut rw = [0.0; G];
-            for (t, ((x, r), (q, p))) in x
-                .chunks_exact_mut(G)
-                .zip(r.chunks_exact_mut(G))
-                .zip(q.chunks_exact_mut(G).zip(p.chunks_exact(G)))
-                .enumerate()
-            {
-                let d = inv_diag[2 * c * w + t];
-                for g in 0..G {
-                    x[g] += alpha[g] * p[g];
-                    r[g] -= alpha[g] * q[g];
-                    rw[g] += r[g] * r[g] * d;
-                    q[g] = 0.0;
+        #[allow(clippy::type_complexity)]
+        let body0 =
+            |(c, (((x, r), q), p)): (usize, (((&mut [f64], &mut [f64]), &mut [f64]), &[f64]))| {
+                let mut rw = [0.0; G];
+                for (t, ((x, r), (q, p))) in x
+                    .chunks_exact_mut(G)
+                    .zip(r.chunks_exact_mut(G))
+                    .zip(q.chunks_exact_mut(G).zip(p.chunks_exact(G)))
+                    .enumerate()
+                {
+                    let d = inv_diag[2 * c * w + t];
+                    for g in 0..G {
+                        x[g] += alpha[g] * p[g];
+                        r[g] -= alpha[g] * q[g];
+                        rw[g] += r[g] * r[g] * d;
+                        q[g] = 0.0;
+                    }
                 }
-            }
-            let mut rz = [0.0; G];
-            let i = 2 * c;
-            let rows = r.len() / rl;
-            let own = i < self.py.len()
-                && self.colour[i] == 0
-                && (self.py[i][0] as usize == i)
-                && (self.py[i][1] as usize == i + rows - 1);
-            if own {
-                for j in 0..npx {
-                    // Local rows: the patch's texels lie in this chunk.
-                    let (c4, zv, d) = self.solve::<G>(w, i, j, r, i);
-                    for (k, c4) in c4.iter().enumerate() {
-                        if let Some((xx, yy)) = c4 {
-                            let t = ((yy - i) * w + xx) * G;
-                            for g in 0..G {
-                                q[t + g] += zv[k][g];
+                let mut rz = [0.0; G];
+                let i = 2 * c;
+                let rows = r.len() / rl;
+                let own = i < self.py.len()
+                    && self.colour[i] == 0
+                    && (self.py[i][0] as usize == i)
+                    && (self.py[i][1] as usize == i + rows - 1);
+                if own {
+                    for j in 0..npx {
+                        // Local rows: the patch's texels lie in this chunk.
+                        let (c4, zv, d) = self.solve::<G>(w, i, j, r, i);
+                        for (k, c4) in c4.iter().enumerate() {
+                            if let Some((xx, yy)) = c4 {
+                                let t = ((yy - i) * w + xx) * G;
+                                for g in 0..G {
+                                    q[t + g] += zv[k][g];
+                                }
                             }
                         }
-                    }
-                    for g in 0..G {
-                        rz[g] += d[g];
+                        for g in 0..G {
+                            rz[g] += d[g];
+                        }
                     }
                 }
-            }
-            (rw, rz)
-        };
+                (rw, rz)
+            };
         let parts: Vec<([f64; G], [f64; G])> = if parallel {
             x.par_chunks_mut(2 * rl)
                 .zip(r.par_chunks_mut(2 * rl))
@@ -385,7 +395,11 @@ impl LevelPrecond {
         }
         // The first-colour patch rows are exactly the chunks' (see `new`); the others follow.
         let later: Vec<Vec<usize>> = (1..3u8)
-            .map(|k| (0..self.py.len()).filter(|&i| self.colour[i] == k).collect())
+            .map(|k| {
+                (0..self.py.len())
+                    .filter(|&i| self.colour[i] == k)
+                    .collect()
+            })
             .collect();
         let r: &[f64] = r;
         for rows in later {

@@ -277,7 +277,12 @@ impl Assembly {
     /// Explicit (non-compact) texels and all texels.
     #[allow(dead_code)]
     pub fn explicit_count(&self) -> (usize, usize) {
-        let e = self.levels.iter().flat_map(|l| &l.rows).map(|r| r.explicit.len()).sum();
+        let e = self
+            .levels
+            .iter()
+            .flat_map(|l| &l.rows)
+            .map(|r| r.explicit.len())
+            .sum();
         let t = self.levels.iter().map(|l| l.texels()).sum();
         (e, t)
     }
@@ -441,7 +446,10 @@ fn contract<const CH: usize>(
     for q in q0..q1 {
         let ty = &y.taps[q];
         let (yp, yu) = (&y.prod[q], y.uprod.get(q));
-        let rows = [local[ty[0].texel] as usize * x.n, local[ty[1].texel] as usize * x.n];
+        let rows = [
+            local[ty[0].texel] as usize * x.n,
+            local[ty[1].texel] as usize * x.n,
+        ];
         let (ysl, yusl) = (&y.slot[q], &y.uslot);
         for p in 0..nx {
             let c = (q - q0) * nx + p;
@@ -463,7 +471,11 @@ fn contract<const CH: usize>(
             let hll = [[cy(&yp[0][0]), h01], [h01, cy(&yp[1][1])]];
             let hlu = yu.map(|u| [[cy(&u[0][0]), cy(&u[0][1])], [cy(&u[1][0]), cy(&u[1][1])]]);
             // M_ll contributions, x products shared by both rows.
-            let v01 = [dot3(&xp[0][1], &hll[0][0]), dot3(&xp[0][1], &hll[0][1]), dot3(&xp[0][1], &hll[1][1])];
+            let v01 = [
+                dot3(&xp[0][1], &hll[0][0]),
+                dot3(&xp[0][1], &hll[0][1]),
+                dot3(&xp[0][1], &hll[1][1]),
+            ];
             let f = &band.f[c * 4 * CH..(c + 1) * 4 * CH];
             for i in 0..2 {
                 for kx in 0..2 {
@@ -497,7 +509,10 @@ fn contract<const CH: usize>(
                     ];
                     let bo = &mut db[(rows[i] + jx) * CH..(rows[i] + jx + 1) * CH];
                     for k in 0..CH {
-                        bo[k] += w[0] * f[k] + w[1] * f[CH + k] + w[2] * f[2 * CH + k] + w[3] * f[3 * CH + k];
+                        bo[k] += w[0] * f[k]
+                            + w[1] * f[CH + k]
+                            + w[2] * f[2 * CH + k]
+                            + w[3] * f[3 * CH + k];
                     }
                 }
             }

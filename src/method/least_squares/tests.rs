@@ -53,6 +53,7 @@ fn product(t: &Tap, u: &Tap) -> [f64; 3] {
 }
 
 /// Dense `M_ll`, `M_l,l+1` and `b_l` of level `l` from the base cells.
+#[allow(clippy::type_complexity)]
 fn reference(
     m: &SurfaceMeasure,
     img: &Image,
@@ -140,7 +141,11 @@ fn check(asm: &Assembly, m: &SurfaceMeasure, img: &Image, what: &str) {
                     }
                 }
                 let den: f64 = mll[j].iter().sum();
-                assert!((s.rows[jy].den[jx] - den).abs() <= 1e-11 * scale, "{what} l{l} den {jx},{jy}: {} vs {den}", s.rows[jy].den[jx]);
+                assert!(
+                    (s.rows[jy].den[jx] - den).abs() <= 1e-11 * scale,
+                    "{what} l{l} den {jx},{jy}: {} vs {den}",
+                    s.rows[jy].den[jx]
+                );
                 for c in 0..img.channels {
                     let v = s.rows[jy].b[jx * img.channels + c];
                     assert!((v - b[j][c]).abs() <= 1e-11 * scale, "{what} l{l} b");
@@ -150,11 +155,21 @@ fn check(asm: &Assembly, m: &SurfaceMeasure, img: &Image, what: &str) {
         for j in 0..mll.len() {
             for k in 0..mll.len() {
                 let d = (got[j][k] - mll[j][k]).abs();
-                assert!(d <= 1e-11 * scale, "{what} l{l} M[{j},{k}] {} vs {}", got[j][k], mll[j][k]);
+                assert!(
+                    d <= 1e-11 * scale,
+                    "{what} l{l} M[{j},{k}] {} vs {}",
+                    got[j][k],
+                    mll[j][k]
+                );
             }
             for k in 0..mlu[j].len() {
                 let d = (got_u[j][k] - mlu[j][k]).abs();
-                assert!(d <= 1e-11 * scale, "{what} l{l} C[{j},{k}] {} vs {}", got_u[j][k], mlu[j][k]);
+                assert!(
+                    d <= 1e-11 * scale,
+                    "{what} l{l} C[{j},{k}] {} vs {}",
+                    got_u[j][k],
+                    mlu[j][k]
+                );
             }
         }
     }
@@ -207,7 +222,11 @@ fn compact_texels_are_the_common_case_inside_charts() {
         .iter()
         .map(|r| r.rec.iter().filter(|&&r| r == system::UNIFORM).count())
         .sum();
-    assert!(compact as f64 > 0.8 * s.texels() as f64, "{compact} of {}", s.texels());
+    assert!(
+        compact as f64 > 0.8 * s.texels() as f64,
+        "{compact} of {}",
+        s.texels()
+    );
     check(&asm, &m, &img, "one chart");
 }
 
@@ -260,7 +279,10 @@ fn phases() {
     };
     let hwm = || {
         let s = std::fs::read_to_string("/proc/self/status").unwrap();
-        s.lines().find(|l| l.starts_with("VmHWM")).unwrap().to_string()
+        s.lines()
+            .find(|l| l.starts_with("VmHWM"))
+            .unwrap()
+            .to_string()
     };
     let edges = Edges::default();
     let t = std::time::Instant::now();
@@ -281,7 +303,12 @@ fn phases() {
     if phase == "system" {
         let t = std::time::Instant::now();
         let sys = System::new(&asm, Kind::Trilinear, 1e-6);
-        eprintln!("system {:.3}s {} {}", t.elapsed().as_secs_f64(), hwm(), sys.used.len());
+        eprintln!(
+            "system {:.3}s {} {}",
+            t.elapsed().as_secs_f64(),
+            hwm(),
+            sys.used.len()
+        );
     }
     for _ in 0..repeat {
         let t = std::time::Instant::now();
