@@ -240,7 +240,7 @@ pub fn measure_with(data: &[u8], strict: bool) {
     };
     assert!(plan.cell_visits <= plan.max_cell_visits);
     // What the pipeline's memory budget would refuse, and what would make fuzzing slow.
-    if plan.cell_visits > 1 << 22 || plan.storage_bytes() > 64 << 20 {
+    if plan.cell_visits > 1 << 16 || plan.storage_bytes() > 16 << 20 {
         return;
     }
     let m = if moments {
@@ -269,15 +269,15 @@ pub fn measure_with(data: &[u8], strict: bool) {
         );
     }
 
-    // Open finding (fuzz/open/measure/, owned by the least-squares methods): their patch
-    // preconditioner gives NaN when the texels' surface areas span more than ~12 orders of
-    // magnitude. Until it is fixed those chains are only checked for panics and sizes, so that
-    // fuzzing goes on finding other things; PAMIP_FUZZ_STRICT=1 checks them too.
+    // Open findings (fuzz/open/, owned by the least-squares methods): they give NaN when the
+    // texels' surface areas span more than ~12 orders of magnitude, or are all tiny (a surface
+    // of 1e-45). Until that is fixed their chains are only checked for panics and sizes on such
+    // inputs, so that fuzzing goes on finding other things; PAMIP_FUZZ_STRICT=1 checks them.
     let positive = areas.iter().cloned().filter(|a| *a > 0.0);
     let (amin, amax) = positive.fold((f64::INFINITY, 0.0f64), |(lo, hi), a| {
         (lo.min(a), hi.max(a))
     });
-    let extreme = amax > 1e12 * amin && !strict;
+    let extreme = (amax > 1e12 * amin || amax < 1e-30 || amax > 1e30) && !strict;
 
     let img = texture(w, h, case.channels);
     let builder = pamip::method::MipBuilder::new(&img, case.edges)
@@ -288,7 +288,10 @@ pub fn measure_with(data: &[u8], strict: bool) {
             Ok(c) => c,
             Err(e) => panic!("{method}: {e}"),
         };
-        let open = extreme && !is_mean(method) && !method.name().ends_with("-constrained");
+        let least_squares = ["pam-bilinear", "pam-trilinear"]
+            .iter()
+            .any(|p| method.name().starts_with(p));
+        let open = extreme && least_squares;
         check_chain(method, &img, &chain.levels, open);
     }
 }

@@ -347,10 +347,10 @@ mod tests {
             measure: None,
             threads: 2,
         };
-        let a = estimate_memory(&shape(256, &[Method::Box])).bytes;
-        let b = estimate_memory(&shape(512, &[Method::Box])).bytes;
-        let c = estimate_memory(&shape(512, &[Method::Box, Method::Tent])).bytes;
-        assert!(b > a && c > b, "{a} {b} {c}");
+        let a = estimate_memory(&shape(256, &[Method::Box])).heap;
+        let b = estimate_memory(&shape(512, &[Method::Box])).heap;
+        let c = estimate_memory(&shape(512, &[Method::Box, Method::Tent])).heap;
+        assert!(b > 3 * a && c > b, "{a} {b} {c}");
         // The largest texture with every method needs far more than a small machine has.
         let big = estimate_memory(&shape(MAX_TEXTURE_SIZE, &Method::ALL)).bytes;
         assert!(big > 64 << 30, "{big}");

@@ -762,6 +762,38 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
         .collect()
 }
 
+/// 1 x N and N x 1 textures are valid: every method makes a full chain for them.
+#[test]
+fn one_by_n_textures_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+    for (w, h) in [(1, 37), (64, 1), (1, 1)] {
+        std::fs::write(d.join("t.png"), png(w, h)).unwrap();
+        let o = run(
+            &["generate", "quad.obj", "-t", "t.png", "-o", "out", "--json"],
+            d,
+            &[],
+        );
+        assert!(
+            o.status.success(),
+            "{w}x{h}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+        let levels = pamip::image::level_count(w as usize, h as usize);
+        for m in r["methods"].as_array().unwrap() {
+            assert_eq!(m["levels"].as_array().unwrap().len(), levels, "{w}x{h} {m}");
+        }
+        assert_eq!(
+            r["methods"].as_array().unwrap().len(),
+            pamip::Method::ALL.len()
+        );
+        assert!(r["failed"].as_array().unwrap().is_empty(), "{r}");
+        std::fs::remove_dir_all(d.join("out")).unwrap();
+    }
+}
+
 #[test]
 fn inputs_are_never_overwritten() {
     let tmp = tempfile::tempdir().unwrap();

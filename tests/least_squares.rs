@@ -2,8 +2,9 @@
 //! the public API only: gradients come from finite differences of the exact objective, the
 //! dual-basis prefilter from a dense solve, the objective from quadrature.
 
-// Dense reference solvers index like the formulas they check.
-#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+// The numerical kernels index several arrays (taps, slots, channels) by one index: index
+// loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -528,12 +529,11 @@ fn sample(img: &Image, u: f64, v: f64, edges: Edges, c: usize) -> f64 {
         + fy * ((1.0 - fx) * t(x0, y0 + 1.0) + fx * t(x0 + 1.0, y0 + 1.0))
 }
 
-/// `(E, bilinear objectives)` of `chain` by quadrature: `rule(f)` integrates `f(u, v) rho`.
-fn quadrature(
-    chain: &MipChain,
-    edges: Edges,
-    rule: &dyn Fn(&dyn Fn(f64, f64) -> f64) -> f64,
-) -> (f64, Vec<f64>) {
+/// A quadrature rule: `rule(f)` integrates `f(u, v) rho`.
+type Rule<'a> = &'a dyn Fn(&dyn Fn(f64, f64) -> f64) -> f64;
+
+/// `(E, bilinear objectives)` of `chain` by quadrature.
+fn quadrature(chain: &MipChain, edges: Edges, rule: Rule) -> (f64, Vec<f64>) {
     let n = chain.levels.len();
     let ch = chain.levels[0].channels;
     let g = |l: usize, u: f64, v: f64, c: usize| sample(&chain.levels[l], u, v, edges, c);
@@ -734,4 +734,65 @@ fn solver_reports_what_it_reached() {
     let r = chain.solver.unwrap();
     assert_eq!(r.iterations, vec![2]);
     assert!(r.relative_residual > 1e-6);
+}
+
+#[test]
+fn solutions_do_not_depend_on_the_scale_of_the_surface() {
+    // The density scales by s^2 when the mesh does by s; the minimisers do not change. Tiny and
+    // huge surfaces must not underflow or overflow anywhere (fuzz finding ls-nan-tiny-surface).
+    let img = common::noise(10, 4, 2, 9);
+    let edges = Edges::both(EdgeMode::Mirror);
+    let scaled = |s: f64| {
+        let mut m = common::atlas();
+        for t in &mut m.triangles {
+            for p in &mut t.pos {
+                *p *= s;
+            }
+        }
+        m
+    };
+    for m in LS {
+        let base = build(&common::atlas(), &img, edges, m, SolveOptions::default());
+        for s in [1e-23, 1e20] {
+            let chain = build(&scaled(s), &img, edges, m, SolveOptions::default());
+            for (a, b) in chain.levels.iter().zip(&base.levels) {
+                for (x, y) in a.data.iter().zip(&b.data) {
+                    assert!((x - y).abs() < 1e-5, "{m} scale {s}: {x} vs {y}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn extreme_density_contrasts_stay_finite() {
+    // A sliver carrying 30 orders of magnitude more surface per UV area than its neighbour
+    // (fuzz finding ls-precond-nan-extreme-density).
+    use glam::{DVec2, DVec3};
+    let v = DVec2::new;
+    let mut mesh = Mesh {
+        triangles: common::chart(v(0.1, 0.1), v(0.6, 0.7), 1.0, 1.0, 2, 0.0, 0.0),
+    };
+    let (a, b, c) = (v(0.5, 0.5), v(0.5 + 1e-6, 0.5), v(0.5, 0.5 + 3e-7));
+    mesh.triangles.push(pamip::Triangle {
+        pos: [
+            DVec3::ZERO,
+            DVec3::new(1e15, 0.0, 0.0),
+            DVec3::new(0.0, 1e15, 0.0),
+        ],
+        uv: [a, b, c],
+    });
+    for mode in MODES {
+        let img = common::noise(8, 8, 1, 3);
+        for m in LS {
+            let chain = build(&mesh, &img, Edges::both(mode), m, SolveOptions::default());
+            for l in &chain.levels {
+                assert!(
+                    l.data.iter().all(|x| x.is_finite()),
+                    "{m} {mode}: {:?}",
+                    l.data
+                );
+            }
+        }
+    }
 }

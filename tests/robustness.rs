@@ -263,8 +263,8 @@ fn fuzz_seeds_and_regressions() {
         default(info);
     }));
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
-    #[allow(clippy::type_complexity)]
-    let targets: [(&str, fn(&[u8])); 3] = [
+    type Target = (&'static str, fn(&[u8]));
+    let targets: [Target; 3] = [
         ("obj", harness::obj),
         ("gltf", harness::gltf),
         ("measure", harness::measure),

@@ -35,7 +35,8 @@ use grid::{Axis, Fold};
 pub struct MeasureStats {
     /// Triangles in the mesh.
     pub triangles: usize,
-    /// Triangles with zero (or non-finite) UV or 3-D area: they carry no surface.
+    /// Triangles with zero (or non-finite) UV or 3-D area, or a UV area below what their
+    /// coordinates resolve (see `MeasurePlan`): they carry no surface.
     pub degenerate: usize,
     /// Sum of `A_T` over the triangles that carry surface.
     pub surface_area: f64,

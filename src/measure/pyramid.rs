@@ -6,6 +6,10 @@
 //! hats) and `f rho` moments up to degree 1 per axis (one hat times the original texture `f`).
 //! A cell's moments are moved to its parent's local frame `S = a + b s` by the binomial formula.
 
+// The numerical kernels index several arrays (taps, slots, channels) by one index: index
+// loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 use rayon::prelude::*;
 
 use super::grid::{Axis, Tap};
@@ -86,57 +90,24 @@ impl CellGrid {
         }
         let xa = Axis::coarse(self.xa.n, l, self.levels, self.xa.mode);
         let ya = Axis::coarse(self.ya.n, l, self.levels, self.ya.mode);
-        let nest_x = self.xa.nest_in(&xa);
-        let nest_y = self.ya.nest_in(&ya);
-        let tx: Vec<[[f64; 3]; 3]> = nest_x.iter().map(|n| power_map(n.1, n.2)).collect();
-        let (nxf, nxc, ch) = (self.xa.cells(), xa.cells(), self.channels);
-        let rows: Vec<(Vec<[f64; 9]>, Vec<f64>)> = (0..ya.cells())
-            .into_par_iter()
-            .map(|qc| {
-                let mut rho = vec![[0.0; 9]; nxc];
-                let mut f = vec![0.0; nxc * 4 * ch];
-                let q0 = nest_y.partition_point(|n| n.0 < qc);
-                let q1 = nest_y.partition_point(|n| n.0 <= qc);
-                for q in q0..q1 {
-                    let ty = power_map(nest_y[q].1, nest_y[q].2);
-                    for p in 0..nxf {
-                        let c = q * nxf + p;
-                        let m = &self.rho[c];
-                        if m[0] == 0.0 {
-                            continue;
-                        }
-                        let pc = nest_x[p].0;
-                        move_rho(m, &tx[p], &ty, &mut rho[pc]);
-                        let (ax, bx) = (tx[p][1][0], tx[p][1][1]);
-                        let (ay, by) = (ty[1][0], ty[1][1]);
-                        let src = &self.f[c * 4 * ch..(c + 1) * 4 * ch];
-                        let dst = &mut f[pc * 4 * ch..(pc + 1) * 4 * ch];
-                        for k in 0..ch {
-                            let g = |a: usize, b: usize| src[(2 * a + b) * ch + k];
-                            // S = ax + bx s, T = ay + by t, degree <= 1 per axis.
-                            dst[k] += g(0, 0);
-                            dst[ch + k] += ay * g(0, 0) + by * g(0, 1);
-                            dst[2 * ch + k] += ax * g(0, 0) + bx * g(1, 0);
-                            dst[3 * ch + k] += ax * ay * g(0, 0)
-                                + ax * by * g(0, 1)
-                                + bx * ay * g(1, 0)
-                                + bx * by * g(1, 1);
-                        }
-                    }
-                }
-                (rho, f)
-            })
-            .collect();
-        let (rho, f) = flatten(rows);
+        let c = Coarsen::new(&self.xa, &self.ya, &xa, &ya);
+        let fine = RowsRef {
+            q0: self.q0,
+            nx: self.xa.cells(),
+            channels: self.channels,
+            rho: &self.rho,
+            f: &self.f,
+        };
+        let rows = c.rows_in(fine, 0..ya.cells(), &mut Pool::default());
         Some(CellGrid {
             level: l,
             q0: 0,
             levels: self.levels,
             xa,
             ya,
-            rho,
-            channels: ch,
-            f,
+            rho: rows.rho,
+            channels: self.channels,
+            f: rows.f,
         })
     }
 
@@ -180,16 +151,6 @@ impl CellGrid {
 
 fn grid_len(axis: &Axis, l: usize) -> usize {
     super::grid::level_len(axis.n, l)
-}
-
-fn flatten(rows: Vec<(Vec<[f64; 9]>, Vec<f64>)>) -> (Vec<[f64; 9]>, Vec<f64>) {
-    let mut rho = Vec::new();
-    let mut f = Vec::new();
-    for (r, g) in rows {
-        rho.extend(r);
-        f.extend(g);
-    }
-    (rho, f)
 }
 
 /// Adds `integral S^A T^B f rho` (`A, B <= 1`) of one base cell to its parent's moments.
@@ -332,7 +293,7 @@ impl CellGrid {
                     .into_par_iter()
                     .map_init(Pool::default, |pool, b| {
                         // Rows of G_l inside G_kb row b, finest first.
-                        let mut ranges = Vec::with_capacity(2);
+                        let mut ranges = Vec::with_capacity(kb);
                         ranges.push(b..b + 1);
                         for l in (1..kb).rev() {
                             let r = coarsen[l - 1].fine_rows(ranges.last().unwrap().clone());
@@ -346,7 +307,7 @@ impl CellGrid {
                             out.push(visit(&g));
                             let fine = back(g);
                             rows = if l + 1 < kb {
-                                coarsen[l - 1].rows_in(&fine, ranges[l].clone(), pool)
+                                coarsen[l - 1].rows_in(fine.view(), ranges[l].clone(), pool)
                             } else {
                                 coarsen[l - 1].rows(&fine, ranges[l].clone())
                             };
@@ -427,9 +388,25 @@ struct Rows {
 }
 
 impl Rows {
-    fn rows(&self) -> usize {
-        self.rho.len() / self.nx.max(1)
+    fn view(&self) -> RowsRef<'_> {
+        RowsRef {
+            q0: self.q0,
+            nx: self.nx,
+            channels: self.channels,
+            rho: &self.rho,
+            f: &self.f,
+        }
     }
+}
+
+/// [`Rows`] borrowed.
+#[derive(Clone, Copy)]
+struct RowsRef<'a> {
+    q0: usize,
+    nx: usize,
+    channels: usize,
+    rho: &'a [[f64; 9]],
+    f: &'a [f64],
 }
 
 /// `integral_0^1 (alpha + beta s)^a ds`, `a <= 2`.
@@ -682,13 +659,13 @@ impl Coarsen {
 
     /// The coarse rows `coarse` from `fine`, which must hold [`Coarsen::fine_rows`] of them.
     fn rows(&self, fine: &Rows, coarse: std::ops::Range<usize>) -> Rows {
-        self.rows_in(fine, coarse, &mut Pool::default())
+        self.rows_in(fine.view(), coarse, &mut Pool::default())
     }
 
     /// [`Coarsen::rows`] in buffers from `pool`.
-    fn rows_in(&self, fine: &Rows, coarse: std::ops::Range<usize>, pool: &mut Pool) -> Rows {
+    fn rows_in(&self, fine: RowsRef, coarse: std::ops::Range<usize>, pool: &mut Pool) -> Rows {
         let fr = self.fine_rows(coarse.clone());
-        assert!(fine.q0 <= fr.start && fr.end <= fine.q0 + fine.rows());
+        assert!(fine.q0 <= fr.start && fr.end <= fine.q0 + fine.rho.len() / fine.nx.max(1));
         let (nxf, nxc, ch) = (fine.nx, self.nxc, fine.channels);
         let (mut rho_all, mut f_all) = pool.take(nxc * coarse.len(), nxc * 4 * ch * coarse.len());
         rho_all

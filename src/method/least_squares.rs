@@ -44,6 +44,10 @@
 //! these stay under [`VECTOR_BUDGET`] (all channels at once up to 4096^2). Every reduction is a
 //! sum of fixed chunks in a fixed order: results are identical for any number of threads.
 
+// The numerical kernels index several arrays (taps, slots, channels) by one index: index
+// loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 mod operator;
 mod precond;
 pub(crate) mod system;
@@ -83,8 +87,9 @@ impl Default for SolveOptions {
     }
 }
 
-/// Bytes of solver vectors (4 per channel, `f64`) above which channels are solved in groups.
-pub const VECTOR_BUDGET: usize = 1 << 30;
+/// Bytes of solver vectors (4 per channel, `f64`) above which channels are solved in groups:
+/// three channels of a 8192^2 chain (22.4 million texels over its levels) still fit.
+pub const VECTOR_BUDGET: usize = 9 << 28;
 
 /// Which objective a system minimises.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,8 +108,10 @@ struct System<'a> {
     /// Right-hand side weight of `b_l`.
     weight: Vec<f64>,
     used: Vec<Vec<bool>>,
-    tau: Vec<Vec<f64>>,
-    inv_diag: Vec<Vec<f64>>,
+    /// Tikhonov weights and the inverse diagonal, in `f32` (a weight needs no more, and the
+    /// same values are used everywhere, so the system solved is exactly this one).
+    tau: Vec<Vec<f32>>,
+    inv_diag: Vec<Vec<f32>>,
     /// The patch preconditioner, per level.
     pre: Vec<precond::LevelPrecond>,
 }
@@ -149,8 +156,11 @@ impl<'a> System<'a> {
                 .iter()
                 .flat_map(|r| r.den.iter().map(|&d| d > asm.floor))
                 .collect();
-            let diag: Vec<f64> = (0..w * h).map(|j| c.same * s.diag(j % w, j / w)).collect();
-            let tau: Vec<f64> = (0..w * h)
+            let diag: Vec<f64> = (0..w * h)
+                .into_par_iter()
+                .map(|j| c.same * s.diag(j % w, j / w))
+                .collect();
+            let tau: Vec<f32> = (0..w * h)
                 .into_par_iter()
                 .map(|j| {
                     if !used[j] {
@@ -166,13 +176,14 @@ impl<'a> System<'a> {
                             }
                         }
                     }
-                    eps * m
+                    (eps * m) as f32
                 })
                 .collect();
             let inv_diag = (0..w * h)
+                .into_par_iter()
                 .map(|j| {
                     if used[j] {
-                        1.0 / (diag[j] + tau[j])
+                        (1.0 / (diag[j] + f64::from(tau[j]))) as f32
                     } else {
                         0.0
                     }
@@ -288,7 +299,7 @@ impl<'a> System<'a> {
         let s = &self.asm.levels[self.first + pos];
         let (w, ch) = (s.width(), self.asm.channels);
         let b = s.rows[j / w].b[(j % w) * ch + k];
-        self.weight[pos] * b + self.tau[pos][j] * self.tent(pos, j, k)
+        self.weight[pos] * b + f64::from(self.tau[pos][j]) * self.tent(pos, j, k)
     }
 }
 
@@ -342,8 +353,8 @@ fn residual<const G: usize>(sys: &System, c0: usize, ax: &mut [Vec<f64>]) -> [f6
                     let rhs = sys.rhs(pos, j, c0 + k);
                     let v = rhs - r[(j - a) * G + k];
                     r[(j - a) * G + k] = v;
-                    s[k] += v * v * inv[j];
-                    s[4 + k] += rhs * rhs * inv[j];
+                    s[k] += v * v * f64::from(inv[j]);
+                    s[4 + k] += rhs * rhs * f64::from(inv[j]);
                 }
             }
             s
@@ -469,9 +480,21 @@ enum Step {
     Proportion,
 }
 
-/// MPRGP on the Jacobi-scaled problem `min 1/2 c'Ac - rhs'c`, `lo <= c <= hi`, for the
-/// channels `c0..c0 + G`. In the scaled variables `y = D^(1/2) c` every quantity below is the
-/// textbook one; written back in `c` the directions are `D^-1` times gradients.
+/// The expansion step length `abar ||D^-1/2 A D^-1/2||` of MPRGP, inside its convergence range
+/// `(0, 2]` and close to its end as Dostál recommends (against 1, it halves the iterations of
+/// the spot asset: 43 -> 24 at level 1 of `pam-bilinear-constrained`, 80 -> 49 for
+/// `pam-trilinear-constrained`).
+const EXPANSION: f64 = 1.95;
+
+/// MPRGP (Dostál) for `min 1/2 c'Ac - rhs'c`, `lo <= c <= hi`, on the channels `c0..c0 + G`.
+///
+/// The metric of the proportioning test, the expansion step and the stopping test is the
+/// Jacobi one (`D = diag A`): in the scaled variables `y = D^(1/2) c` every quantity is the
+/// textbook one, and written back in `c` the directions are `D^-1` times gradients. The
+/// conjugate gradient steps on the free set `F` are preconditioned in the face by
+/// `R_F P^-1 R_F` (`P` the patch preconditioner, SPD on the face): they run only while the
+/// free set stays the same (a bound hit is an expansion step, which restarts them), so
+/// `beta` takes the Fletcher-Reeves form of preconditioned CG.
 fn mprgp<const G: usize>(
     sys: &System,
     c0: usize,
@@ -498,7 +521,7 @@ fn mprgp<const G: usize>(
         let s: Vec<Vec<f64>> = sys
             .inv_diag
             .iter()
-            .map(|l| l.iter().map(|v| v.sqrt()).collect())
+            .map(|l| l.iter().map(|&v| f64::from(v).sqrt()).collect())
             .collect();
         let mut as_ = zeros::<1>(sys);
         sys.apply::<1>(&s, &mut as_, false);
@@ -508,7 +531,7 @@ fn mprgp<const G: usize>(
                 m = m.max(s * a);
             }
         }
-        1.0 / (1.01 * m.max(1e-300))
+        EXPANSION / (1.01 * m.max(1e-300))
     };
     // g = A x - rhs.
     let mut g = zeros::<G>(sys);
@@ -520,9 +543,10 @@ fn mprgp<const G: usize>(
     }
     let mut p = zeros::<G>(sys);
     let mut q = zeros::<G>(sys);
+    let mut t = zeros::<G>(sys);
     let mut step = [Step::Cg { fresh: true }; G];
+    let mut rz = [0.0; G];
     let mut it = 0;
-    let mut last = [0.0; G];
     // Free gradient phi, chopped gradient beta of one coefficient.
     let split = |x: f64, g: f64| -> (f64, f64) {
         if x > lo && x < hi {
@@ -532,6 +556,52 @@ fn mprgp<const G: usize>(
         } else {
             (0.0, g.max(0.0))
         }
+    };
+    // t = R_F P^-1 R_F phi on the lanes in `lanes` (0 elsewhere); returns phi' t per lane.
+    let face = |x: &[Vec<f64>],
+                g: &[Vec<f64>],
+                q: &mut [Vec<f64>],
+                t: &mut [Vec<f64>],
+                lanes: [bool; G]| {
+        for pos in 0..q.len() {
+            q[pos]
+                .par_chunks_mut(G)
+                .zip(x[pos].par_chunks(G).zip(g[pos].par_chunks(G)))
+                .with_min_len(operator::CHUNK)
+                .for_each(|(q, (x, g))| {
+                    for k in 0..G {
+                        q[k] = if lanes[k] { split(x[k], g[k]).0 } else { 0.0 };
+                    }
+                });
+        }
+        sys.precondition::<G>(q, t);
+        let mut d = [0.0; G];
+        for pos in 0..t.len() {
+            let part = t[pos]
+                .par_chunks_mut(G)
+                .zip(x[pos].par_chunks(G).zip(g[pos].par_chunks(G)))
+                .with_min_len(operator::CHUNK)
+                .fold(
+                    || [0.0; G],
+                    |mut acc, (t, (x, g))| {
+                        for k in 0..G {
+                            let (phi, _) = split(x[k], g[k]);
+                            if !(x[k] > lo && x[k] < hi) {
+                                t[k] = 0.0;
+                            }
+                            acc[k] += phi * t[k];
+                        }
+                        acc
+                    },
+                )
+                .collect::<Vec<_>>();
+            for a in part {
+                for k in 0..G {
+                    d[k] += a[k];
+                }
+            }
+        }
+        d
     };
     loop {
         // Norms: ||beta||^2, phi~'phi, ||g^P||^2, all in the W norm.
@@ -548,7 +618,8 @@ fn mprgp<const G: usize>(
                         if inv[j] == 0.0 {
                             continue;
                         }
-                        let d = 1.0 / inv[j];
+                        let w = f64::from(inv[j]);
+                        let d = 1.0 / w;
                         for k in 0..G {
                             let i = (j - a) * G + k;
                             let (phi, beta) = split(x[i], g[i]);
@@ -557,9 +628,9 @@ fn mprgp<const G: usize>(
                             } else {
                                 (d * (x[i] - hi) / abar).max(phi)
                             };
-                            s[k] += beta * beta * inv[j];
-                            s[4 + k] += red * phi * inv[j];
-                            s[8 + k] += (phi + beta) * (phi + beta) * inv[j];
+                            s[k] += beta * beta * w;
+                            s[4 + k] += red * phi * w;
+                            s[8 + k] += (phi + beta) * (phi + beta) * w;
                         }
                     }
                     s
@@ -574,8 +645,7 @@ fn mprgp<const G: usize>(
             t
         };
         for k in 0..G {
-            last[k] = relative(norms[8 + k], b2[k]);
-            if last[k] <= tol || it >= max_it {
+            if relative(norms[8 + k], b2[k]) <= tol || it >= max_it {
                 step[k] = Step::Done;
             } else if norms[k] > GAMMA * GAMMA * norms[4 + k] {
                 step[k] = Step::Proportion;
@@ -586,7 +656,16 @@ fn mprgp<const G: usize>(
         if step.iter().all(|s| *s == Step::Done) {
             break;
         }
-        // Directions that restart: D^-1 phi, D^-1 beta, or 0.
+        // Directions that restart: R_F P^-1 R_F phi, D^-1 beta, or 0.
+        let fresh: [bool; G] = std::array::from_fn(|k| step[k] == Step::Cg { fresh: true });
+        if fresh.iter().any(|&f| f) {
+            let d = face(x, &g, &mut q, &mut t, fresh);
+            for k in 0..G {
+                if fresh[k] {
+                    rz[k] = d[k];
+                }
+            }
+        }
         let restart: [bool; G] = std::array::from_fn(|k| {
             matches!(
                 step[k],
@@ -594,12 +673,12 @@ fn mprgp<const G: usize>(
             )
         });
         {
-            let (xs, gs) = (split_ref(x, G), split_ref(&g, G));
+            let (xs, gs, ts) = (split_ref(x, G), split_ref(&g, G), split_ref(&t, G));
             let mut ps = split_mut(&mut p, G);
             ps.par_iter_mut()
-                .zip(xs.par_iter().zip(gs.par_iter()))
+                .zip(xs.par_iter().zip(gs.par_iter().zip(ts.par_iter())))
                 .zip(ch.par_iter())
-                .for_each(|((p, (x, g)), &(pos, a, b))| {
+                .for_each(|((p, (x, (g, t))), &(pos, a, b))| {
                     let inv = &sys.inv_diag[pos];
                     for j in a..b {
                         for k in 0..G {
@@ -607,11 +686,10 @@ fn mprgp<const G: usize>(
                                 continue;
                             }
                             let i = (j - a) * G + k;
-                            let (phi, beta) = split(x[i], g[i]);
                             p[i] = match step[k] {
                                 Step::Done => 0.0,
-                                Step::Proportion => beta * inv[j],
-                                Step::Cg { .. } => phi * inv[j],
+                                Step::Proportion => split(x[i], g[i]).1 * f64::from(inv[j]),
+                                Step::Cg { .. } => t[i],
                             };
                         }
                     }
@@ -635,18 +713,20 @@ fn mprgp<const G: usize>(
                     for k in 0..G {
                         s[8 + k] = f64::INFINITY;
                     }
-                    for i in 0..p.len() {
-                        let k = i % G;
-                        s[k] += p[i] * q[i];
-                        s[4 + k] += g[i] * p[i];
-                        let f = if p[i] > 0.0 {
-                            (x[i] - lo) / p[i]
-                        } else if p[i] < 0.0 {
-                            (x[i] - hi) / p[i]
-                        } else {
-                            f64::INFINITY
-                        };
-                        s[8 + k] = s[8 + k].min(f);
+                    for t in 0..p.len() / G {
+                        for k in 0..G {
+                            let i = t * G + k;
+                            s[k] += p[i] * q[i];
+                            s[4 + k] += g[i] * p[i];
+                            let f = if p[i] > 0.0 {
+                                (x[i] - lo) / p[i]
+                            } else if p[i] < 0.0 {
+                                (x[i] - hi) / p[i]
+                            } else {
+                                f64::INFINITY
+                            };
+                            s[8 + k] = s[8 + k].min(f);
+                        }
                     }
                     s
                 })
@@ -683,28 +763,23 @@ fn mprgp<const G: usize>(
                 _ => alpha[k] = acg.min(af),
             }
         }
-        // x -= alpha p, g -= alpha q; then the CG channels' z'Aq for beta, and the expanding
-        // channels' projected gradient step, whose change goes to q for a second product.
-        let zq = {
+        // x -= alpha p, g -= alpha q; the expanding channels' projected gradient step goes
+        // to q for a second product.
+        {
             let mut xs = split_mut(x, G);
             let mut gs = split_mut(&mut g, G);
             let mut qs = split_mut(&mut q, G);
             let ps = split_ref(&p, G);
-            let parts: Vec<[f64; 8]> = xs
-                .par_iter_mut()
+            xs.par_iter_mut()
                 .zip(gs.par_iter_mut())
                 .zip(qs.par_iter_mut().zip(ps.par_iter()))
                 .zip(ch.par_iter())
-                .map(|(((x, g), (q, p)), &(pos, a, b))| {
+                .for_each(|(((x, g), (q, p)), &(pos, a, b))| {
                     let inv = &sys.inv_diag[pos];
-                    let mut s = [0.0; 8];
                     for j in a..b {
-                        if inv[j] == 0.0 {
-                            continue;
-                        }
                         for k in 0..G {
                             let i = (j - a) * G + k;
-                            if step[k] == Step::Done {
+                            if inv[j] == 0.0 || step[k] == Step::Done {
                                 q[i] = 0.0;
                                 continue;
                             }
@@ -712,49 +787,49 @@ fn mprgp<const G: usize>(
                             g[i] -= alpha[k] * q[i];
                             if expand[k] {
                                 let (phi, _) = split(x[i], g[i]);
-                                let next = clampx((x[i] - abar * phi * inv[j]).clamp(lo, hi));
+                                let w = f64::from(inv[j]);
+                                let next = clampx((x[i] - abar * phi * w).clamp(lo, hi));
                                 q[i] = next - x[i];
                                 x[i] = next;
                             } else {
-                                if matches!(step[k], Step::Cg { .. }) {
-                                    let (phi, _) = split(x[i], g[i]);
-                                    s[k] += phi * inv[j] * q[i];
-                                }
                                 q[i] = 0.0;
                             }
                         }
                     }
-                    s
-                })
-                .collect();
-            sum_parts(&parts)
-        };
+                });
+        }
         if expand.iter().any(|&e| e) {
             // g += A (x_new - x_half).
             sys.apply::<G>(&q, &mut g, true);
         }
-        // New CG directions p = D^-1 phi - beta p.
+        // New CG directions p = R_F P^-1 R_F phi + beta p (Fletcher-Reeves).
         let cont: [bool; G] =
             std::array::from_fn(|k| matches!(step[k], Step::Cg { .. }) && !expand[k]);
-        let beta: [f64; G] = std::array::from_fn(|k| if cont[k] { zq[k] / r[k] } else { 0.0 });
         if cont.iter().any(|&c| c) {
-            let (xs, gs) = (split_ref(x, G), split_ref(&g, G));
+            let d = face(x, &g, &mut q, &mut t, cont);
+            let beta: [f64; G] = std::array::from_fn(|k| {
+                if cont[k] && rz[k] > 0.0 {
+                    d[k] / rz[k]
+                } else {
+                    0.0
+                }
+            });
+            for k in 0..G {
+                if cont[k] {
+                    rz[k] = d[k];
+                }
+            }
+            let ts = split_ref(&t, G);
             let mut ps = split_mut(&mut p, G);
-            ps.par_iter_mut()
-                .zip(xs.par_iter().zip(gs.par_iter()))
-                .zip(ch.par_iter())
-                .for_each(|((p, (x, g)), &(pos, a, b))| {
-                    let inv = &sys.inv_diag[pos];
-                    for j in a..b {
-                        for k in 0..G {
-                            if cont[k] {
-                                let i = (j - a) * G + k;
-                                let (phi, _) = split(x[i], g[i]);
-                                p[i] = phi * inv[j] - beta[k] * p[i];
-                            }
+            ps.par_iter_mut().zip(ts.par_iter()).for_each(|(p, t)| {
+                for (p, t) in p.chunks_exact_mut(G).zip(t.chunks_exact(G)) {
+                    for k in 0..G {
+                        if cont[k] {
+                            p[k] = t[k] + beta[k] * p[k];
                         }
                     }
-                });
+                }
+            });
         }
         for k in 0..G {
             step[k] = match step[k] {
@@ -798,16 +873,17 @@ fn kkt_residual<const G: usize>(
                 } else {
                     g.max(0.0)
                 };
-                s[k] += gp * gp * inv[j];
+                s[k] += gp * gp * f64::from(inv[j]);
             }
         }
         s
     })
 }
 
-/// Channels solved together: as many as fit [`VECTOR_BUDGET`], at most 4.
-fn group_size(channels: usize, texels: usize) -> usize {
-    let per_channel = 4 * 8 * texels.max(1);
+/// Channels solved together: as many as fit [`VECTOR_BUDGET`], at most 4 (`vectors` per
+/// channel: 4 for conjugate gradients, 5 for MPRGP).
+fn group_size(channels: usize, texels: usize, vectors: usize) -> usize {
+    let per_channel = vectors * 8 * texels.max(1);
     (VECTOR_BUDGET / per_channel)
         .clamp(1, 4)
         .min(channels.max(1))
@@ -821,7 +897,8 @@ fn solve_all(
     out: &mut [Image],
 ) -> Vec<Outcome> {
     let ch = sys.asm.channels;
-    let g = group_size(ch, sys.texels().iter().sum());
+    let vectors = if bounds.is_some() { 5 } else { 4 };
+    let g = group_size(ch, sys.texels().iter().sum(), vectors);
     let mut outcomes = Vec::new();
     let mut c0 = 0;
     while c0 < ch {
@@ -999,6 +1076,9 @@ fn terms<const G: usize>(asm: &Assembly, levels: &[Image]) -> super::objective::
             .flat_map(|r| r.b.iter().copied())
             .collect();
         t.b[li] = dot(&b, &c[li]);
+    }
+    for v in t.q.iter_mut().chain(t.x.iter_mut()).chain(t.b.iter_mut()) {
+        *v *= asm.scale;
     }
     t
 }

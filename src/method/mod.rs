@@ -214,8 +214,11 @@ impl<'a> MipBuilder<'a> {
                         Method::PamBilinearConstrained | Method::PamTrilinearConstrained
                     ),
                 };
+                // The solver's peak is the chain's: hold no copy of level 0 meanwhile.
+                out.clear();
                 let (levels, report) =
                     least_squares::levels(img, measure, self.edges, ls, &self.options);
+                out.push(img.clone());
                 out.extend(levels);
                 solver = Some(report);
             }

@@ -41,7 +41,7 @@ impl Block<'_> {
         li: usize,
         c: Coefs,
         x: &[Vec<f64>],
-        tau: Option<&[f64]>,
+        tau: Option<&[f32]>,
         mask: Option<&[bool]>,
         y: &mut [f64],
         accumulate: bool,
@@ -69,7 +69,7 @@ impl Block<'_> {
             for jx in 0..w {
                 let j = base + jx;
                 let keep = mask.is_none_or(|m| m[j]);
-                let t = tau.map_or(0.0, |t| t[j]);
+                let t = tau.map_or(0.0, |t| f64::from(t[j]));
                 for k in 0..G {
                     let i = jx * G + k;
                     let v = if keep {

@@ -117,7 +117,7 @@ fn axis_inverses(pat: &[[u32; 2]], t: &super::system::AxisTables) -> Vec<[f64; 4
 }
 
 impl LevelPrecond {
-    pub fn new(s: &LevelSystem, same: f64, tau: &[f64], used: &[bool]) -> LevelPrecond {
+    pub fn new(s: &LevelSystem, same: f64, tau: &[f32], used: &[bool]) -> LevelPrecond {
         let (w, h) = (s.width(), s.height());
         let px = axis_patches(w, s.x.wrap);
         let py = axis_patches(h, s.y.wrap);
@@ -141,7 +141,7 @@ impl LevelPrecond {
             .map(|j| {
                 let (x, y) = (j % w, j / w);
                 if used[j] {
-                    (kdiag(x, y) / (same * s.diag(x, y) + tau[j])).sqrt() as f32
+                    (kdiag(x, y) / (same * s.diag(x, y) + f64::from(tau[j]))).sqrt() as f32
                 } else {
                     0.0
                 }
@@ -182,7 +182,7 @@ impl LevelPrecond {
                         }
                     }
                 }
-                a[i][i] += tau[ay * w + ax];
+                a[i][i] += f64::from(tau[ay * w + ax]);
             }
             if all {
                 // Deviation of S^-1 A S^-1 from K off the diagonal, relative to K's diagonal.
@@ -305,6 +305,111 @@ impl LevelPrecond {
         (c, zv, rz)
     }
 
+    /// Adds `A_pp^-1 r_p` of every patch of patch row `i` into `z` and returns the row's share
+    /// of `r' z`. `r` holds texel rows from `ry0` on, `z` (a raw pointer) from `zy0` on.
+    ///
+    /// # Safety
+    /// `z` must be valid for the texel rows `py[i]` (relative to `zy0`), and no other thread
+    /// may access those rows meanwhile.
+    #[inline]
+    unsafe fn patch_row<const G: usize>(
+        &self,
+        w: usize,
+        i: usize,
+        r: &[f64],
+        ry0: usize,
+        z: *mut f64,
+        zy0: usize,
+    ) -> [f64; G] {
+        let mut rz = [0.0; G];
+        let [y0, y1] = self.py[i].map(|y| y as usize);
+        if y0 == y1 {
+            // A one-texel axis: the general path.
+            for j in 0..self.px.len() {
+                let (c4, zv, d) = self.solve::<G>(w, i, j, r, ry0);
+                for (k, c4) in c4.iter().enumerate() {
+                    if let Some((xx, yy)) = c4 {
+                        let t = ((yy - zy0) * w + xx) * G;
+                        for g in 0..G {
+                            *z.add(t + g) += zv[k][g];
+                        }
+                    }
+                }
+                for g in 0..G {
+                    rz[g] += d[g];
+                }
+            }
+            return rz;
+        }
+        let iy = &self.iy[i];
+        let (ra, rb) = ((y0 - ry0) * w, (y1 - ry0) * w);
+        let (za, zb) = ((y0 - zy0) * w, (y1 - zy0) * w);
+        let (sa, sb) = (y0 * w, y1 * w);
+        let recs = &self.rec[i];
+        for (j, &[x0, x1]) in self.px.iter().enumerate() {
+            let (x0, x1) = (x0 as usize, x1 as usize);
+            if x0 == x1 {
+                let (c4, zv, d) = self.solve::<G>(w, i, j, r, ry0);
+                for (k, c4) in c4.iter().enumerate() {
+                    if let Some((xx, yy)) = c4 {
+                        let t = ((yy - zy0) * w + xx) * G;
+                        for g in 0..G {
+                            *z.add(t + g) += zv[k][g];
+                        }
+                    }
+                }
+                for g in 0..G {
+                    rz[g] += d[g];
+                }
+                continue;
+            }
+            // Corners (x0,y0), (x1,y0), (x0,y1), (x1,y1).
+            let rt = [(ra + x0) * G, (ra + x1) * G, (rb + x0) * G, (rb + x1) * G];
+            let zt = [(za + x0) * G, (za + x1) * G, (zb + x0) * G, (zb + x1) * G];
+            let rv: [[f64; G]; 4] = rt.map(|t| std::array::from_fn(|g| r[t + g]));
+            let mut zv = [[0.0; G]; 4];
+            match recs[j] {
+                MODEL => {
+                    let ix = &self.ix[j];
+                    let sg = [sa + x0, sa + x1, sb + x0, sb + x1].map(|t| self.sigma[t] as f64);
+                    for g in 0..G {
+                        let v = [
+                            sg[0] * rv[0][g],
+                            sg[1] * rv[1][g],
+                            sg[2] * rv[2][g],
+                            sg[3] * rv[3][g],
+                        ];
+                        let t0 = [ix[0] * v[0] + ix[1] * v[1], ix[2] * v[0] + ix[3] * v[1]];
+                        let t1 = [ix[0] * v[2] + ix[1] * v[3], ix[2] * v[2] + ix[3] * v[3]];
+                        zv[0][g] = sg[0] * (iy[0] * t0[0] + iy[1] * t1[0]);
+                        zv[1][g] = sg[1] * (iy[0] * t0[1] + iy[1] * t1[1]);
+                        zv[2][g] = sg[2] * (iy[2] * t0[0] + iy[3] * t1[0]);
+                        zv[3][g] = sg[3] * (iy[2] * t0[1] + iy[3] * t1[1]);
+                    }
+                }
+                rec => {
+                    let b = &self.inv[i][rec as usize];
+                    for (k, zv) in zv.iter_mut().enumerate() {
+                        let row = [b[PACK[k][0]], b[PACK[k][1]], b[PACK[k][2]], b[PACK[k][3]]];
+                        for g in 0..G {
+                            zv[g] = row[0] * rv[0][g]
+                                + row[1] * rv[1][g]
+                                + row[2] * rv[2][g]
+                                + row[3] * rv[3][g];
+                        }
+                    }
+                }
+            }
+            for k in 0..4 {
+                for g in 0..G {
+                    rz[g] += rv[k][g] * zv[k][g];
+                    *z.add(zt[k] + g) += zv[k][g];
+                }
+            }
+        }
+        rz
+    }
+
     /// One conjugate-gradient update fused with the preconditioner, on this level:
     /// `x += alpha p`, `r -= alpha q`, then `q = P^-1 r` (the buffer of `q` becomes `z`).
     /// Returns per channel `(||r||_W^2, r' z)`; texel rows are owned by the tasks of the
@@ -313,7 +418,7 @@ impl LevelPrecond {
     pub fn update_apply<const G: usize>(
         &self,
         w: usize,
-        inv_diag: &[f64],
+        inv_diag: &[f32],
         alpha: [f64; G],
         x: &mut [f64],
         r: &mut [f64],
@@ -322,53 +427,37 @@ impl LevelPrecond {
     ) -> ([f64; G], [f64; G]) {
         let rl = w * G;
         let parallel = self.px.len() * self.py.len() >= 4096;
-        let npx = self.px.len();
         // First colour: chunk c holds texel rows 2c and 2c + 1 (and patch row 2c if it is
         // first-colour and spans exactly those rows).
-        #[allow(clippy::type_complexity)]
-        let body0 =
-            |(c, (((x, r), q), p)): (usize, (((&mut [f64], &mut [f64]), &mut [f64]), &[f64]))| {
-                let mut rw = [0.0; G];
-                for (t, ((x, r), (q, p))) in x
-                    .chunks_exact_mut(G)
-                    .zip(r.chunks_exact_mut(G))
-                    .zip(q.chunks_exact_mut(G).zip(p.chunks_exact(G)))
-                    .enumerate()
-                {
-                    let d = inv_diag[2 * c * w + t];
-                    for g in 0..G {
-                        x[g] += alpha[g] * p[g];
-                        r[g] -= alpha[g] * q[g];
-                        rw[g] += r[g] * r[g] * d;
-                        q[g] = 0.0;
-                    }
+        let body0 = |(c, (((x, r), q), p)): (usize, RowPair<'_>)| {
+            let mut rw = [0.0; G];
+            for (t, ((x, r), (q, p))) in x
+                .chunks_exact_mut(G)
+                .zip(r.chunks_exact_mut(G))
+                .zip(q.chunks_exact_mut(G).zip(p.chunks_exact(G)))
+                .enumerate()
+            {
+                let d = f64::from(inv_diag[2 * c * w + t]);
+                for g in 0..G {
+                    x[g] += alpha[g] * p[g];
+                    r[g] -= alpha[g] * q[g];
+                    rw[g] += r[g] * r[g] * d;
+                    q[g] = 0.0;
                 }
-                let mut rz = [0.0; G];
-                let i = 2 * c;
-                let rows = r.len() / rl;
-                let own = i < self.py.len()
-                    && self.colour[i] == 0
-                    && (self.py[i][0] as usize == i)
-                    && (self.py[i][1] as usize == i + rows - 1);
-                if own {
-                    for j in 0..npx {
-                        // Local rows: the patch's texels lie in this chunk.
-                        let (c4, zv, d) = self.solve::<G>(w, i, j, r, i);
-                        for (k, c4) in c4.iter().enumerate() {
-                            if let Some((xx, yy)) = c4 {
-                                let t = ((yy - i) * w + xx) * G;
-                                for g in 0..G {
-                                    q[t + g] += zv[k][g];
-                                }
-                            }
-                        }
-                        for g in 0..G {
-                            rz[g] += d[g];
-                        }
-                    }
-                }
-                (rw, rz)
-            };
+            }
+            let mut rz = [0.0; G];
+            let i = 2 * c;
+            let rows = r.len() / rl;
+            let own = i < self.py.len()
+                && self.colour[i] == 0
+                && (self.py[i][0] as usize == i)
+                && (self.py[i][1] as usize == i + rows - 1);
+            if own {
+                // SAFETY: this task owns texel rows i and i + 1, which are `q`.
+                rz = unsafe { self.patch_row::<G>(w, i, r, i, q.as_mut_ptr(), i) };
+            }
+            (rw, rz)
+        };
         let parts: Vec<([f64; G], [f64; G])> = if parallel {
             x.par_chunks_mut(2 * rl)
                 .zip(r.par_chunks_mut(2 * rl))
@@ -409,24 +498,8 @@ impl LevelPrecond {
             let zp = SyncPtr(q.as_mut_ptr());
             let body = |&i: &usize| {
                 let zp = &zp;
-                let mut rz = [0.0; G];
-                for j in 0..npx {
-                    let (c4, zv, d) = self.solve::<G>(w, i, j, r, 0);
-                    for (k, c4) in c4.iter().enumerate() {
-                        if let Some((xx, yy)) = c4 {
-                            let t = (yy * w + xx) * G;
-                            for g in 0..G {
-                                // SAFETY: patch rows of one colour write disjoint texel rows,
-                                // and `t + g` is inside `z` (a texel of this level).
-                                unsafe { *zp.0.add(t + g) += zv[k][g] };
-                            }
-                        }
-                    }
-                    for g in 0..G {
-                        rz[g] += d[g];
-                    }
-                }
-                rz
+                // SAFETY: patch rows of one colour write disjoint texel rows of `z`.
+                unsafe { self.patch_row::<G>(w, i, r, 0, zp.0, 0) }
             };
             let parts: Vec<[f64; G]> = if parallel {
                 rows.par_iter().map(body).collect()
@@ -444,7 +517,6 @@ impl LevelPrecond {
 
     /// `z = P^-1 r` on this level (`G` channels interleaved); returns `r' z` per channel.
     pub fn apply<const G: usize>(&self, w: usize, r: &[f64], z: &mut [f64]) -> [f64; G] {
-        let npx = self.px.len();
         let parallel = self.px.len() * self.py.len() >= 4096;
         z.fill(0.0);
         let mut rz = [0.0; G];
@@ -458,24 +530,8 @@ impl LevelPrecond {
             let zp = SyncPtr(z.as_mut_ptr());
             let body = |&i: &usize| {
                 let zp = &zp;
-                let mut rz = [0.0; G];
-                for j in 0..npx {
-                    let (c4, zv, d) = self.solve::<G>(w, i, j, r, 0);
-                    for (k, c4) in c4.iter().enumerate() {
-                        if let Some((xx, yy)) = c4 {
-                            let t = (yy * w + xx) * G;
-                            for g in 0..G {
-                                // SAFETY: patch rows of one colour write disjoint texel rows,
-                                // and `t + g` is inside `z` (a texel of this level).
-                                unsafe { *zp.0.add(t + g) += zv[k][g] };
-                            }
-                        }
-                    }
-                    for g in 0..G {
-                        rz[g] += d[g];
-                    }
-                }
-                rz
+                // SAFETY: patch rows of one colour write disjoint texel rows of `z`.
+                unsafe { self.patch_row::<G>(w, i, r, 0, zp.0, 0) }
             };
             let parts: Vec<[f64; G]> = if parallel {
                 rows.par_iter().map(body).collect()
@@ -492,14 +548,28 @@ impl LevelPrecond {
     }
 }
 
+/// The chunks `((x, r), q), p` of one pair of texel rows.
+type RowPair<'a> = (((&'a mut [f64], &'a mut [f64]), &'a mut [f64]), &'a [f64]);
+
 struct SyncPtr(*mut f64);
 unsafe impl Sync for SyncPtr {}
 unsafe impl Send for SyncPtr {}
 
-/// The inverse of the SPD block on its `live` corners (zeros elsewhere), by Cholesky.
+/// The inverse of the SPD block on its `live` corners (zeros elsewhere), by Cholesky; should
+/// rounding leave it not positive definite (densities many orders of magnitude apart), the
+/// inverse of its diagonal, which is SPD too.
 fn invert(a: [[f64; 4]; 4], live: [bool; 4]) -> [f64; 16] {
     let idx: Vec<usize> = (0..4).filter(|&i| live[i]).collect();
     let n = idx.len();
+    let diagonal = || {
+        let mut out = [0.0; 16];
+        for &i in &idx {
+            if a[i][i] > 0.0 {
+                out[5 * i] = 1.0 / a[i][i];
+            }
+        }
+        out
+    };
     let mut l = [[0.0; 4]; 4];
     for i in 0..n {
         for j in 0..=i {
@@ -508,7 +578,12 @@ fn invert(a: [[f64; 4]; 4], live: [bool; 4]) -> [f64; 16] {
                 s -= l[i][k] * l[j][k];
             }
             if i == j {
-                l[i][i] = s.max(1e-300 * a[idx[i]][idx[i]].abs().max(1e-300)).sqrt();
+                // The regularised block keeps relative pivots near `eps` or above; far below,
+                // rounding has taken over.
+                if s.is_nan() || s <= 1e-10 * a[idx[i]][idx[i]] {
+                    return diagonal();
+                }
+                l[i][i] = s.sqrt();
             } else {
                 l[i][j] = s / l[j][j];
             }
@@ -537,5 +612,10 @@ fn invert(a: [[f64; 4]; 4], live: [bool; 4]) -> [f64; 16] {
             out[4 * idx[r] + idx[c]] = x[r];
         }
     }
-    out
+    let sound = (0..n).all(|i| out[4 * idx[i] + idx[i]] > 0.0) && out.iter().all(|v| v.is_finite());
+    if sound {
+        out
+    } else {
+        diagonal()
+    }
 }

@@ -255,8 +255,14 @@ pub(crate) struct Assembly {
     pub channels: usize,
     /// `levels[l - 1]` is level `l`.
     pub levels: Vec<LevelSystem>,
-    /// Texels whose `integral phi rho` is at most this are unused (as for `pam-tent`).
+    /// Texels whose `integral phi rho` is at most this are unused (as for `pam-tent`: `1e-14`
+    /// of the surface).
     pub floor: f64,
+    /// Every entry and right-hand side is stored divided by this (the total surface): the
+    /// solutions do not depend on the scale of the density, and the stored values then stay
+    /// in a range where the solvers' `f32` weights cannot overflow or underflow, whatever the
+    /// mesh's units. The objectives multiply it back.
+    pub scale: f64,
 }
 
 impl Assembly {
@@ -313,15 +319,24 @@ impl DenseRow {
         }
     }
 
-    /// The compact form of a complete row.
-    fn compress(self, x: &AxisTables, y: &AxisTables, jy: usize) -> Row {
-        compress(&self.m, self.b, x, y, jy)
+    /// The compact form of a complete row, entries multiplied by `scale`.
+    fn compress(self, x: &AxisTables, y: &AxisTables, jy: usize, scale: f64) -> Row {
+        compress(&self.m, self.b, x, y, jy, scale)
     }
 }
 
-/// The compact form of a complete row with entries `m` and right-hand sides `b`.
-fn compress(m: &[[f64; 18]], b: Vec<f64>, x: &AxisTables, y: &AxisTables, jy: usize) -> Row {
+/// The compact form of a complete row with entries `m` and right-hand sides `b`, multiplied by
+/// `scale`.
+fn compress(
+    m: &[[f64; 18]],
+    mut b: Vec<f64>,
+    x: &AxisTables,
+    y: &AxisTables,
+    jy: usize,
+    scale: f64,
+) -> Row {
     let w = m.len();
+    b.iter_mut().for_each(|v| *v *= scale);
     let coarsest = x.up_taps.is_empty();
     let mut row = Row {
         rho: vec![0.0; w],
@@ -333,6 +348,7 @@ fn compress(m: &[[f64; 18]], b: Vec<f64>, x: &AxisTables, y: &AxisTables, jy: us
     };
     let (ky, kcy) = (&y.k[jy], &y.kc[jy]);
     for (jx, m) in m.iter().enumerate() {
+        let m: [f64; 18] = m.map(|v| v * scale);
         row.den[jx] = m[..9].iter().sum();
         let (kx, kcx) = (&x.k[jx], &x.kc[jx]);
         let rho = m[0] / (ky[0] * kx[0]);
@@ -379,17 +395,22 @@ struct BandPart {
 }
 
 /// Contracts one band of `G_l` into level `l`'s stencils and right-hand sides.
-fn assemble_band(x: &AxisTables, y: &AxisTables, band: &CellGrid) -> BandPart {
+fn assemble_band(x: &AxisTables, y: &AxisTables, band: &CellGrid, scale: f64) -> BandPart {
     match band.channels {
-        1 => assemble_band_ch::<1>(x, y, band),
-        2 => assemble_band_ch::<2>(x, y, band),
-        3 => assemble_band_ch::<3>(x, y, band),
-        4 => assemble_band_ch::<4>(x, y, band),
+        1 => assemble_band_ch::<1>(x, y, band, scale),
+        2 => assemble_band_ch::<2>(x, y, band, scale),
+        3 => assemble_band_ch::<3>(x, y, band, scale),
+        4 => assemble_band_ch::<4>(x, y, band, scale),
         n => panic!("{n} channels: at most 4 are supported"),
     }
 }
 
-fn assemble_band_ch<const CH: usize>(x: &AxisTables, y: &AxisTables, band: &CellGrid) -> BandPart {
+fn assemble_band_ch<const CH: usize>(
+    x: &AxisTables,
+    y: &AxisTables,
+    band: &CellGrid,
+    scale: f64,
+) -> BandPart {
     let nx = band.xa.cells();
     let nrows = band.rho.len() / nx;
     let (q0, q1) = (band.q0, band.q0 + nrows);
@@ -421,7 +442,7 @@ fn assemble_band_ch<const CH: usize>(x: &AxisTables, y: &AxisTables, band: &Cell
             let m = &dm[i * x.n..(i + 1) * x.n];
             let b = db[i * x.n * CH..(i + 1) * x.n * CH].to_vec();
             if count[t] == y.inc[t] {
-                part.owned.push((t, compress(m, b, x, y, t)));
+                part.owned.push((t, compress(m, b, x, y, t, scale)));
             } else {
                 part.shared.push((t, DenseRow { m: m.to_vec(), b }));
             }
@@ -525,12 +546,19 @@ pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
     let (w, h, edges) = (measure.width(), measure.height(), measure.edges());
     let levels = level_count(w, h);
     let ch = level0.channels;
-    let floor = measure.total() * 1e-14;
+    let total = measure.total();
+    let scale = if total > 0.0 && total.is_finite() {
+        total
+    } else {
+        1.0
+    };
+    let floor = 1e-14 * total / scale;
     if levels < 2 {
         return Assembly {
             channels: ch,
             levels: Vec::new(),
             floor,
+            scale,
         };
     }
     let tables: Vec<(AxisTables, AxisTables)> = (1..levels)
@@ -573,7 +601,7 @@ pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
         level0,
         |band| {
             let (x, y) = &tables[band.level - 1];
-            assemble_band(x, y, band)
+            assemble_band(x, y, band, 1.0 / scale)
         },
         |level, part| {
             let (x, y) = &tables[level - 1];
@@ -595,7 +623,7 @@ pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
             let (rows, pending, last) = (&mut m.rows, &mut m.pending, &m.last);
             m.waiting.retain(|&t| {
                 if last[t] < end {
-                    rows[t] = Some(pending[t].take().unwrap().compress(x, y, t));
+                    rows[t] = Some(pending[t].take().unwrap().compress(x, y, t, 1.0 / scale));
                     false
                 } else {
                     true
@@ -610,7 +638,7 @@ pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
             .rows
             .into_iter()
             .enumerate()
-            .map(|(t, r)| r.unwrap_or_else(|| DenseRow::new(x.n, ch).compress(&x, &y, t)))
+            .map(|(t, r)| r.unwrap_or_else(|| DenseRow::new(x.n, ch).compress(&x, &y, t, 1.0)))
             .collect();
         out.push(LevelSystem { x, y, rows });
     }
@@ -618,5 +646,6 @@ pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
         channels: ch,
         levels: out,
         floor,
+        scale,
     }
 }

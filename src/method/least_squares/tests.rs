@@ -53,13 +53,10 @@ fn product(t: &Tap, u: &Tap) -> [f64; 3] {
 }
 
 /// Dense `M_ll`, `M_l,l+1` and `b_l` of level `l` from the base cells.
-#[allow(clippy::type_complexity)]
-fn reference(
-    m: &SurfaceMeasure,
-    img: &Image,
-    l: usize,
-    coarsest: bool,
-) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+/// Dense `M_ll`, `M_l,l+1` and `b_l`.
+type Dense = (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+fn reference(m: &SurfaceMeasure, img: &Image, l: usize, coarsest: bool) -> Dense {
     let (w, h) = (m.width(), m.height());
     let (wl, hl) = (level_len(w, l), level_len(h, l));
     let (wu, hu) = (level_len(w, l + 1), level_len(h, l + 1));
@@ -133,21 +130,21 @@ fn check(asm: &Assembly, m: &SurfaceMeasure, img: &Image, what: &str) {
                 for sy in 0..3 {
                     for sx in 0..3 {
                         let k = s.y.part[jy][sy] as usize * w + s.x.part[jx][sx] as usize;
-                        got[j][k] += s.entry(jx, jy, sy, sx);
+                        got[j][k] += s.entry(jx, jy, sy, sx) * asm.scale;
                         if !coarsest {
                             let k = s.y.up[jy][sy] as usize * wu + s.x.up[jx][sx] as usize;
-                            got_u[j][k] += s.coupling(jx, jy, sy, sx);
+                            got_u[j][k] += s.coupling(jx, jy, sy, sx) * asm.scale;
                         }
                     }
                 }
                 let den: f64 = mll[j].iter().sum();
                 assert!(
-                    (s.rows[jy].den[jx] - den).abs() <= 1e-11 * scale,
+                    (s.rows[jy].den[jx] * asm.scale - den).abs() <= 1e-11 * scale,
                     "{what} l{l} den {jx},{jy}: {} vs {den}",
                     s.rows[jy].den[jx]
                 );
                 for c in 0..img.channels {
-                    let v = s.rows[jy].b[jx * img.channels + c];
+                    let v = s.rows[jy].b[jx * img.channels + c] * asm.scale;
                     assert!((v - b[j][c]).abs() <= 1e-11 * scale, "{what} l{l} b");
                 }
             }
@@ -250,18 +247,18 @@ fn warm_start_is_pam_tent() {
     }
 }
 
-/// Phase timings on the spot asset: `PHASE=stream|assemble|bilinear|trilinear|...` runs that
-/// phase `REPEAT` times (for `perf stat`); without it, prints wall times.
+/// Phase timings and peak memory on the spot asset (`SPOT_DIR`, resampled to `SIZE`):
+/// `PHASE=stream|assemble|system|bilinear|trilinear|bilinear-c|trilinear-c` runs that phase
+/// `REPEAT` times (`cargo test --release --lib phases -- --ignored --nocapture`).
 #[test]
 #[ignore]
 fn phases() {
-    let path = std::path::Path::new("/work/shared/assets/spot/spot_triangulated.obj");
-    let mesh = crate::mesh::load(path, &Default::default()).unwrap().mesh;
-    let tex = crate::texture::load::load_texture_file(
-        std::path::Path::new("/work/shared/assets/spot/spot_texture.png"),
-        None,
-    )
-    .unwrap();
+    let dir = std::env::var("SPOT_DIR").unwrap_or_else(|_| "/work/shared/assets/spot".into());
+    let dir = std::path::Path::new(&dir);
+    let mesh = crate::mesh::load(&dir.join("spot_triangulated.obj"), &Default::default())
+        .unwrap()
+        .mesh;
+    let tex = crate::texture::load::load_texture_file(&dir.join("spot_texture.png"), None).unwrap();
     let size: usize = std::env::var("SIZE").map_or(1024, |s| s.parse().unwrap());
     let img = if size == tex.image.width {
         tex.image
