@@ -222,11 +222,6 @@ pub fn is_mean(m: Method) -> bool {
 
 /// Fuzz target `measure`.
 pub fn measure(data: &[u8]) {
-    measure_with(data, std::env::var_os("PAMIP_FUZZ_STRICT").is_some())
-}
-
-/// [`measure`]; `strict`: check the open finding too (see below).
-pub fn measure_with(data: &[u8], strict: bool) {
     let case = decode_measure(data);
     let moments = case.methods.iter().any(|m| m.needs_moments());
     let (w, h) = (case.width, case.height);
@@ -269,16 +264,6 @@ pub fn measure_with(data: &[u8], strict: bool) {
         );
     }
 
-    // Open findings (fuzz/open/, owned by the least-squares methods): they give NaN when the
-    // texels' surface areas span more than ~12 orders of magnitude, or are all tiny (a surface
-    // of 1e-45). Until that is fixed their chains are only checked for panics and sizes on such
-    // inputs, so that fuzzing goes on finding other things; PAMIP_FUZZ_STRICT=1 checks them.
-    let positive = areas.iter().cloned().filter(|a| *a > 0.0);
-    let (amin, amax) = positive.fold((f64::INFINITY, 0.0f64), |(lo, hi), a| {
-        (lo.min(a), hi.max(a))
-    });
-    let extreme = (amax > 1e12 * amin || amax < 1e-30 || amax > 1e30) && !strict;
-
     let img = texture(w, h, case.channels);
     let builder = pamip::method::MipBuilder::new(&img, case.edges)
         .with_measure(&m)
@@ -288,17 +273,12 @@ pub fn measure_with(data: &[u8], strict: bool) {
             Ok(c) => c,
             Err(e) => panic!("{method}: {e}"),
         };
-        let least_squares = ["pam-bilinear", "pam-trilinear"]
-            .iter()
-            .any(|p| method.name().starts_with(p));
-        let open = extreme && least_squares;
-        check_chain(method, &img, &chain.levels, open);
+        check_chain(method, &img, &chain.levels);
     }
 }
 
-/// Every level of the right size, finite, and in range for the methods that promise it
-/// (`sizes_only`: only the sizes).
-pub fn check_chain(method: Method, level0: &Image, levels: &[Image], sizes_only: bool) {
+/// Every level of the right size, finite, and in range for the methods that promise it.
+pub fn check_chain(method: Method, level0: &Image, levels: &[Image]) {
     let (w, h) = (level0.width, level0.height);
     assert_eq!(levels.len(), pamip::image::level_count(w, h), "{method}");
     let lo = level0.data.iter().cloned().fold(f32::INFINITY, f32::min);
@@ -314,9 +294,6 @@ pub fn check_chain(method: Method, level0: &Image, levels: &[Image], sizes_only:
             "{method} level {l}"
         );
         assert_eq!(img.data.len(), img.width * img.height * level0.channels);
-        if sizes_only {
-            continue;
-        }
         for &x in &img.data {
             assert!(x.is_finite(), "{method} level {l}: {x}");
             if is_mean(method) {

@@ -176,10 +176,8 @@ fn every_method_stays_finite_and_in_range() {
                     let chain = builder
                         .build(m)
                         .unwrap_or_else(|e| panic!("{what}, {m}: {e}"));
-                    std::panic::catch_unwind(|| {
-                        harness::check_chain(m, &img, &chain.levels, false)
-                    })
-                    .unwrap_or_else(|_| panic!("{what}, {m}"));
+                    std::panic::catch_unwind(|| harness::check_chain(m, &img, &chain.levels))
+                        .unwrap_or_else(|_| panic!("{what}, {m}"));
                     checked += 1;
                 }
             }
@@ -239,18 +237,6 @@ fn inputs(dir: &Path) -> Vec<std::path::PathBuf> {
         .unwrap_or_default();
     v.sort();
     v
-}
-
-/// Inputs of findings that are still open (`fuzz/open/<target>/`, see `fuzz/open/README.md`),
-/// checked strictly: `cargo test --release --test robustness -- --ignored`.
-#[test]
-#[ignore = "open findings, owned elsewhere (fuzz/open/README.md)"]
-fn open_fuzz_findings() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/open");
-    for file in inputs(&root.join("measure")) {
-        let data = std::fs::read(&file).unwrap();
-        harness::measure_with(&data, true);
-    }
 }
 
 /// The fuzz targets' seed corpus and every input a fuzzing run found a bug with, through the
