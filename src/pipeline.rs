@@ -6,13 +6,15 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::chain::MipChain;
+use crate::chain::SolverReport;
 use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
 use crate::error::{Error, Result};
 use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, SurfaceMeasure};
 use crate::mesh::{self, LoadOptions, TextureRef};
-use crate::method::{Method, MipBuilder};
+use crate::method::objective::Objective;
+use crate::method::{Method, MipBuilder, SolveOptions};
 use crate::texture::load::{load_texture_checked, TextureInfo};
 use crate::texture::{StoredFormat, Texture};
 use crate::write;
@@ -60,6 +62,12 @@ pub struct Job {
     pub codec: Option<crate::encode::Codec>,
     /// Normal-map renormalisation, premultiplied alpha, alpha coverage.
     pub channels: crate::channels::Channels,
+    /// How the least-squares methods solve (tolerance, iteration cap); the bounds of the
+    /// constrained ones always come from the texture's storable range.
+    pub solve: SolveOptions,
+    /// Evaluate every chain's trilinear objective `E` (DESIGN.md section 3) for the report.
+    /// Needs the moments; a run of area-only methods then measures them too.
+    pub objective: bool,
 }
 
 /// The stages a run reports, in order.
@@ -91,6 +99,13 @@ pub struct MethodReport {
     /// `[width, height]` of levels `0..=L`.
     pub levels: Vec<[usize; 2]>,
     pub files: Vec<PathBuf>,
+    /// The least-squares methods' solver: iterations and the largest relative residual.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverReport>,
+    /// The trilinear objective `E` of the chain as the method made it (working values, before
+    /// un-premultiplying or renormalising), on one scale for every method (`Job::objective`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub objective: Option<f64>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -225,7 +240,7 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
     progress(Stage::Measure);
     let t = Instant::now();
     // Per-texel areas are all box-ignore and pam-box need; the others need the moments.
-    let measure = if job.methods.iter().any(|m| m.needs_moments()) {
+    let measure = if job.objective || job.methods.iter().any(|m| m.needs_moments()) {
         SurfaceMeasure::try_new(&loaded.mesh, w, h, loaded.edges)
     } else {
         SurfaceMeasure::try_areas(&loaded.mesh, w, h, loaded.edges)
@@ -242,7 +257,11 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
         ));
     }
 
-    let builder = MipBuilder::new(&tex.image, loaded.edges).with_measure(&measure);
+    let (lo, hi) = tex.storable_range();
+    let builder = MipBuilder::new(&tex.image, loaded.edges)
+        .with_measure(&measure)
+        .with_solve_options(job.solve)
+        .with_bounds(f64::from(lo), f64::from(hi));
     let mut chains: Vec<(Method, MipChain)> = Vec::new();
     let mut failed: Vec<MethodFailure> = Vec::new();
     for &m in &job.methods {
@@ -253,11 +272,7 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
         let t = Instant::now();
         // A method that fails (or panics) loses its own chain only: the others are written.
         match build_guarded(&builder, m) {
-            Ok(mut chain) => {
-                job.channels
-                    .after(&mut chain, level0.as_ref(), tex, loaded.edges);
-                chains.push((m, chain))
-            }
+            Ok(chain) => chains.push((m, chain)),
             Err(error) => failed.push(MethodFailure {
                 name: m.name(),
                 error,
@@ -266,10 +281,30 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
         time(m.name(), t);
     }
 
+    // After the solves (so that its assembly is not held beside theirs): every chain as its
+    // method made it, on one scale.
+    let objectives: Vec<Option<f64>> = if job.objective {
+        let t = Instant::now();
+        let o = Objective::new(&measure, &tex.image);
+        let e = chains.iter().map(|(_, c)| Some(o.trilinear(c))).collect();
+        time("objective", t);
+        e
+    } else {
+        vec![None; chains.len()]
+    };
+    for (_, chain) in chains.iter_mut() {
+        job.channels
+            .after(chain, level0.as_ref(), tex, loaded.edges);
+    }
+
     progress(Stage::Write);
     let t = Instant::now();
-    let methods = write_chains(job, &loaded, &chains)?;
+    let mut methods = write_chains(job, &loaded, &chains)?;
     time("write", t);
+    for (r, ((_, chain), e)) in methods.iter_mut().zip(chains.iter().zip(objectives)) {
+        r.solver = chain.solver.clone();
+        r.objective = e;
+    }
 
     Ok(Report {
         inputs: Inputs {
@@ -322,9 +357,15 @@ fn check_memory(
     edges: Edges,
     info: &TextureInfo,
 ) -> Result<MemoryReport> {
-    let moments = job.methods.iter().any(|m| m.needs_moments());
+    let moments = job.objective || job.methods.iter().any(|m| m.needs_moments());
     let plan = SurfaceMeasure::plan(mesh, info.width, info.height, edges, moments)
         .map_err(|e| Error::input(&job.mesh, e.to_string()))?;
+    // The objective's assembly is a least-squares method's working set (counted as one more
+    // such method: an upper bound).
+    let mut methods = job.methods.clone();
+    if job.objective {
+        methods.push(Method::PamBilinear);
+    }
     let estimate = estimate_memory(&RunShape {
         width: info.width,
         height: info.height,
@@ -332,7 +373,7 @@ fn check_memory(
         depth: info.format.depth,
         encoded_bytes: info.encoded_bytes,
         triangles: mesh.triangles.len(),
-        methods: &job.methods,
+        methods: &methods,
         formats: &job.formats,
         measure: Some(plan),
         threads: rayon::current_num_threads(),
@@ -408,6 +449,8 @@ fn write_chains(
             name: m.name(),
             levels: chain.levels.iter().map(|i| [i.width, i.height]).collect(),
             files,
+            solver: None,
+            objective: None,
         });
     }
     if let Ok(meta) = std::fs::metadata(&job.out) {

@@ -90,6 +90,81 @@ fn generate_writes_every_level_and_a_ktx2_per_method() {
     assert!(names.iter().all(|n| !n.contains(".tmp")));
 }
 
+/// `--json` reports every chain's trilinear objective and the least-squares solvers' reach;
+/// `--tolerance` changes where they stop.
+#[test]
+fn json_reports_solver_and_objective() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let run = |tol: &str, out: &str| -> serde_json::Value {
+        let out = tmp.path().join(out);
+        let mut args = vec!["generate", mesh.to_str().unwrap(), "-f", "ktx2", "--json"];
+        args.extend(["--tolerance", tol, "--out", out.to_str().unwrap()]);
+        let o = pamip(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let tight = run("1e-8", "tight");
+    let loose = run("1e-2", "loose");
+    let methods = |r: &serde_json::Value| r["methods"].as_array().unwrap().clone();
+    assert_eq!(methods(&tight).len(), pamip::Method::ALL.len());
+    let objective = |r: &serde_json::Value, name: &str| {
+        methods(r).iter().find(|m| m["name"] == name).unwrap()["objective"]
+            .as_f64()
+            .unwrap()
+    };
+    let best = objective(&tight, "pam-trilinear");
+    for m in methods(&tight) {
+        let name = m["name"].as_str().unwrap();
+        let e = m["objective"]
+            .as_f64()
+            .expect("every chain has an objective");
+        assert!(e.is_finite() && e > 0.0, "{name}: {e}");
+        // pam-trilinear minimises E (8-bit storage is not involved: E is of the chain as made).
+        assert!(
+            best <= e * (1.0 + 1e-9),
+            "pam-trilinear {best} > {name} {e}"
+        );
+        let solver = &m["solver"];
+        if name.starts_with("pam-bilinear") || name.starts_with("pam-trilinear") {
+            let r_tight = solver["relative_residual"].as_f64().unwrap();
+            let its = |r: &serde_json::Value| -> u64 {
+                let s = methods(r).into_iter().find(|m| m["name"] == name).unwrap();
+                s["solver"]["iterations"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|i| i.as_u64().unwrap())
+                    .sum()
+            };
+            let r_loose = methods(&loose)
+                .into_iter()
+                .find(|m| m["name"] == name)
+                .unwrap()["solver"]["relative_residual"]
+                .as_f64()
+                .unwrap();
+            assert!(
+                r_tight <= 1e-8 && r_loose <= 1e-2,
+                "{name}: {r_tight} {r_loose}"
+            );
+            assert!(its(&loose) < its(&tight), "{name}");
+        } else {
+            assert!(solver.is_null(), "{name}: {solver}");
+        }
+    }
+    // A tolerance outside (0, 1) is refused before anything runs.
+    let o = pamip(&[
+        "generate",
+        mesh.to_str().unwrap(),
+        "-m",
+        "box",
+        "--tolerance",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("tolerance"));
+}
+
 #[test]
 fn linear_colour_and_png_only() {
     let tmp = tempfile::tempdir().unwrap();

@@ -462,6 +462,32 @@ fn constrained_forms_stay_in_range_and_unconstrained_overshoot() {
     for x in chain.levels[1..].iter().flat_map(|l| l.data.iter()) {
         assert!((0.1..=0.8).contains(x), "{x}");
     }
+    // Float textures store any value (`Texture::storable_range` is unbounded): the constrained
+    // forms then reach the unconstrained optimum, overshoot included.
+    let objective = Objective::new(&measure, &img);
+    for (free, bounded) in [
+        (Method::PamBilinear, Method::PamBilinearConstrained),
+        (Method::PamTrilinear, Method::PamTrilinearConstrained),
+    ] {
+        let b = MipBuilder::new(&img, Edges::default()).with_measure(&measure);
+        let a = b.build(free).unwrap();
+        let c = b
+            .with_bounds(f64::NEG_INFINITY, f64::INFINITY)
+            .build(bounded)
+            .unwrap();
+        assert!(c
+            .levels
+            .iter()
+            .all(|l| l.data.iter().all(|x| x.is_finite())));
+        assert!(c.levels[1..]
+            .iter()
+            .any(|l| l.data.iter().any(|&x| x < -0.01)));
+        let (ea, ec) = (objective.trilinear(&a), objective.trilinear(&c));
+        assert!(
+            (ea - ec).abs() <= 1e-6 * ea,
+            "{free} {ea} vs {bounded} {ec}"
+        );
+    }
 }
 
 #[test]

@@ -57,6 +57,8 @@ fn job(dir: &std::path::Path, methods: Vec<Method>) -> Job {
         out: dir.join("out"),
         codec: None,
         channels: Default::default(),
+        solve: Default::default(),
+        objective: false,
     }
 }
 

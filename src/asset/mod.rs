@@ -517,7 +517,9 @@ fn make_chain(
     } else {
         None
     };
-    let mut builder = MipBuilder::new(&texture.image, group.edges);
+    let (lo, hi) = texture.storable_range();
+    let mut builder =
+        MipBuilder::new(&texture.image, group.edges).with_bounds(f64::from(lo), f64::from(hi));
     if let Some(m) = &measure {
         builder = builder.with_measure(m);
     }

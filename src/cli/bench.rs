@@ -54,6 +54,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 out: PathBuf::new(),
                 codec: None,
                 channels: Default::default(),
+                solve: Default::default(),
+                objective: false,
             };
             let l = pamip::pipeline::load(&job)?;
             (

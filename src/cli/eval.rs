@@ -151,6 +151,8 @@ fn load_scene(a: &SceneArgs, views: usize) -> anyhow::Result<Scene> {
                 out: PathBuf::new(),
                 codec: None,
                 channels: Default::default(),
+                solve: Default::default(),
+                objective: false,
             };
             let l = pipeline::load(&job)?;
             let mut s = Scene::orbit(l.mesh, l.texture, l.edges, views, a.aniso, a.fov);

@@ -86,6 +86,9 @@ struct Common {
     /// Print one JSON object with the inputs, the level sizes and the timings on stdout.
     #[arg(long)]
     json: bool,
+    /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
+    #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = parse_tolerance)]
+    tolerance: f64,
 }
 
 #[derive(Args, Debug)]
@@ -133,6 +136,14 @@ fn parse_color(s: &str) -> Result<ColorSpace, String> {
 }
 fn parse_format(s: &str) -> Result<Format, String> {
     s.parse()
+}
+fn parse_tolerance(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t > 0.0 && t < 1.0 => Ok(t),
+        _ => Err(format!(
+            "'{s}' is not a tolerance between 0 and 1 (such as 1e-6)"
+        )),
+    }
 }
 fn parse_size(s: &str) -> Result<u64, String> {
     pamip::limits::parse_size(s)
@@ -186,6 +197,11 @@ fn job(
             alpha: c.alpha,
             alpha_coverage: c.alpha_coverage,
         },
+        solve: pamip::method::SolveOptions {
+            tolerance: c.tolerance,
+            ..Default::default()
+        },
+        objective: c.json,
     }
 }
 
