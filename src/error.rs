@@ -6,25 +6,43 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// An input file is missing, unreadable or malformed.
-    #[error("{}: {message}", path.display())]
+    #[error("{}: {}", one_line(&path.display().to_string()), one_line(message))]
     Input { path: PathBuf, message: String },
     /// Writing an output failed.
-    #[error("{}: cannot write: {source}", path.display())]
+    #[error("{}: cannot write: {}", one_line(&path.display().to_string()), one_line(&source.to_string()))]
     Output {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
     /// Options that cannot work together, or a value out of range.
-    #[error("{0}")]
+    #[error("{}", one_line(.0))]
     Usage(String),
     /// A valid input whose processing would exceed a limit of pamip or of the run (cells a
     /// measurement may visit, memory budget); the message says what it would need.
-    #[error("{0}")]
+    #[error("{}", one_line(.0))]
     Limit(String),
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// `s` with control characters escaped (`\n`, `\u{1b}`, ...): an error is one line, whatever
+/// file names, URIs or bytes from the input it quotes.
+fn one_line(s: &str) -> std::borrow::Cow<'_, str> {
+    if !s.chars().any(char::is_control) {
+        return s.into();
+    }
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect::<String>()
+        .into()
+}
 
 impl Error {
     pub fn input(path: impl AsRef<Path>, message: impl Into<String>) -> Self {
@@ -38,5 +56,20 @@ impl Error {
             path: path.as_ref().to_path_buf(),
             source,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_are_one_line_whatever_they_quote() {
+        let e = Error::input("dir/a\nb.gltf", "buffer 0 (x\ny\r\u{1b}): cannot read");
+        let s = e.to_string();
+        assert!(!s.chars().any(char::is_control), "{s:?}");
+        assert_eq!(s, "dir/a\\nb.gltf: buffer 0 (x\\ny\\r\\u{1b}): cannot read");
+        assert_eq!(Error::Usage("plain".into()).to_string(), "plain");
+        assert_eq!(Error::Limit("a\tb".into()).to_string(), "a\\tb");
     }
 }

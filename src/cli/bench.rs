@@ -38,6 +38,9 @@ struct Row {
     seconds: f64,
     peak_bytes: usize,
     ratio_to_box: f64,
+    /// The least-squares methods' iterations (per level `1..L`, or per solve of all levels).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    iterations: Option<Vec<usize>>,
 }
 
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
@@ -85,7 +88,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let img = resample(&source, size, size);
         let mut box_secs = f64::NAN;
         for &m in &methods {
-            let (secs, peak) = time_method(&mesh, &img, edges, m, a.repeat.max(1))?;
+            let (secs, peak, iterations) = time_method(&mesh, &img, edges, m, a.repeat.max(1))?;
             if m == Method::Box {
                 box_secs = secs;
             }
@@ -95,6 +98,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 seconds: secs,
                 peak_bytes: peak,
                 ratio_to_box: secs / box_secs,
+                iterations,
             });
         }
     }
@@ -127,6 +131,37 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             r.peak_bytes as f64 / 1048576.0
         )
     });
+    let solved: Vec<Method> = methods
+        .iter()
+        .copied()
+        .filter(|m| {
+            rows.iter()
+                .any(|r| r.method == m.name() && r.iterations.is_some())
+        })
+        .collect();
+    if !solved.is_empty() {
+        println!();
+        println!("solver iterations (bilinear forms: per level 1, 2, ...; trilinear: per solve):");
+        println!();
+        let rows: Vec<&Row> = rows.iter().filter(|r| r.iterations.is_some()).collect();
+        let header: Vec<&str> = solved.iter().map(|m| m.name()).collect();
+        println!("| size | {} |", header.join(" | "));
+        println!("| --- |{}", " --- |".repeat(solved.len()));
+        for &size in &a.sizes {
+            let cells: Vec<String> = rows
+                .iter()
+                .filter(|r| r.size == size)
+                .map(|r| {
+                    let its = r.iterations.as_deref().unwrap_or_default();
+                    its.iter()
+                        .map(|i| i.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .collect();
+            println!("| {size} | {} |", cells.join(" | "));
+        }
+    }
     Ok(())
 }
 
@@ -141,15 +176,17 @@ fn print_table(rows: &[Row], sizes: &[usize], methods: &[Method], cell: impl Fn(
     }
 }
 
-/// Best time over `repeat` runs and the peak heap above the baseline during them.
+/// Best time over `repeat` runs, the peak heap above the baseline during them, and the
+/// solver's iterations (the least-squares methods).
 fn time_method(
     mesh: &Mesh,
     img: &Image,
     edges: Edges,
     m: Method,
     repeat: usize,
-) -> anyhow::Result<(f64, usize)> {
+) -> anyhow::Result<(f64, usize, Option<Vec<usize>>)> {
     let mut best = f64::INFINITY;
+    let mut iterations = None;
     let base = alloc_peak::reset();
     for _ in 0..repeat {
         let t = Instant::now();
@@ -162,6 +199,7 @@ fn time_method(
             let chain = MipBuilder::new(img, edges)
                 .with_measure(&measure)
                 .build(m)?;
+            iterations = chain.solver.as_ref().map(|s| s.iterations.clone());
             std::hint::black_box(chain);
         } else {
             let chain = MipBuilder::new(img, edges).build(m)?;
@@ -169,7 +207,7 @@ fn time_method(
         }
         best = best.min(t.elapsed().as_secs_f64());
     }
-    Ok((best, alloc_peak::peak().saturating_sub(base)))
+    Ok((best, alloc_peak::peak().saturating_sub(base), iterations))
 }
 
 /// Bilinear resampling of the benchmark input to `w x h` (area-averaged when shrinking by a

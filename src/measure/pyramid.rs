@@ -285,13 +285,18 @@ impl CellGrid {
             let n_bands = axes[kb - 1].1.cells();
             // Bands in flight: a few per thread (the sink then merges as it goes).
             let in_flight = 4 * rayon::current_num_threads().max(1);
+            // Buffers shared by the bands of this stream (a band's are tens of megabytes:
+            // fresh ones per band would be paid in page faults and zeroing).
+            let pools = std::sync::Mutex::new(Vec::<Pool>::new());
             let (mut rho, mut f) = (Vec::new(), Vec::new());
             let mut start = 0;
             while start < n_bands {
                 let end = (start + in_flight).min(n_bands);
                 let bands: Vec<(Vec<T>, Rows)> = (start..end)
                     .into_par_iter()
-                    .map_init(Pool::default, |pool, b| {
+                    .map(|b| {
+                        let mut pool = pools.lock().unwrap().pop().unwrap_or_default();
+                        let pool = &mut pool;
                         // Rows of G_l inside G_kb row b, finest first.
                         let mut ranges = Vec::with_capacity(kb);
                         ranges.push(b..b + 1);
@@ -313,6 +318,7 @@ impl CellGrid {
                             };
                             pool.give(fine);
                         }
+                        pools.lock().unwrap().push(std::mem::take(pool));
                         (out, rows)
                     })
                     .collect();

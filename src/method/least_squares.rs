@@ -956,7 +956,7 @@ pub(crate) fn levels(
     method: LsMethod,
     opts: &SolveOptions,
 ) -> (Vec<Image>, SolverReport) {
-    let asm = system::assemble(measure, level0);
+    let asm = system::assemble_with(measure, level0, method.trilinear);
     solve_assembly(&asm, level0.channels, edges, method, opts)
 }
 

@@ -22,6 +22,9 @@ use super::system::LevelSystem;
 
 /// Marks a patch that uses the scaled model in [`LevelPrecond::rec`].
 const MODEL: u32 = u32::MAX;
+/// Marks a patch none of whose texels is used (outside every chart: about half the patches of
+/// a typical atlas): it contributes nothing and is skipped.
+const DEAD: u32 = u32::MAX - 1;
 
 /// A patch whose scaled block `S^-1 A S^-1` differs from the uniform-density shape `K` by at
 /// most this, off the diagonal and relative to `K`'s diagonal, uses the model instead of an
@@ -49,7 +52,8 @@ pub(crate) struct LevelPrecond {
     /// (row-major; a one-texel patch has `[1 / k, 0, 0, 0]`).
     ix: Vec<[f64; 4]>,
     iy: Vec<[f64; 4]>,
-    /// Per patch (`py * px.len() + px`): `MODEL` when its block is close to the scaled model
+    /// Per patch (`py * px.len() + px`): `DEAD` when it has no used texel, `MODEL` when its
+    /// block is close to the scaled model
     /// `S (Ky (x) Kx) S` (exact for a uniform density), else the index of its inverse in `inv`.
     rec: Vec<Vec<u32>>,
     /// Per texel: `sqrt(K_jj / A_jj)` (0 for unused texels), the model's scaling (a
@@ -156,6 +160,7 @@ impl LevelPrecond {
         // Per patch: None for the model, Some(inverse) otherwise.
         let block = |p: usize| -> Option<[f64; 10]> {
             let c = corners(px[p % px.len()], py[p / px.len()]);
+            // (A dead patch, see `dead`, is never asked for.)
             // One density on all four texels: the model is exact.
             let rho = |(x, y): (usize, usize)| {
                 let row = &s.rows[y];
@@ -218,6 +223,14 @@ impl LevelPrecond {
             .map(|i| {
                 let (mut rec, mut inv) = (Vec::with_capacity(px.len()), Vec::new());
                 for j in 0..px.len() {
+                    let dead = corners(px[j], py[i])
+                        .iter()
+                        .flatten()
+                        .all(|&(x, y)| !used[y * w + x]);
+                    if dead {
+                        rec.push(DEAD);
+                        continue;
+                    }
                     match block(i * px.len() + j) {
                         None => rec.push(MODEL),
                         Some(b) => {
@@ -255,6 +268,9 @@ impl LevelPrecond {
         y0: usize,
     ) -> ([Option<(usize, usize)>; 4], [[f64; G]; 4], [f64; G]) {
         let c = corners(self.px[j], self.py[i]);
+        if self.rec[i][j] == DEAD {
+            return ([None; 4], [[0.0; G]; 4], [0.0; G]);
+        }
         let mut rv = [[0.0; G]; 4];
         for (k, c) in c.iter().enumerate() {
             if let Some((x, y)) = c {
@@ -361,6 +377,9 @@ impl LevelPrecond {
                 for g in 0..G {
                     rz[g] += d[g];
                 }
+                continue;
+            }
+            if recs[j] == DEAD {
                 continue;
             }
             // Corners (x0,y0), (x1,y0), (x0,y1), (x1,y1).

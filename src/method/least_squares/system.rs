@@ -543,6 +543,12 @@ fn contract<const CH: usize>(
 
 /// Assembles every level `1..L` of the chain of `level0` over `measure`.
 pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
+    assemble_with(measure, level0, true)
+}
+
+/// [`assemble`]; without `coupling` the `M_l,l+1` are left out (every level is assembled as
+/// if it were the coarsest): all `pam-bilinear` needs, for about a third less work.
+pub(crate) fn assemble_with(measure: &SurfaceMeasure, level0: &Image, coupling: bool) -> Assembly {
     let (w, h, edges) = (measure.width(), measure.height(), measure.edges());
     let levels = level_count(w, h);
     let ch = level0.channels;
@@ -563,7 +569,7 @@ pub(crate) fn assemble(measure: &SurfaceMeasure, level0: &Image) -> Assembly {
     }
     let tables: Vec<(AxisTables, AxisTables)> = (1..levels)
         .map(|l| {
-            let coarsest = l + 1 == levels;
+            let coarsest = l + 1 == levels || !coupling;
             let xa = Axis::coarse(w, l, levels, edges.u);
             let ya = Axis::coarse(h, l, levels, edges.v);
             (
