@@ -579,6 +579,11 @@ impl<'a> FirstBands<'a> {
             for r in runs {
                 let s0 = r.rho * dy;
                 let sy = ym.map(|v| s0 * v);
+                // Weights of the four texels for the four moments S^A T^B.
+                let wy = [
+                    [yf[0][0] * s0, yf[0][1] * s0],
+                    [yf[1][0] * s0, yf[1][1] * s0],
+                ];
                 for p in r.first as usize..=r.last as usize {
                     let pc = self.nest_x[p].0;
                     let xm = &self.xm[p];
@@ -592,11 +597,6 @@ impl<'a> FirstBands<'a> {
                     let xf = &self.xf[p];
                     let tx = &self.taps_x[p];
                     let (i0, i1) = (tx[0].texel * CH, tx[1].texel * CH);
-                    // Weights of the four texels for the four moments S^A T^B.
-                    let wy = [
-                        [yf[0][0] * s0, yf[0][1] * s0],
-                        [yf[1][0] * s0, yf[1][1] * s0],
-                    ];
                     let fo = &mut f[pc * 4 * CH..(pc + 1) * 4 * CH];
                     for k in 0..CH {
                         let (c00, c01) = (r0[i0 + k] as f64, r0[i1 + k] as f64);

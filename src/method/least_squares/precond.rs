@@ -151,15 +151,27 @@ impl LevelPrecond {
                 }
             })
             .collect();
-        let k1 = |t: &super::system::AxisTables, a: usize, b: usize| {
-            t.part[a]
-                .iter()
-                .position(|&p| p as usize == b)
-                .map_or(0.0, |s| t.k[a][s])
+        // Per axis patch `[a, b]`: the slots of `b` among `a`'s partners and of `a` among `b`'s
+        // (neighbours always are partners), so that entries need no search.
+        let slots = |pat: &[[u32; 2]], t: &super::system::AxisTables| -> Vec<[Option<u8>; 2]> {
+            let find = |a: u32, b: u32| t.part[a as usize].iter().position(|&p| p == b);
+            pat.iter()
+                .map(|&[a, b]| [find(a, b).map(|v| v as u8), find(b, a).map(|v| v as u8)])
+                .collect()
+        };
+        let (sx, sy) = (slots(&px, &s.x), slots(&py, &s.y));
+        // Slot from corner side `i` to side `k` (0: first texel of the axis patch, 1: second).
+        let slot = |sl: &[Option<u8>; 2], i: usize, k: usize| -> Option<usize> {
+            if i == k {
+                Some(0)
+            } else {
+                sl[i].map(usize::from)
+            }
         };
         // Per patch: None for the model, Some(inverse) otherwise.
         let block = |p: usize| -> Option<[f64; 10]> {
-            let c = corners(px[p % px.len()], py[p / px.len()]);
+            let (jx, jy) = (p % px.len(), p / px.len());
+            let c = corners(px[jx], py[jy]);
             // (A dead patch, see `dead`, is never asked for.)
             // One density on all four texels: the model is exact.
             let rho = |(x, y): (usize, usize)| {
@@ -182,8 +194,9 @@ impl LevelPrecond {
                 live[i] = true;
                 for k in 0..4 {
                     if let Some((bx, by)) = c[k] {
-                        if used[by * w + bx] {
-                            a[i][k] = same * s.entry_to(ax, ay, bx, by);
+                        let ks = (slot(&sy[jy], i >> 1, k >> 1), slot(&sx[jx], i & 1, k & 1));
+                        if let (true, (Some(ky), Some(kx))) = (used[by * w + bx], ks) {
+                            a[i][k] = same * s.entry(ax, ay, ky, kx);
                         }
                     }
                 }
@@ -199,7 +212,11 @@ impl LevelPrecond {
                         if i == k {
                             continue;
                         }
-                        let kk = k1(&s.x, ax, bx) * k1(&s.y, ay, by);
+                        let kk = match (slot(&sy[jy], i >> 1, k >> 1), slot(&sx[jx], i & 1, k & 1))
+                        {
+                            (Some(ky), Some(kx)) => s.y.k[ay][ky] * s.x.k[ax][kx],
+                            _ => 0.0,
+                        };
                         let n = a[i][k] * sigma[ay * w + ax] as f64 * sigma[by * w + bx] as f64;
                         dev = dev.max((n - kk).abs() / (kdiag(ax, ay) * kdiag(bx, by)).sqrt());
                     }

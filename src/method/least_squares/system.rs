@@ -220,16 +220,6 @@ impl LevelSystem {
         }
     }
 
-    /// `M_ll[(ax, ay), (bx, by)]` (0 unless the texels are neighbours).
-    pub fn entry_to(&self, ax: usize, ay: usize, bx: usize, by: usize) -> f64 {
-        let sy = self.y.part[ay].iter().position(|&t| t as usize == by);
-        let sx = self.x.part[ax].iter().position(|&t| t as usize == bx);
-        match (sy, sx) {
-            (Some(sy), Some(sx)) => self.entry(ax, ay, sy, sx),
-            _ => 0.0,
-        }
-    }
-
     /// `M_ll` entry at slot `(sy, sx)` of texel `(jx, jy)`.
     pub fn entry(&self, jx: usize, jy: usize, sy: usize, sx: usize) -> f64 {
         let row = &self.rows[jy];
