@@ -991,16 +991,25 @@ fn solve_assembly(
             used = sys.used;
         }
     } else {
-        for li in 0..asm.levels.len() {
-            let sys = System::new(asm, Kind::Bilinear(li), eps);
-            let outcomes = solve_all(&sys, opts, bounds, &mut out[li..li + 1]);
+        // The levels' systems are independent: solved concurrently, the small levels fill the
+        // gaps the large one's parallel loops leave (each solve is deterministic on its own).
+        let solved: Vec<(Vec<Outcome>, Vec<bool>)> = out
+            .par_iter_mut()
+            .enumerate()
+            .map(|(li, img)| {
+                let mut sys = System::new(asm, Kind::Bilinear(li), eps);
+                let outcomes = solve_all(&sys, opts, bounds, std::slice::from_mut(img));
+                (outcomes, sys.used.pop().unwrap_or_default())
+            })
+            .collect();
+        for (outcomes, u) in solved {
             report
                 .iterations
                 .push(outcomes.iter().map(|o| o.iterations).max().unwrap_or(0));
             for o in &outcomes {
                 report.relative_residual = report.relative_residual.max(o.residual);
             }
-            used.extend(sys.used);
+            used.push(u);
         }
     }
     for (img, used) in out.iter_mut().zip(&used) {
