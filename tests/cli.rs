@@ -454,3 +454,42 @@ fn demo_runs_every_method() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("demo.obj"));
 }
+
+/// `pamip bench --json`: one row per size and method, `box` always timed, ratios to it, and
+/// the least-squares methods' iterations.
+#[test]
+fn bench_json_has_one_row_per_size_and_method() {
+    let o = pamip(&[
+        "bench",
+        "--sizes",
+        "16,32",
+        "-m",
+        "pam-box",
+        "-m",
+        "pam-bilinear",
+        "--repeat",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let rows = r["results"].as_array().unwrap();
+    assert_eq!(rows.len(), 6, "{r}");
+    for (i, row) in rows.iter().enumerate() {
+        let (size, method) = ([16, 32][i / 3], ["box", "pam-box", "pam-bilinear"][i % 3]);
+        assert_eq!(row["size"], size);
+        assert_eq!(row["method"], method);
+        let secs = row["seconds"].as_f64().unwrap();
+        let boxed = rows[i / 3 * 3]["seconds"].as_f64().unwrap();
+        assert!(secs > 0.0 && row["peak_bytes"].as_u64().unwrap() > 0, "{row}");
+        let ratio = row["ratio_to_box"].as_f64().unwrap();
+        assert!((ratio - secs / boxed).abs() <= 1e-9 * ratio, "{row}");
+        let its = &row["iterations"];
+        if method == "pam-bilinear" {
+            let levels = pamip::image::level_count(size, size);
+            assert_eq!(its.as_array().unwrap().len(), levels - 1, "{row}");
+        } else {
+            assert!(its.is_null(), "{row}");
+        }
+    }
+}
