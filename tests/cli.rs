@@ -481,7 +481,10 @@ fn bench_json_has_one_row_per_size_and_method() {
         assert_eq!(row["method"], method);
         let secs = row["seconds"].as_f64().unwrap();
         let boxed = rows[i / 3 * 3]["seconds"].as_f64().unwrap();
-        assert!(secs > 0.0 && row["peak_bytes"].as_u64().unwrap() > 0, "{row}");
+        assert!(
+            secs > 0.0 && row["peak_bytes"].as_u64().unwrap() > 0,
+            "{row}"
+        );
         let ratio = row["ratio_to_box"].as_f64().unwrap();
         assert!((ratio - secs / boxed).abs() <= 1e-9 * ratio, "{row}");
         let its = &row["iterations"];
