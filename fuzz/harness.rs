@@ -225,6 +225,27 @@ pub fn measure(data: &[u8]) {
     let case = decode_measure(data);
     let moments = case.methods.iter().any(|m| m.needs_moments());
     let (w, h) = (case.width, case.height);
+    // Planning clips every row strip of a large triangle (a triangle spanning 2^22 rows, as
+    // the limits allow, takes a second, and a minute under the sanitizer): leave such inputs to
+    // `tests/robustness.rs`'s limit tests, so that fuzzing stays fast.
+    let rows: f64 = case
+        .mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let (lo, hi) =
+                t.uv.iter()
+                    .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
+            if lo.is_finite() && hi.is_finite() {
+                (hi - lo) * 2.0 * h as f64 + 2.0
+            } else {
+                0.0
+            }
+        })
+        .sum();
+    if rows > (1u64 << 18) as f64 {
+        return;
+    }
     let plan = match SurfaceMeasure::plan(&case.mesh, w, h, case.edges, moments) {
         Ok(p) => p,
         Err(e) => {
