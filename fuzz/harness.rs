@@ -232,15 +232,12 @@ pub fn measure(data: &[u8]) {
         .mesh
         .triangles
         .iter()
+        .filter(|t| t.uv.iter().all(|p| p.is_finite()))
         .map(|t| {
             let (lo, hi) =
                 t.uv.iter()
                     .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
-            if lo.is_finite() && hi.is_finite() {
-                (hi - lo) * 2.0 * h as f64 + 2.0
-            } else {
-                0.0
-            }
+            (hi - lo) * 2.0 * h as f64 + 2.0
         })
         .sum();
     if rows > (1u64 << 18) as f64 {

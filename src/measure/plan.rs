@@ -95,6 +95,10 @@ pub(super) fn prepare(
     };
     let mut prepared = Vec::with_capacity(mesh.triangles.len());
     let mut cut = 0u64;
+    // The largest cell: a triangle meets at least `area / largest cell area` cells (every
+    // tile repeats the square's cells, whatever the edge mode).
+    let widest = |a: &Axis| (0..a.cells()).map(|p| a.width(p)).fold(0.0f64, f64::max);
+    let largest_cell = widest(xa) * widest(ya);
     for (i, t) in mesh.triangles.iter().enumerate() {
         let (area, uv_area) = (t.area(), t.uv_signed_area());
         let finite = t.uv.iter().all(|p| p.is_finite()) && area.is_finite();
@@ -136,7 +140,8 @@ pub(super) fn prepare(
             Some(b) if b <= SMALL_BOX => b,
             _ => {
                 let budget = plan.max_cell_visits - plan.cell_visits;
-                if nrows > budget {
+                // Refused at once, not after clipping millions of row strips.
+                if nrows > budget || uv_area.abs() / largest_cell > budget as f64 {
                     return Err(too_many(&plan, i));
                 }
                 row_visits(&poly, xa, ya, rows, budget).ok_or_else(|| too_many(&plan, i))?
