@@ -203,25 +203,24 @@ impl LevelPrecond {
                 a[i][i] += f64::from(tau[ay * w + ax]);
             }
             if all {
-                // Deviation of S^-1 A S^-1 from K off the diagonal, relative to K's diagonal.
-                let mut dev: f64 = 0.0;
-                for i in 0..4 {
-                    let Some((ax, ay)) = c[i] else { continue };
-                    for k in 0..4 {
-                        let Some((bx, by)) = c[k] else { continue };
-                        if i == k {
-                            continue;
-                        }
-                        let kk = match (slot(&sy[jy], i >> 1, k >> 1), slot(&sx[jx], i & 1, k & 1))
-                        {
+                // Deviation of S^-1 A S^-1 from K off the diagonal, relative to K's diagonal
+                // (`|n - kk| <= dev sqrt(K_ii K_kk)`, squared; the block is symmetric up to
+                // rounding, so each pair is checked once).
+                let close = (0..4).all(|i| {
+                    let Some((ax, ay)) = c[i] else { return true };
+                    (i + 1..4).all(|k| {
+                        let Some((bx, by)) = c[k] else { return true };
+                        let ks = (slot(&sy[jy], i >> 1, k >> 1), slot(&sx[jx], i & 1, k & 1));
+                        let kk = match ks {
                             (Some(ky), Some(kx)) => s.y.k[ay][ky] * s.x.k[ax][kx],
                             _ => 0.0,
                         };
                         let n = a[i][k] * sigma[ay * w + ax] as f64 * sigma[by * w + bx] as f64;
-                        dev = dev.max((n - kk).abs() / (kdiag(ax, ay) * kdiag(bx, by)).sqrt());
-                    }
-                }
-                if dev <= MODEL_DEVIATION {
+                        let d = n - kk;
+                        d * d <= MODEL_DEVIATION * MODEL_DEVIATION * kdiag(ax, ay) * kdiag(bx, by)
+                    })
+                });
+                if close {
                     return None;
                 }
             }
