@@ -239,17 +239,6 @@ fn inputs(dir: &Path) -> Vec<std::path::PathBuf> {
     v
 }
 
-/// Inputs of findings that are still open (`fuzz/open/<target>/`, see `fuzz/open/README.md`):
-/// `cargo test --release --test robustness -- --ignored`.
-#[test]
-#[ignore = "open findings (fuzz/open/README.md)"]
-fn open_fuzz_findings() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/open");
-    for file in inputs(&root.join("measure")) {
-        harness::measure(&std::fs::read(&file).unwrap());
-    }
-}
-
 /// The fuzz targets' seed corpus and every input a fuzzing run found a bug with, through the
 /// fuzz targets' own code.
 #[test]

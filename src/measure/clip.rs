@@ -289,9 +289,17 @@ pub(crate) fn column_moments<const ALL: bool>(
         // The chord at the right side, from every edge that reaches it.
         if umin <= x1 && x1 <= umax {
             let v = if p[0] == q[0] {
-                lo = lo.min(p[1].min(q[1]));
-                hi = hi.max(p[1].max(q[1]));
-                continue; // a vertical edge on the right side is the chord itself
+                // A vertical edge on the right side: going up (the polygon, counter-clockwise,
+                // lies left of it) it is the chord itself. Going down, the convex polygon lies
+                // right of it: nothing is in the column but, at most, a sliver of rounding
+                // (a vertex one ulp left of the line), which the chord rule would inflate to
+                // the edge's whole height.
+                if q[1] < p[1] {
+                    return [0.0; 9];
+                }
+                lo = lo.min(p[1]);
+                hi = hi.max(q[1]);
+                continue;
             } else {
                 p[1] + (x1 - p[0]) / (q[0] - p[0]) * (q[1] - p[1])
             };
@@ -367,6 +375,32 @@ pub(crate) fn column_moments<const ALL: bool>(
 #[cfg(test)]
 mod column_tests {
     use super::*;
+
+    /// A strip whose left side lies on the column's right line, with a clipped vertex one ulp
+    /// left of it (fuzz finding `area-mismatch`): nothing is in the column.
+    #[test]
+    fn a_strip_right_of_the_column_adds_nothing() {
+        let third = 1.0 / 3.0;
+        let t = Poly::triangle([1.625, 1.625], [third, 0.75], [third, third]);
+        let strip = t.clip(1, 0.5, 0.75);
+        assert!(
+            strip.vertices().iter().any(|v| v[0] < third),
+            "the sliver vertex"
+        );
+        assert_eq!(
+            column_moments::<false>(&strip, 0.0, third, 0.5, 0.25),
+            [0.0; 9]
+        );
+        assert_eq!(
+            column_moments::<true>(&strip, 0.0, third, 0.5, 0.25),
+            [0.0; 9]
+        );
+        // And the column to its right gets the whole strip.
+        let right = column_moments::<false>(&strip, third, 2.0 * third, 0.5, 0.25)[0];
+        let inside = strip.clip(0, third, 2.0 * third);
+        let want = local_moments(&inside, third, 0.5, third, 0.25)[0];
+        assert!((right - want).abs() < 1e-12, "{right} {want}");
+    }
 
     #[test]
     fn column_moments_equal_clipped_polygon_moments() {
