@@ -281,6 +281,13 @@ pub(crate) fn column_moments<const ALL: bool>(
     ];
     let (rx, ry) = (1.0 / (x1 - x0), 1.0 / dy);
     let mut m = [0.0; 9];
+    // A polygon that reaches into the column by rounding only (a vertex a few ulps left of the
+    // right side, as clipping makes when an edge lies on that line) has nothing in it; the
+    // chord rule below would count the polygon's whole height there.
+    let slack = 8.0 * f64::EPSILON * x1.abs().max(1.0);
+    if poly.vertices().iter().all(|v| v[0] >= x1 - slack) {
+        return m;
+    }
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut p = poly.p[poly.n - 1];
     for &q in poly.vertices() {
@@ -289,17 +296,9 @@ pub(crate) fn column_moments<const ALL: bool>(
         // The chord at the right side, from every edge that reaches it.
         if umin <= x1 && x1 <= umax {
             let v = if p[0] == q[0] {
-                // A vertical edge on the right side: going up (the polygon, counter-clockwise,
-                // lies left of it) it is the chord itself. Going down, the convex polygon lies
-                // right of it: nothing is in the column but, at most, a sliver of rounding
-                // (a vertex one ulp left of the line), which the chord rule would inflate to
-                // the edge's whole height.
-                if q[1] < p[1] {
-                    return [0.0; 9];
-                }
-                lo = lo.min(p[1]);
-                hi = hi.max(q[1]);
-                continue;
+                lo = lo.min(p[1].min(q[1]));
+                hi = hi.max(p[1].max(q[1]));
+                continue; // a vertical edge on the right side is the chord itself
             } else {
                 p[1] + (x1 - p[0]) / (q[0] - p[0]) * (q[1] - p[1])
             };
