@@ -1002,8 +1002,9 @@ fn interrupts_leave_all_or_nothing() {
             Some(130) => {
                 interrupted += 1;
                 assert_eq!(err, "error: interrupted; no partial output was left\n");
+                // All or nothing: a signal after the renames (a loaded machine) finds them whole.
                 assert!(
-                    !d.join(&out).exists(),
+                    !d.join(&out).exists() || names == expected,
                     "interrupted at {frac}: left {names:?}"
                 );
             }
