@@ -120,11 +120,12 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         a.repeat.max(1)
     );
     println!();
-    print_table(&rows, &a.sizes, &methods, |r| format!("{:.4}", r.seconds));
+    let all: Vec<&Row> = rows.iter().collect();
+    print_table(&all, &a.sizes, &methods, |r| format!("{:.4}", r.seconds));
     println!();
     println!("ratio to box (same run) and peak heap:");
     println!();
-    print_table(&rows, &a.sizes, &methods, |r| {
+    print_table(&all, &a.sizes, &methods, |r| {
         format!(
             "{:.1}x, {:.0} MiB",
             r.ratio_to_box,
@@ -144,34 +145,28 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         println!("solver iterations (bilinear forms: per level 1, 2, ...; trilinear: per solve):");
         println!();
         let rows: Vec<&Row> = rows.iter().filter(|r| r.iterations.is_some()).collect();
-        let header: Vec<&str> = solved.iter().map(|m| m.name()).collect();
-        println!("| size | {} |", header.join(" | "));
-        println!("| --- |{}", " --- |".repeat(solved.len()));
-        for &size in &a.sizes {
-            let cells: Vec<String> = rows
-                .iter()
-                .filter(|r| r.size == size)
-                .map(|r| {
-                    let its = r.iterations.as_deref().unwrap_or_default();
-                    its.iter()
-                        .map(|i| i.to_string())
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                })
-                .collect();
-            println!("| {size} | {} |", cells.join(" | "));
-        }
+        print_table(&rows, &a.sizes, &solved, |r| {
+            let its = r.iterations.as_deref().unwrap_or_default();
+            its.iter()
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        });
     }
     Ok(())
 }
 
 /// A Markdown table: one row per size, one column per method.
-fn print_table(rows: &[Row], sizes: &[usize], methods: &[Method], cell: impl Fn(&Row) -> String) {
+fn print_table(rows: &[&Row], sizes: &[usize], methods: &[Method], cell: impl Fn(&Row) -> String) {
     let header: Vec<&str> = methods.iter().map(|m| m.name()).collect();
     println!("| size | {} |", header.join(" | "));
     println!("| --- |{}", " --- |".repeat(methods.len()));
     for &size in sizes {
-        let cells: Vec<String> = rows.iter().filter(|r| r.size == size).map(&cell).collect();
+        let cells: Vec<String> = rows
+            .iter()
+            .filter(|r| r.size == size)
+            .map(|r| cell(r))
+            .collect();
         println!("| {size} | {} |", cells.join(" | "));
     }
 }
