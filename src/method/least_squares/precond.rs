@@ -182,6 +182,12 @@ impl LevelPrecond {
             if r0.is_some_and(|r| r > 0.0) && c.iter().flatten().all(|&t| rho(t) == r0) {
                 return None;
             }
+            // Slots `(y, x)` from corner `i` to corner `k`, shared by the block and the test.
+            let ks: [[Option<(usize, usize)>; 4]; 4] = std::array::from_fn(|i| {
+                std::array::from_fn(|k| {
+                    Some((slot(&sy[jy], i >> 1, k >> 1)?, slot(&sx[jx], i & 1, k & 1)?))
+                })
+            });
             let mut a = [[0.0; 4]; 4];
             let mut live = [false; 4];
             let mut all = true;
@@ -194,8 +200,7 @@ impl LevelPrecond {
                 live[i] = true;
                 for k in 0..4 {
                     if let Some((bx, by)) = c[k] {
-                        let ks = (slot(&sy[jy], i >> 1, k >> 1), slot(&sx[jx], i & 1, k & 1));
-                        if let (true, (Some(ky), Some(kx))) = (used[by * w + bx], ks) {
+                        if let (true, Some((ky, kx))) = (used[by * w + bx], ks[i][k]) {
                             a[i][k] = same * s.entry(ax, ay, ky, kx);
                         }
                     }
@@ -210,11 +215,7 @@ impl LevelPrecond {
                     let Some((ax, ay)) = c[i] else { return true };
                     (i + 1..4).all(|k| {
                         let Some((bx, by)) = c[k] else { return true };
-                        let ks = (slot(&sy[jy], i >> 1, k >> 1), slot(&sx[jx], i & 1, k & 1));
-                        let kk = match ks {
-                            (Some(ky), Some(kx)) => s.y.k[ay][ky] * s.x.k[ax][kx],
-                            _ => 0.0,
-                        };
+                        let kk = ks[i][k].map_or(0.0, |(ky, kx)| s.y.k[ay][ky] * s.x.k[ax][kx]);
                         let n = a[i][k] * sigma[ay * w + ax] as f64 * sigma[by * w + bx] as f64;
                         let d = n - kk;
                         d * d <= MODEL_DEVIATION * MODEL_DEVIATION * kdiag(ax, ay) * kdiag(bx, by)
