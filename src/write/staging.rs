@@ -105,11 +105,12 @@ pub(crate) fn create_dirs(dir: &Path) -> io::Result<()> {
         missing.push(p.to_path_buf());
         d = p.parent();
     }
-    fs::create_dir_all(dir)?;
-    if !missing.is_empty() {
-        registry().dirs.extend(missing);
-    }
-    Ok(())
+    // Under the registry's lock: an interrupt waits until the new directories are registered
+    // (created but not yet registered, one would be left behind, empty).
+    let mut r = registry();
+    let made = fs::create_dir_all(dir);
+    r.dirs.extend(missing);
+    made
 }
 
 /// Removes every registered temporary file and every still-empty directory a run created,
