@@ -43,6 +43,18 @@ impl Limits {
     }
 }
 
+/// Refuses a texture or image size (`what`: the option or file it comes from) with a side of
+/// zero or beyond [`MAX_TEXTURE_SIZE`], before anything of that size is allocated: the one
+/// size cap of every command (textures read, generated and resampled; renders).
+pub fn check_texture_size(what: &str, width: usize, height: usize) -> Result<()> {
+    if width == 0 || height == 0 || width > MAX_TEXTURE_SIZE || height > MAX_TEXTURE_SIZE {
+        return Err(Error::Limit(format!(
+            "{what}: {width} x {height} is out of range; sizes go from 1 to {MAX_TEXTURE_SIZE}"
+        )));
+    }
+    Ok(())
+}
+
 /// Reads an input file whole: only regular files (a device such as `/dev/zero` or a FIFO would
 /// never end, or block), at most [`MAX_INPUT_BYTES`]. The error is one line naming `path`.
 pub fn read_input(path: &Path) -> Result<Vec<u8>> {

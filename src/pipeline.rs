@@ -195,6 +195,36 @@ pub fn load_checked(
     })
 }
 
+/// [`load`], checked against `limits` (texture size, the measurement's limits, memory for
+/// the job's methods and formats) once the mesh and the texture's header are read, before
+/// the texture is decoded: how every command loads a mesh and its texture.
+pub fn load_within(job: &Job, limits: &Limits) -> Result<(Loaded, MemoryReport)> {
+    let memory = std::cell::Cell::new(MemoryReport {
+        budget: limits.memory_budget(),
+        ..MemoryReport::default()
+    });
+    let loaded = load_checked(job, &mut |mesh, edges, info| {
+        memory.set(check_memory(job, limits, mesh, edges, info)?);
+        Ok(())
+    })?;
+    Ok((loaded, memory.get()))
+}
+
+/// The chain builder of every command: `texture`'s level 0 with the surface measure, the
+/// solver's options, and the texture's storable range as the constrained methods' bounds.
+pub fn builder<'a>(
+    texture: &'a Texture,
+    edges: Edges,
+    measure: &'a SurfaceMeasure,
+    solve: SolveOptions,
+) -> MipBuilder<'a> {
+    let (lo, hi) = texture.storable_range();
+    MipBuilder::new(&texture.image, edges)
+        .with_measure(measure)
+        .with_solve_options(solve)
+        .with_bounds(f64::from(lo), f64::from(hi))
+}
+
 fn file_stem(p: &Path) -> String {
     p.file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -222,16 +252,8 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
 
     progress(Stage::Load);
     let t = Instant::now();
-    let memory = std::cell::Cell::new(MemoryReport {
-        budget: limits.memory_budget(),
-        ..MemoryReport::default()
-    });
     crate::encode::check_codec(job.codec, job.formats.contains(&Format::Dds))?;
-    let mut loaded = load_checked(job, &mut |mesh, edges, info| {
-        memory.set(check_memory(job, limits, mesh, edges, info)?);
-        Ok(())
-    })?;
-    let memory = memory.get();
+    let (mut loaded, memory) = load_within(job, limits)?;
     let level0 = job.channels.before(&mut loaded.texture)?;
     time("load", t);
     let tex = &loaded.texture;
@@ -240,28 +262,11 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
     progress(Stage::Measure);
     let t = Instant::now();
     // Per-texel areas are all box-ignore and pam-box need; the others need the moments.
-    let measure = if job.objective || job.methods.iter().any(|m| m.needs_moments()) {
-        SurfaceMeasure::try_new(&loaded.mesh, w, h, loaded.edges)
-    } else {
-        SurfaceMeasure::try_areas(&loaded.mesh, w, h, loaded.edges)
-    }
-    .map_err(|e| Error::input(&job.mesh, e.to_string()))?;
+    let moments = job.objective || job.methods.iter().any(|m| m.needs_moments());
+    let measure = measure_surface(&job.mesh, &loaded.mesh, w, h, loaded.edges, moments)?;
     time("measure", t);
-    if measure.stats().surface_area == 0.0 {
-        return Err(Error::input(
-            &job.mesh,
-            format!(
-                "none of its {} triangles has both a 3-D and a UV area; nothing to measure",
-                measure.stats().triangles
-            ),
-        ));
-    }
 
-    let (lo, hi) = tex.storable_range();
-    let builder = MipBuilder::new(&tex.image, loaded.edges)
-        .with_measure(&measure)
-        .with_solve_options(job.solve)
-        .with_bounds(f64::from(lo), f64::from(hi));
+    let builder = builder(tex, loaded.edges, &measure, job.solve);
     let mut chains: Vec<(Method, MipChain)> = Vec::new();
     let mut failed: Vec<MethodFailure> = Vec::new();
     for &m in &job.methods {
@@ -325,9 +330,56 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
     })
 }
 
+/// Measures `mesh` (read from `file`) over a `w x h` texture: every cell's moments when
+/// `moments`, else per-texel areas (all that `box-ignore` and `pam-box` need). The one place
+/// every command measures a surface, so its guards hold everywhere: a UV beyond
+/// [`crate::limits::MAX_UV`] or a measurement past [`crate::limits::max_cell_visits`] is
+/// [`Error::Limit`] naming `file`, checked before any work; a mesh without any triangle that
+/// has both a 3-D and a UV area is an input error ("nothing to measure").
+pub fn measure_surface(
+    file: &Path,
+    mesh: &crate::mesh::Mesh,
+    w: usize,
+    h: usize,
+    edges: Edges,
+    moments: bool,
+) -> Result<SurfaceMeasure> {
+    if w == 0 || h == 0 {
+        return Err(Error::Usage(format!(
+            "texture size {w}x{h}: both sides must be positive"
+        )));
+    }
+    let measure = if moments {
+        SurfaceMeasure::try_new(mesh, w, h, edges)
+    } else {
+        SurfaceMeasure::try_areas(mesh, w, h, edges)
+    }
+    .map_err(|e| in_file(file, e))?;
+    if measure.stats().surface_area == 0.0 {
+        return Err(Error::input(
+            file,
+            format!(
+                "none of its {} triangles has both a 3-D and a UV area; nothing to measure",
+                measure.stats().triangles
+            ),
+        ));
+    }
+    Ok(measure)
+}
+
+/// `e`, about the mesh read from `file`, as an error that names the file (a limit stays a
+/// limit).
+fn in_file(file: &Path, e: Error) -> Error {
+    match e {
+        Error::Limit(m) => Error::Limit(format!("{}: {m}", file.display())),
+        e @ (Error::Input { .. } | Error::Output { .. }) => e,
+        e => Error::input(file, e.to_string()),
+    }
+}
+
 /// Builds one chain; an error or a panic becomes the failure's one-line message.
 /// `PAMIP_TEST_FAIL_METHOD=<name>` makes that method panic (to test the failure policy).
-fn build_guarded(builder: &MipBuilder, m: Method) -> std::result::Result<MipChain, String> {
+pub fn build_guarded(builder: &MipBuilder, m: Method) -> std::result::Result<MipChain, String> {
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         if std::env::var("PAMIP_TEST_FAIL_METHOD").as_deref() == Ok(m.name()) {
             panic!("failure injected by PAMIP_TEST_FAIL_METHOD");
@@ -357,14 +409,42 @@ fn check_memory(
     edges: Edges,
     info: &TextureInfo,
 ) -> Result<MemoryReport> {
-    let moments = job.objective || job.methods.iter().any(|m| m.needs_moments());
+    check_run_memory(
+        limits,
+        &job.mesh,
+        mesh,
+        edges,
+        info,
+        &job.methods,
+        &job.formats,
+        job.objective,
+    )
+}
+
+/// The memory a run of `methods` on `mesh` (read from `file`) with a texture described by
+/// `info` needs, checked against the budget of `limits` before anything large is allocated:
+/// the one memory guard of every command. `objective`: the trilinear objective is evaluated
+/// too. A measurement past a limit is [`Error::Limit`] naming `file`.
+#[allow(clippy::too_many_arguments)]
+pub fn check_run_memory(
+    limits: &Limits,
+    file: &Path,
+    mesh: &crate::mesh::Mesh,
+    edges: Edges,
+    info: &TextureInfo,
+    methods: &[Method],
+    formats: &[Format],
+    objective: bool,
+) -> Result<MemoryReport> {
+    crate::limits::check_texture_size("the texture", info.width, info.height)?;
+    let moments = objective || methods.iter().any(|m| m.needs_moments());
     let plan = SurfaceMeasure::plan(mesh, info.width, info.height, edges, moments)
-        .map_err(|e| Error::input(&job.mesh, e.to_string()))?;
+        .map_err(|e| in_file(file, e))?;
     // The objective's assembly is a least-squares method's working set (counted as one more
     // such method: an upper bound).
-    let mut methods = job.methods.clone();
-    if job.objective {
-        methods.push(Method::PamBilinear);
+    let mut all = methods.to_vec();
+    if objective {
+        all.push(Method::PamBilinear);
     }
     let estimate = estimate_memory(&RunShape {
         width: info.width,
@@ -373,8 +453,8 @@ fn check_memory(
         depth: info.format.depth,
         encoded_bytes: info.encoded_bytes,
         triangles: mesh.triangles.len(),
-        methods: &methods,
-        formats: &job.formats,
+        methods: &all,
+        formats,
         measure: Some(plan),
         threads: rayon::current_num_threads(),
     });
@@ -392,7 +472,7 @@ fn check_memory(
             info.width,
             info.height,
             info.format.channels,
-            job.methods.len(),
+            methods.len(),
             mesh.triangles.len(),
             format_bytes(budget),
         )));

@@ -11,10 +11,12 @@
 pub mod dds;
 pub mod ktx2;
 pub mod ktx2_block;
+mod plan;
 pub mod png;
 mod staging;
 
 pub use self::ktx2::{encode_ktx2, write_ktx2};
+pub use self::plan::OutputPlan;
 pub use self::png::{encode_png, write_png};
 pub use self::staging::{exit_interrupted, Batch};
 
@@ -41,8 +43,14 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let fail = |e: io::Error| Error::output(path, e);
     let tmp = staging::temp_name(path).map_err(fail)?;
     let dir = staging::parent(path);
-    staging::create_dirs(&dir).map_err(fail)?;
-    let file = staging::create_temp(&tmp).map_err(fail)?;
+    let made = staging::create_dirs(&dir).map_err(fail)?;
+    let file = match staging::create_temp(&tmp) {
+        Ok(f) => f,
+        Err(e) => {
+            staging::remove_empty_dirs(&made);
+            return Err(fail(e));
+        }
+    };
     match staging::fill_temp(file, path, bytes).and_then(|()| staging::rename_temp(&tmp, path)) {
         Ok(()) => {
             staging::sync_dir(&dir);
@@ -50,6 +58,7 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
         }
         Err(e) => {
             staging::remove_temp(&tmp);
+            staging::remove_empty_dirs(&made);
             Err(fail(e))
         }
     }

@@ -96,9 +96,9 @@ pub(crate) fn remove_temp(tmp: &Path) {
     r.temps.remove(tmp);
 }
 
-/// Creates `dir` and its missing parents; the ones created are removed by an interrupt if they
-/// are still empty then.
-pub(crate) fn create_dirs(dir: &Path) -> io::Result<()> {
+/// Creates `dir` and its missing parents, returning those it created (deepest first); they are
+/// removed by an interrupt if they are still empty then.
+pub(crate) fn create_dirs(dir: &Path) -> io::Result<Vec<PathBuf>> {
     let mut missing = Vec::new();
     let mut d = Some(dir);
     while let Some(p) = d.filter(|p| !p.as_os_str().is_empty() && !p.exists()) {
@@ -109,8 +109,16 @@ pub(crate) fn create_dirs(dir: &Path) -> io::Result<()> {
     // (created but not yet registered, one would be left behind, empty).
     let mut r = registry();
     let made = fs::create_dir_all(dir);
-    r.dirs.extend(missing);
-    made
+    r.dirs.extend(missing.iter().cloned());
+    made.map(|()| missing)
+}
+
+/// Removes the directories in `dirs` (deepest first) that are empty (best effort): what a
+/// failed write created and no longer needs.
+pub(crate) fn remove_empty_dirs(dirs: &[PathBuf]) {
+    for d in dirs {
+        let _ = fs::remove_dir(d);
+    }
 }
 
 /// Removes every registered temporary file and every still-empty directory a run created,
@@ -157,6 +165,9 @@ pub(crate) fn sync_dir(dir: &Path) {
 #[derive(Default)]
 pub struct Batch {
     staged: Mutex<Vec<(PathBuf, PathBuf)>>,
+    /// Directories created for the staged files, removed again (when empty) if the batch is
+    /// dropped or its commit fails.
+    dirs: Mutex<Vec<PathBuf>>,
 }
 
 impl Batch {
@@ -169,7 +180,11 @@ impl Batch {
     pub fn stage(&self, path: &Path, bytes: &[u8]) -> Result<()> {
         let fail = |e: io::Error| Error::output(path, e);
         let tmp = temp_name(path).map_err(fail)?;
-        create_dirs(&parent(path)).map_err(fail)?;
+        let made = create_dirs(&parent(path)).map_err(fail)?;
+        self.dirs
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .extend(made);
         let file = create_temp(&tmp).map_err(fail)?;
         if let Err(e) = fill_temp(file, path, bytes) {
             remove_temp(&tmp);
@@ -209,6 +224,10 @@ impl Batch {
         }
         drop(r);
         dirs.iter().for_each(|d| sync_dir(d));
+        let made = std::mem::take(&mut *self.dirs.lock().unwrap_or_else(|p| p.into_inner()));
+        if failure.is_some() {
+            remove_empty_dirs(&deepest_first(made));
+        }
         failure.map_or(Ok(()), Err)
     }
 }
@@ -219,5 +238,14 @@ impl Drop for Batch {
         for (tmp, _) in staged {
             remove_temp(&tmp);
         }
+        let made = std::mem::take(&mut *self.dirs.lock().unwrap_or_else(|p| p.into_inner()));
+        remove_empty_dirs(&deepest_first(made));
     }
+}
+
+/// Directories ordered so that a child comes before its parent.
+fn deepest_first(mut dirs: Vec<PathBuf>) -> Vec<PathBuf> {
+    dirs.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
+    dirs.dedup();
+    dirs
 }
