@@ -17,7 +17,7 @@ use crate::method::objective::Objective;
 use crate::method::{Method, MipBuilder, SolveOptions};
 use crate::texture::load::{load_texture_checked, TextureInfo};
 use crate::texture::{StoredFormat, Texture};
-use crate::write;
+use crate::write::{self, OutputPlan};
 
 /// Container formats for the chains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -254,6 +254,7 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
     let t = Instant::now();
     crate::encode::check_codec(job.codec, job.formats.contains(&Format::Dds))?;
     let (mut loaded, memory) = load_within(job, limits)?;
+    let plan = plan_outputs(job, &loaded)?;
     let level0 = job.channels.before(&mut loaded.texture)?;
     time("load", t);
     let tex = &loaded.texture;
@@ -304,7 +305,7 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
 
     progress(Stage::Write);
     let t = Instant::now();
-    let mut methods = write_chains(job, &loaded, &chains)?;
+    let mut methods = write_chains(job, &loaded, &chains, plan)?;
     time("write", t);
     for (r, ((_, chain), e)) in methods.iter_mut().zip(chains.iter().zip(objectives)) {
         r.solver = chain.solver.clone();
@@ -501,20 +502,53 @@ pub fn output_paths(
     }
 }
 
+/// The outputs of every method of `job`, planned against its inputs as soon as the texture's
+/// size is known (before any chain is built): an output that would land on an input, or an
+/// `--out` that is a file, stops the run before any work.
+fn plan_outputs(job: &Job, loaded: &Loaded) -> Result<OutputPlan> {
+    if let Ok(meta) = std::fs::metadata(&job.out) {
+        if !meta.is_dir() {
+            let input = job.out.canonicalize().ok().filter(|c| {
+                loaded
+                    .inputs
+                    .iter()
+                    .any(|p| p.canonicalize().ok().as_ref() == Some(c))
+            });
+            let what = if input.is_some() {
+                "is an input file"
+            } else {
+                "is a file"
+            };
+            return Err(Error::Usage(format!(
+                "{}: --out {what}, not a directory; choose a directory for the outputs",
+                job.out.display()
+            )));
+        }
+    }
+    let plan = OutputPlan::new().with_hint("choose another --out");
+    plan.inputs(&loaded.inputs);
+    let tex = &loaded.texture.image;
+    let levels = crate::image::level_count(tex.width, tex.height);
+    for &m in &job.methods {
+        for &f in &job.formats {
+            for p in output_paths(&job.out, &loaded.stem, m, levels, f) {
+                plan.output(&p)?;
+            }
+        }
+    }
+    Ok(plan)
+}
+
 fn write_chains(
     job: &Job,
     loaded: &Loaded,
     chains: &[(Method, MipChain)],
+    plan: OutputPlan,
 ) -> Result<Vec<MethodReport>> {
     use rayon::prelude::*;
     let tex = &loaded.texture;
-    let inputs: Vec<PathBuf> = loaded
-        .inputs
-        .iter()
-        .filter_map(|p| p.canonicalize().ok())
-        .collect();
     let mut reports = Vec::new();
-    // (path, what to write) for every file, checked before anything is written.
+    // (path, what to write) for every file.
     let mut tasks: Vec<(PathBuf, usize, Option<usize>, Format)> = Vec::new();
     for (k, (m, chain)) in chains.iter().enumerate() {
         let mut files = Vec::new();
@@ -533,28 +567,6 @@ fn write_chains(
             objective: None,
         });
     }
-    if let Ok(meta) = std::fs::metadata(&job.out) {
-        if !meta.is_dir() {
-            let what = match job.out.canonicalize() {
-                Ok(c) if inputs.contains(&c) => "is an input file",
-                _ => "is a file",
-            };
-            return Err(Error::Usage(format!(
-                "{}: --out {what}, not a directory; choose a directory for the outputs",
-                job.out.display()
-            )));
-        }
-    }
-    for (p, _, _, _) in &tasks {
-        if let Ok(c) = p.canonicalize() {
-            if inputs.contains(&c) {
-                return Err(Error::Usage(format!(
-                    "{}: output would overwrite an input; choose another --out",
-                    p.display()
-                )));
-            }
-        }
-    }
     // Stored values of every level, computed once per chain.
     let stored: Vec<Vec<crate::image::Image>> = chains
         .par_iter()
@@ -562,7 +574,6 @@ fn write_chains(
         .collect();
     // Every file is staged, then all are renamed into place together: a failure or an
     // interrupt before the commit replaces nothing.
-    let batch = write::Batch::new();
     tasks.par_iter().try_for_each(|(path, k, level, f)| {
         let bytes = match level {
             Some(l) => write::encode_png(&stored[*k][*l], tex.format)?,
@@ -575,9 +586,9 @@ fn write_chains(
                 *f == Format::Dds,
             )?,
         };
-        batch.stage(path, &bytes)
+        plan.stage(path, &bytes)
     })?;
     drop(stored);
-    batch.commit()?;
+    plan.commit()?;
     Ok(reports)
 }

@@ -819,7 +819,7 @@ fn inputs_are_never_overwritten() {
     let o = run(&["generate", "m.obj", "-m", "box", "-o", "."], d, &[]);
     assert_eq!(
         one_line_error(&o),
-        "error: ./t.box.ktx2: output would overwrite an input; choose another --out"
+        "error: ./t.box.ktx2: output would overwrite the input t.box.ktx2; choose another --out"
     );
     assert_eq!(snapshot(d), before);
     // A glTF's external buffer has the name of an output (the embedded image's stem is the
@@ -832,9 +832,31 @@ fn inputs_are_never_overwritten() {
     let o = run(&["generate", "g.gltf", "-m", "box", "-o", "."], d, &[]);
     assert_eq!(
         one_line_error(&o),
-        "error: ./g.box.mip0.png: output would overwrite an input; choose another --out"
+        "error: ./g.box.mip0.png: output would overwrite the input g.box.mip0.png; choose another --out"
     );
     assert_eq!(snapshot(d), before);
+    // An output name that is a symbolic link to an input, or a hard link to it.
+    std::fs::create_dir(d.join("sym")).unwrap();
+    std::os::unix::fs::symlink(d.join("t.png"), d.join("sym/t.box.mip0.png")).unwrap();
+    std::fs::create_dir(d.join("hard")).unwrap();
+    std::fs::hard_link(d.join("t.png"), d.join("hard/t.box.mip0.png")).unwrap();
+    for out in ["sym", "hard", "sym/../hard"] {
+        let before = snapshot(d);
+        let o = run(
+            &[
+                "generate", "quad.obj", "-t", "t.png", "-m", "box", "-o", out,
+            ],
+            d,
+            &[],
+        );
+        assert_eq!(
+            one_line_error(&o),
+            format!(
+                "error: {out}/t.box.mip0.png: output would overwrite the input t.png; choose another --out"
+            )
+        );
+        assert_eq!(snapshot(d), before, "{out}");
+    }
 }
 
 #[test]

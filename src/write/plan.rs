@@ -108,15 +108,33 @@ struct State {
 }
 
 /// The inputs and outputs of one run (see the module docs). `Sync`: stage from threads.
-#[derive(Default)]
 pub struct OutputPlan {
     state: Mutex<State>,
     batch: Batch,
+    /// What a refusal tells the user to do, e.g. "choose another --out".
+    hint: String,
+}
+
+impl Default for OutputPlan {
+    fn default() -> Self {
+        OutputPlan::new()
+    }
 }
 
 impl OutputPlan {
     pub fn new() -> OutputPlan {
-        OutputPlan::default()
+        OutputPlan {
+            state: Mutex::default(),
+            batch: Batch::new(),
+            hint: "choose another output".into(),
+        }
+    }
+
+    /// Sets what a refusal tells the user to do (default "choose another output"), such as
+    /// "choose another --out".
+    pub fn with_hint(mut self, hint: impl Into<String>) -> OutputPlan {
+        self.hint = hint.into();
+        self
     }
 
     fn state(&self) -> std::sync::MutexGuard<'_, State> {
@@ -144,27 +162,28 @@ impl OutputPlan {
         let path = path.as_ref();
         let place = Place::of(path);
         let mut s = self.state();
+        let hint = &self.hint;
         if let Some((input, _)) = s.inputs.iter().find(|(_, p)| p.same_file(&place)) {
-            let same = if input == path {
-                String::new()
+            let which = if input == path {
+                "an input".to_string()
             } else {
-                format!(" ({})", input.display())
+                format!("the input {}", input.display())
             };
             return Err(Error::Usage(format!(
-                "{}: output would overwrite an input{same}; choose another output",
+                "{}: output would overwrite {which}; {hint}",
                 path.display()
             )));
         }
         if std::fs::metadata(path).is_ok_and(|m| m.is_dir()) {
             return Err(Error::Usage(format!(
-                "{}: output is a directory; name a file, or choose another output",
+                "{}: output is a directory, not a file; {hint}",
                 path.display()
             )));
         }
         match s.outputs.iter().find(|(_, p)| p.same_file(&place)) {
             Some((other, _)) if other == path => Ok(()),
             Some((other, _)) => Err(Error::Usage(format!(
-                "{}: two outputs would be the same file ({} is another); choose other names",
+                "{}: two outputs would be the same file (also {}); {hint}",
                 path.display(),
                 other.display()
             ))),
