@@ -9,39 +9,24 @@
 //! mesh + texture  ->  measure::SurfaceMeasure  ->  method::Method  ->  chain::MipChain  ->  write
 //! ```
 //!
-//! The mathematics is in `DESIGN.md` of the project; comments cite its sections.
+//! This crate is the public face of three (`crates/` of the repository), each depending only
+//! on those before it:
+//!
+//! | crate | modules | depends on |
+//! | --- | --- | --- |
+//! | `pamip-core` | [`measure`], [`method`], [`gutter`], [`chain`], [`channels`], [`image`], [`mesh`] and [`texture`] types, [`color`], [`edge`], [`error`] | rayon, glam, serde, thiserror |
+//! | `pamip-io` | [`mesh`] and [`texture`] loaders, [`limits`], [`write`], [`encode`], [`asset`], [`batch`], [`pipeline`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
+//! | `pamip-eval` | [`render`], [`eval`] | pamip-io, plotters, wgpu |
+//!
+//! The `pamip` binary (`src/main.rs`, `src/cli/`) only parses, reports progress and calls
+//! these. The mathematics is in `DESIGN.md` of the project; comments cite its sections.
 
-// The numerical kernels index several arrays by the same texel, tap or channel: index loops
-// read like the formulas they implement.
-#![allow(clippy::needless_range_loop)]
-
-pub mod asset;
-pub mod batch;
-pub mod chain;
-pub mod channels;
-pub mod color;
-pub mod demo;
-pub mod edge;
-pub mod encode;
-pub mod error;
-pub mod eval;
-pub mod gutter;
-pub mod image;
-pub mod limits;
-pub mod measure;
-pub mod mesh;
-pub mod method;
-pub mod pipeline;
-pub mod render;
-pub mod texture;
-pub mod write;
-
-pub use chain::MipChain;
-pub use color::ColorSpace;
-pub use edge::{EdgeMode, Edges};
-pub use error::{Error, Result};
-pub use image::Image;
-pub use measure::SurfaceMeasure;
-pub use mesh::{Mesh, Triangle};
-pub use method::Method;
-pub use texture::Texture;
+pub use pamip_eval::{eval, render};
+pub use pamip_io::{
+    asset, batch, chain, channels, color, demo, edge, encode, error, gutter, image, limits,
+    measure, mesh, method, pipeline, texture, write,
+};
+pub use pamip_io::{
+    ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,
+    Texture, Triangle,
+};

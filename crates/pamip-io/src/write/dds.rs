@@ -72,7 +72,7 @@ impl DdsFormat {
 /// a `width x height` chain) as a DDS file in memory.
 ///
 /// ```
-/// use pamip::write::dds::{encode_dds, DdsFormat};
+/// use pamip_io::write::dds::{encode_dds, DdsFormat};
 /// let levels = vec![vec![0u8; 2 * 2 * 4], vec![0u8; 4]];
 /// let dds = encode_dds(DdsFormat::Rgba8 { srgb: true }, 2, 2, &levels).unwrap();
 /// assert_eq!(&dds[..4], b"DDS ");

@@ -255,16 +255,13 @@ fn warm_start_is_pam_tent() {
 fn phases() {
     let dir = std::env::var("SPOT_DIR").unwrap_or_else(|_| "/work/shared/assets/spot".into());
     let dir = std::path::Path::new(&dir);
-    let mesh = crate::mesh::load(&dir.join("spot_triangulated.obj"), &Default::default())
-        .unwrap()
-        .mesh;
-    let tex = crate::texture::load::load_texture_file(&dir.join("spot_texture.png"), None).unwrap();
+    let (mesh, tex) = spot(dir);
     let size: usize = std::env::var("SIZE").map_or(1024, |s| s.parse().unwrap());
-    let img = if size == tex.image.width {
-        tex.image
+    let img = if size == tex.width {
+        tex
     } else {
         // Nearest-neighbour resampling (the content only matters for timing).
-        let src = &tex.image;
+        let src = &tex;
         let mut out = Image::new(size, size, src.channels);
         for y in 0..size {
             for x in 0..size {
@@ -327,4 +324,39 @@ fn phases() {
         };
         eprintln!("{phase} {:.3}s {what} {}", t.elapsed().as_secs_f64(), hwm());
     }
+}
+
+/// Spot's mesh and texture for [`phases`], read with `tobj` and `image` directly (this crate has
+/// no loaders; the content only matters for timing, so the texture's stored values are used).
+fn spot(dir: &std::path::Path) -> (crate::mesh::Mesh, Image) {
+    use glam::{DVec2, DVec3};
+    let opts = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    let (models, _) = tobj::load_obj(dir.join("spot_triangulated.obj"), &opts).unwrap();
+    let mut triangles = Vec::new();
+    for m in &models {
+        let (p, t) = (&m.mesh.positions, &m.mesh.texcoords);
+        let pos = |i: u32| {
+            let i = 3 * i as usize;
+            DVec3::new(p[i] as f64, p[i + 1] as f64, p[i + 2] as f64)
+        };
+        // OBJ has v = 0 at the bottom row (DESIGN.md section 2).
+        let uv = |i: u32| DVec2::new(t[2 * i as usize] as f64, 1.0 - t[2 * i as usize + 1] as f64);
+        for f in m.mesh.indices.chunks(3) {
+            triangles.push(crate::mesh::Triangle {
+                pos: [pos(f[0]), pos(f[1]), pos(f[2])],
+                uv: [uv(f[0]), uv(f[1]), uv(f[2])],
+            });
+        }
+    }
+    let rgb = image::open(dir.join("spot_texture.png"))
+        .unwrap()
+        .to_rgb32f();
+    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let mut img = Image::new(w, h, 3);
+    img.data.copy_from_slice(rgb.as_raw());
+    (crate::mesh::Mesh { triangles }, img)
 }

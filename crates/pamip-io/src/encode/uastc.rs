@@ -44,8 +44,8 @@ pub struct UastcLevel {
 /// `color` chooses the encoder's error metric (perceptual for sRGB colour, plain for data).
 ///
 /// ```
-/// use pamip::encode::uastc::{decode, encode, UastcOptions};
-/// use pamip::{ColorSpace, Image};
+/// use pamip_io::encode::uastc::{decode, encode, UastcOptions};
+/// use pamip_io::{ColorSpace, Image};
 /// let chain = vec![
 ///     Image::filled(8, 8, &[1.0, 0.0, 0.0, 1.0]),
 ///     Image::filled(4, 4, &[0.0, 1.0, 0.0, 1.0]),

@@ -6,10 +6,7 @@ use glam::{DVec2, DVec3};
 
 use crate::edge::Edges;
 
-pub mod gltf;
-mod load;
-pub mod obj;
-pub use load::{load, LoadOptions};
+// The loaders (OBJ, glTF) live in pamip-io (`pamip::mesh::{obj, gltf, load}`).
 
 /// One triangle of the scene as placed.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,13 +1,10 @@
 //! Textures as they are stored (bit depth, channels, colour space) and in working form.
 //!
-//! Loading lives in [`crate::texture::load`]; this module fixes the conversions between stored
+//! Loading lives in pamip-io (`pamip::texture::load`); this module fixes the conversions between stored
 //! values and the working values that every method filters (DESIGN.md section 6).
 
 use crate::color::{linear_to_srgb, srgb_to_linear, ColorSpace};
 use crate::image::Image;
-
-pub mod load;
-pub use load::load_texture;
 
 /// How the texels of the input file are stored; outputs use the same where the format allows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

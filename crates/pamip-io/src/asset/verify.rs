@@ -84,10 +84,10 @@ pub fn decode_uastc_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
 /// with the texture's fallback `source`.
 ///
 /// ```no_run
-/// for t in pamip::asset::verify::check_asset(std::path::Path::new("scene.pamip.glb"))? {
+/// for t in pamip_io::asset::verify::check_asset(std::path::Path::new("scene.pamip.glb"))? {
 ///     println!("texture {}: {} levels, level 0 RMSE {:.2}", t.texture, t.levels.len(), t.level0_rmse);
 /// }
-/// # Ok::<(), pamip::Error>(())
+/// # Ok::<(), pamip_io::Error>(())
 /// ```
 pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
     let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;

@@ -7,8 +7,8 @@
 //! makes mip levels of its own.
 //!
 //! ```
-//! use pamip::encode::{BlockFormat, bc};
-//! use pamip::Image;
+//! use pamip_io::encode::{BlockFormat, bc};
+//! use pamip_io::Image;
 //!
 //! // A 6x5 level: blocks cover 8x8 texels (the edge texels are repeated into the padding).
 //! let level = Image::filled(6, 5, &[1.0, 0.5, 0.0, 1.0]);
@@ -142,9 +142,9 @@ pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
 /// (sRGB when `color` is) otherwise.
 ///
 /// ```
-/// use pamip::encode::{encode_chain, Codec};
-/// use pamip::texture::{BitDepth, StoredFormat};
-/// use pamip::{ColorSpace, Image};
+/// use pamip_io::encode::{encode_chain, Codec};
+/// use pamip_io::texture::{BitDepth, StoredFormat};
+/// use pamip_io::{ColorSpace, Image};
 /// let chain = [Image::filled(4, 4, &[0.5, 0.5, 1.0]), Image::filled(2, 2, &[0.5, 0.5, 1.0]), Image::filled(1, 1, &[0.5, 0.5, 1.0])];
 /// let format = StoredFormat { depth: BitDepth::U8, channels: 3 };
 /// let dds = encode_chain(&chain, format, ColorSpace::Linear, true, None, true).unwrap();

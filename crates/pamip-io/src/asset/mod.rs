@@ -25,14 +25,14 @@
 //! another directory.
 //!
 //! ```no_run
-//! use pamip::asset::{process_gltf, GltfOptions};
+//! use pamip_io::asset::{process_gltf, GltfOptions};
 //! use std::path::Path;
 //!
 //! let report = process_gltf(Path::new("scene.glb"), Path::new("scene.pamip.glb"), &GltfOptions::default())?;
 //! for image in &report.images {
 //!     println!("textures {:?}: {} {}x{}, {} levels", image.textures, image.role, image.width, image.height, image.levels);
 //! }
-//! # Ok::<(), pamip::Error>(())
+//! # Ok::<(), pamip_io::Error>(())
 //! ```
 
 pub mod container;

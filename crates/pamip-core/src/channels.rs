@@ -7,10 +7,10 @@
 //! original level 0 back, so that level 0 of the output is always the input.
 //!
 //! ```
-//! use pamip::channels::{AlphaMode, Channels};
-//! use pamip::method::MipBuilder;
-//! use pamip::texture::{BitDepth, StoredFormat, Texture};
-//! use pamip::{ColorSpace, Edges, Image, Method};
+//! use pamip_core::channels::{AlphaMode, Channels};
+//! use pamip_core::method::MipBuilder;
+//! use pamip_core::texture::{BitDepth, StoredFormat, Texture};
+//! use pamip_core::{ColorSpace, Edges, Image, Method};
 //!
 //! // Red opaque texels beside transparent green ones.
 //! let mut img = Image::new(2, 1, 4);

@@ -87,9 +87,9 @@ impl BlockKind {
 /// supercompress every level with (`None`: no supercompression).
 ///
 /// ```
-/// use pamip::encode::{bc, BlockFormat};
-/// use pamip::write::ktx2_block::{encode_ktx2_blocks, BlockKind};
-/// use pamip::Image;
+/// use pamip_io::encode::{bc, BlockFormat};
+/// use pamip_io::write::ktx2_block::{encode_ktx2_blocks, BlockKind};
+/// use pamip_io::Image;
 /// let chain = [Image::filled(4, 4, &[0.2]), Image::filled(2, 2, &[0.4]), Image::filled(1, 1, &[0.6])];
 /// let blocks: Vec<Vec<u8>> = chain.iter().map(|l| bc::compress(l, BlockFormat::Bc4)).collect();
 /// let file = encode_ktx2_blocks(BlockKind::Bc(BlockFormat::Bc4), 4, 4, &blocks, None).unwrap();

@@ -241,7 +241,7 @@ mod tests {
             d.join("./tex.png"),
         ] {
             let e = plan.output(&bad).unwrap_err().to_string();
-            assert!(e.contains("would overwrite an input"), "{e}");
+            assert!(e.contains("output would overwrite"), "{e}");
         }
         #[cfg(unix)]
         {

@@ -18,8 +18,8 @@ const STRIP_BLOCK_ROWS: usize = 8;
 /// Compresses one level (stored values, any channel count) to `format`'s blocks, row-major.
 ///
 /// ```
-/// use pamip::encode::{bc, BlockFormat};
-/// use pamip::Image;
+/// use pamip_io::encode::{bc, BlockFormat};
+/// use pamip_io::Image;
 /// let level = Image::filled(8, 4, &[0.5]);
 /// assert_eq!(bc::compress(&level, BlockFormat::Bc4).len(), 2 * 8);
 /// ```

@@ -21,6 +21,19 @@ pub use plan::{max_cell_visits, MeasurePlan, MAX_UV};
 
 pub(crate) use pyramid::CellGrid;
 
+/// Cells of the coarse grid `G_1` (dense per-cell moments of the surface methods that
+/// integrate hats) of a `w x h` texture: what the memory estimate of those methods counts.
+pub fn coarse_cells(w: usize, h: usize) -> u64 {
+    let levels = level_count(w, h);
+    if levels < 2 {
+        return 0;
+    }
+    let mode = crate::edge::EdgeMode::Repeat;
+    let nx = grid::Axis::coarse(w, 1, levels, mode).cells() as u64;
+    let ny = grid::Axis::coarse(h, 1, levels, mode).cells() as u64;
+    nx * ny
+}
+
 use rayon::prelude::*;
 
 use crate::edge::Edges;

@@ -30,11 +30,11 @@
 //! An asset given by its path alone goes to `out/<its path>`; `out` defaults to `pamip-out`.
 //!
 //! ```
-//! use pamip::batch::{plan_dir, run, shard, BatchOptions, Status};
-//! use pamip::asset::GltfOptions;
+//! use pamip_io::batch::{plan_dir, run, shard, BatchOptions, Status};
+//! use pamip_io::asset::GltfOptions;
 //!
 //! let dir = tempfile::tempdir().unwrap();
-//! pamip::asset::sample::write_sample(&dir.path().join("lib"), 16, true).unwrap();
+//! pamip_io::asset::sample::write_sample(&dir.path().join("lib"), 16, true).unwrap();
 //! let jobs = plan_dir(&dir.path().join("lib"), &dir.path().join("out"), &GltfOptions::default()).unwrap();
 //! let first = run(&shard(&jobs, 1, 1), &BatchOptions::default(), &|_| {});
 //! assert_eq!(first[0].status, Status::Done);

@@ -11,8 +11,8 @@
 //!
 //! ```
 //! let dir = tempfile::tempdir().unwrap();
-//! let path = pamip::asset::sample::write_sample(dir.path(), 32, false).unwrap();
-//! let loaded = pamip::mesh::load(&path, &Default::default()).unwrap();
+//! let path = pamip_io::asset::sample::write_sample(dir.path(), 32, false).unwrap();
+//! let loaded = pamip_io::mesh::load(&path, &Default::default()).unwrap();
 //! assert!(!loaded.mesh.triangles.is_empty());
 //! ```
 

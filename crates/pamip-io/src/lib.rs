@@ -1,0 +1,27 @@
+//! # pamip-io: pamip's inputs and outputs
+//!
+//! Everything that touches files: the mesh and texture loaders, the limits every input is
+//! checked against, the writers (PNG, KTX2, DDS) and GPU encoders (BC4/5/7, Basis UASTC),
+//! the one output stage ([`write::OutputPlan`]), the glTF asset pipeline and batches, and
+//! [`pipeline`], the path from files to files that every command takes.
+//!
+//! The core's modules are re-exported at this crate's root, so `crate::measure` and
+//! `pamip::measure` name the same thing.
+
+#![allow(clippy::needless_range_loop)]
+
+pub use pamip_core::{chain, channels, color, edge, error, gutter, image, measure, method};
+pub use pamip_core::{
+    ColorSpace, EdgeMode, Edges, Error, Image, Method, MipChain, Result, SurfaceMeasure, Texture,
+};
+pub use pamip_core::{Mesh, Triangle};
+
+pub mod asset;
+pub mod batch;
+pub mod demo;
+pub mod encode;
+pub mod limits;
+pub mod mesh;
+pub mod pipeline;
+pub mod texture;
+pub mod write;
