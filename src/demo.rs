@@ -61,6 +61,12 @@ pub fn example(size: usize) -> Example {
     }
 }
 
+/// The demo scene's mesh alone (it does not depend on the texture size): what a run's limits
+/// are checked on before the texture is made.
+pub fn mesh() -> Mesh {
+    build_mesh().0
+}
+
 // ---------------------------------------------------------------------------------------------
 // Mesh
 // ---------------------------------------------------------------------------------------------

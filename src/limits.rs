@@ -3,6 +3,7 @@
 //! | limit | value | past it |
 //! | --- | --- | --- |
 //! | texture width and height | [`MAX_TEXTURE_SIZE`] | the texture's loader errors, before decoding |
+//! | render width and height (`eval`, `render`) | [`MAX_RENDER_SIZE`] | [`Error::Limit`] naming the option, before rendering |
 //! | size of one input file | [`MAX_INPUT_BYTES`] | the loader errors, before reading |
 //! | input files | regular files only | devices, FIFOs and directories are refused unread |
 //! | UV coordinates | `+-`[`MAX_UV`] | [`Error::Limit`] before the measurement |
@@ -47,9 +48,23 @@ impl Limits {
 /// zero or beyond [`MAX_TEXTURE_SIZE`], before anything of that size is allocated: the one
 /// size cap of every command (textures read, generated and resampled; renders).
 pub fn check_texture_size(what: &str, width: usize, height: usize) -> Result<()> {
-    if width == 0 || height == 0 || width > MAX_TEXTURE_SIZE || height > MAX_TEXTURE_SIZE {
+    check_size(what, width, height, MAX_TEXTURE_SIZE)
+}
+
+/// The largest side of a render (`eval`, `render`): a rendered pixel holds far more than a
+/// texel (its hit, colour, level of detail and truth samples).
+pub const MAX_RENDER_SIZE: usize = 8192;
+
+/// [`check_texture_size`] for a render's size (`what`: the option), capped at
+/// [`MAX_RENDER_SIZE`].
+pub fn check_render_size(what: &str, width: usize, height: usize) -> Result<()> {
+    check_size(what, width, height, MAX_RENDER_SIZE)
+}
+
+fn check_size(what: &str, width: usize, height: usize, max: usize) -> Result<()> {
+    if width == 0 || height == 0 || width > max || height > max {
         return Err(Error::Limit(format!(
-            "{what}: {width} x {height} is out of range; sizes go from 1 to {MAX_TEXTURE_SIZE}"
+            "{what}: {width} x {height} is out of range; sizes go from 1 to {max}"
         )));
     }
     Ok(())

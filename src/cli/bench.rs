@@ -1,11 +1,15 @@
 //! `pamip bench`: the DESIGN.md section 8 table for this build on this machine.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
+use pamip::limits::{self, Limits};
 use pamip::method::{Method, MipBuilder};
-use pamip::{Edges, Image, Mesh, SurfaceMeasure};
+use pamip::pipeline;
+use pamip::texture::load::TextureInfo;
+use pamip::texture::{BitDepth, StoredFormat, Texture};
+use pamip::{ColorSpace, Edges, Image, Mesh};
 
 use super::alloc_peak;
 
@@ -29,6 +33,11 @@ pub struct BenchArgs {
     /// Print one JSON object (`results`: one row per size and method) instead of the table.
     #[arg(long)]
     json: bool,
+    /// Memory budget, such as 4GiB, 512MiB or 8GB (default: the machine's physical memory).
+    /// The memory of every size's chains is estimated before the texture is decoded; a run
+    /// that would need more stops with an error that says how much.
+    #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
+    max_memory: Option<u64>,
 }
 
 #[derive(serde::Serialize)]
@@ -43,34 +52,18 @@ struct Row {
     iterations: Option<Vec<usize>>,
 }
 
+/// What the built-in example calls its mesh in errors.
+const EXAMPLE: &str = "the built-in example";
+/// The texture size of the built-in example (resampled to each size).
+const EXAMPLE_SIZE: usize = 1024;
+
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
-    let (mesh, source, what) = match &a.mesh {
-        Some(path) => {
-            let job = pamip::pipeline::Job {
-                mesh: path.clone(),
-                texture: a.texture.clone(),
-                texture_index: None,
-                methods: vec![Method::Box],
-                edge: None,
-                color: None,
-                formats: vec![],
-                out: PathBuf::new(),
-                codec: None,
-                channels: Default::default(),
-                solve: Default::default(),
-                objective: false,
-            };
-            let l = pamip::pipeline::load(&job)?;
-            (
-                l.mesh,
-                l.texture.image,
-                format!("{} ({})", path.display(), l.texture_name),
-            )
-        }
-        None => {
-            let ex = pamip::demo::example(1024);
-            (ex.mesh, ex.texture, "the built-in example".to_string())
-        }
+    // Every size within the one cap before anything is loaded or made.
+    for &size in &a.sizes {
+        limits::check_texture_size("--sizes", size, size)?;
+    }
+    let limits = Limits {
+        max_memory: a.max_memory,
     };
     let mut methods = vec![Method::Box];
     let chosen = if a.methods.is_empty() {
@@ -79,16 +72,74 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         a.methods.clone()
     };
     methods.extend(chosen.into_iter().filter(|m| *m != Method::Box));
+    let (file, mesh, source, what) = match &a.mesh {
+        Some(path) => {
+            // Loaded as every command loads (the source is only resampled: the memory of the
+            // chains is checked per size below).
+            let job = super::eval::load_job(path, a.texture.as_deref(), None, None, None, &[]);
+            let (l, _) = pipeline::load_within(&job, &limits)?;
+            let what = format!("{} ({})", path.display(), l.texture_name);
+            (path.clone(), l.mesh, l.texture, what)
+        }
+        None => {
+            let size = EXAMPLE_SIZE;
+            let mesh = pamip::demo::mesh();
+            let format = StoredFormat {
+                depth: BitDepth::U8,
+                channels: 3,
+            };
+            let info = TextureInfo {
+                width: size,
+                height: size,
+                format,
+                encoded_bytes: 0,
+            };
+            let file = Path::new(EXAMPLE);
+            pipeline::check_run_memory(
+                &limits,
+                file,
+                &mesh,
+                Edges::default(),
+                &info,
+                &[],
+                &[],
+                false,
+            )?;
+            let ex = pamip::demo::example(size);
+            let texture = Texture {
+                image: ex.texture,
+                format,
+                color: ColorSpace::Linear,
+            };
+            (file.to_path_buf(), ex.mesh, texture, EXAMPLE.to_string())
+        }
+    };
     let edges = Edges::default();
+    // Each size's run within the budget and the measurement's limits, before any timing; a
+    // mesh with nothing to measure is refused as generate refuses it.
+    for &size in &a.sizes {
+        let info = TextureInfo {
+            width: size,
+            height: size,
+            format: source.format,
+            encoded_bytes: 0,
+        };
+        pipeline::check_run_memory(&limits, &file, &mesh, edges, &info, &methods, &[], false)?;
+    }
+    if let Some(&size) = a.sizes.iter().min() {
+        pipeline::measure_surface(&file, &mesh, size, size, edges, false)?;
+    }
     let mut rows = Vec::new();
     for &size in &a.sizes {
-        if size == 0 {
-            anyhow::bail!("--sizes: a size must be positive");
-        }
-        let img = resample(&source, size, size);
+        let img = Texture {
+            image: resample(&source.image, size, size),
+            format: source.format,
+            color: source.color,
+        };
         let mut box_secs = f64::NAN;
         for &m in &methods {
-            let (secs, peak, iterations) = time_method(&mesh, &img, edges, m, a.repeat.max(1))?;
+            let (secs, peak, iterations) =
+                time_method(&file, &mesh, &img, edges, m, a.repeat.max(1))?;
             if m == Method::Box {
                 box_secs = secs;
             }
@@ -172,28 +223,32 @@ fn print_table(rows: &[&Row], sizes: &[usize], methods: &[Method], cell: impl Fn
 }
 
 /// Best time over `repeat` runs, the peak heap above the baseline during them, and the
-/// solver's iterations (the least-squares methods).
+/// solver's iterations (the least-squares methods). The surface methods are timed as generate
+/// runs them: [`pipeline::measure_surface`], then [`pipeline::builder`].
 fn time_method(
+    file: &Path,
     mesh: &Mesh,
-    img: &Image,
+    texture: &Texture,
     edges: Edges,
     m: Method,
     repeat: usize,
 ) -> anyhow::Result<(f64, usize, Option<Vec<usize>>)> {
+    let img = &texture.image;
     let mut best = f64::INFINITY;
     let mut iterations = None;
     let base = alloc_peak::reset();
     for _ in 0..repeat {
         let t = Instant::now();
         if m.uses_surface() {
-            let measure = if m.needs_moments() {
-                SurfaceMeasure::new(mesh, img.width, img.height, edges)
-            } else {
-                SurfaceMeasure::areas(mesh, img.width, img.height, edges)
-            };
-            let chain = MipBuilder::new(img, edges)
-                .with_measure(&measure)
-                .build(m)?;
+            let measure = pipeline::measure_surface(
+                file,
+                mesh,
+                img.width,
+                img.height,
+                edges,
+                m.needs_moments(),
+            )?;
+            let chain = pipeline::builder(texture, edges, &measure, Default::default()).build(m)?;
             iterations = chain.solver.as_ref().map(|s| s.iterations.clone());
             std::hint::black_box(chain);
         } else {

@@ -2,15 +2,19 @@
 //! image of a mesh with a method's chain, or the truth).
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use pamip::eval::{self, Options, Progress, Renderer, Scene};
+use pamip::limits::{self, Limits};
+use pamip::method::SolveOptions;
 use pamip::pipeline::{self, Job};
 use pamip::render::{self, Frame};
+use pamip::texture::load::TextureInfo;
 use pamip::texture::{BitDepth, StoredFormat};
+use pamip::write::OutputPlan;
 use pamip::{ColorSpace, EdgeMode, Edges, Method};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -65,6 +69,14 @@ pub struct SceneArgs {
     /// sampler; the truth stays the software one).
     #[arg(long, value_name = "NAME", default_value = "software", value_parser = parse_renderer)]
     renderer: Renderer,
+    /// Memory budget, such as 4GiB, 512MiB or 8GB (default: the machine's physical memory).
+    /// The memory the chains need is estimated before the texture is decoded (or made); a run
+    /// that would need more stops with an error that says how much.
+    #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
+    max_memory: Option<u64>,
+    /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
+    #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = super::parse_tolerance)]
+    tolerance: f64,
 }
 
 #[derive(Args, Debug)]
@@ -114,23 +126,80 @@ fn parse_renderer(s: &str) -> Result<Renderer, String> {
     s.parse()
 }
 
-fn load_scene(a: &SceneArgs, views: usize) -> anyhow::Result<Scene> {
+/// The job of a command that loads a mesh and its texture but writes no chains (`eval`,
+/// `render`, `bench`): `methods` are what the memory check counts.
+pub(super) fn load_job(
+    mesh: &Path,
+    texture: Option<&Path>,
+    texture_index: Option<usize>,
+    edge: Option<EdgeMode>,
+    color: Option<ColorSpace>,
+    methods: &[Method],
+) -> Job {
+    Job {
+        mesh: mesh.to_path_buf(),
+        texture: texture.map(Path::to_path_buf),
+        texture_index,
+        methods: methods.to_vec(),
+        edge,
+        color,
+        formats: vec![],
+        out: PathBuf::new(),
+        codec: None,
+        channels: Default::default(),
+        solve: Default::default(),
+        objective: false,
+    }
+}
+
+/// The scene, loaded within the size and memory limits for `methods` (checked before the
+/// texture is decoded or made); every file read is recorded in `plan`.
+fn load_scene(
+    a: &SceneArgs,
+    views: usize,
+    methods: &[Method],
+    plan: &OutputPlan,
+) -> anyhow::Result<Scene> {
+    let limits = Limits {
+        max_memory: a.max_memory,
+    };
     match a.scene {
         SceneKind::Plane => {
-            let texture = match &a.texture {
-                Some(p) => Some(pamip::texture::load::load_texture_file(p, a.color)?),
-                None => None,
-            };
             if a.plane_texture_size < 2 {
                 anyhow::bail!("--plane-texture-size must be at least 2");
             }
-            let mut s = Scene::plane(
-                texture,
-                a.plane_texture_size,
-                Edges::both(a.edge.unwrap_or_default()),
-                a.aniso,
-                a.fov,
-            );
+            let n = a.plane_texture_size;
+            limits::check_texture_size("--plane-texture-size", n, n)?;
+            let edges = Edges::both(a.edge.unwrap_or_default());
+            let mesh = render::scene::nonuniform_plane();
+            let mut check = |info: &TextureInfo| {
+                let file = Path::new(eval::PLANE_MESH);
+                pipeline::check_run_memory(&limits, file, &mesh, edges, info, methods, &[], false)
+                    .map(|_| ())
+            };
+            let texture = match &a.texture {
+                Some(p) => {
+                    plan.input(p);
+                    let source = pamip::mesh::TextureRef::File(p.clone());
+                    let t =
+                        pamip::texture::load::load_texture_checked(&source, a.color, &mut check)?;
+                    Some(t)
+                }
+                None => {
+                    // The built-in texture: 8-bit sRGB RGB, made only once it fits.
+                    check(&TextureInfo {
+                        width: n,
+                        height: n,
+                        format: StoredFormat {
+                            depth: BitDepth::U8,
+                            channels: 3,
+                        },
+                        encoded_bytes: 0,
+                    })?;
+                    None
+                }
+            };
+            let mut s = Scene::plane(texture, n, edges, a.aniso, a.fov);
             if let Some(p) = &a.texture {
                 s.texture_name = p.display().to_string();
             }
@@ -140,21 +209,16 @@ fn load_scene(a: &SceneArgs, views: usize) -> anyhow::Result<Scene> {
             let Some(mesh) = &a.mesh else {
                 anyhow::bail!("give a mesh file, or --scene plane");
             };
-            let job = Job {
-                mesh: mesh.clone(),
-                texture: a.texture.clone(),
-                texture_index: a.texture_index,
-                methods: vec![Method::Box],
-                edge: a.edge,
-                color: a.color,
-                formats: vec![],
-                out: PathBuf::new(),
-                codec: None,
-                channels: Default::default(),
-                solve: Default::default(),
-                objective: false,
-            };
-            let l = pipeline::load(&job)?;
+            let job = load_job(
+                mesh,
+                a.texture.as_deref(),
+                a.texture_index,
+                a.edge,
+                a.color,
+                methods,
+            );
+            let (l, _) = pipeline::load_within(&job, &limits)?;
+            plan.inputs(&l.inputs);
             let mut s = Scene::orbit(l.mesh, l.texture, l.edges, views, a.aniso, a.fov);
             s.mesh_name = mesh.display().to_string();
             s.texture_name = l.texture_name;
@@ -164,9 +228,7 @@ fn load_scene(a: &SceneArgs, views: usize) -> anyhow::Result<Scene> {
 }
 
 fn check(a: &SceneArgs) -> anyhow::Result<()> {
-    if a.size == 0 || a.size > 8192 {
-        anyhow::bail!("--size must be between 1 and 8192 (got {})", a.size);
-    }
+    limits::check_render_size("--size", a.size, a.size)?;
     if a.samples == 0 || a.samples > 64 {
         anyhow::bail!("--samples must be between 1 and 64 (got {})", a.samples);
     }
@@ -179,24 +241,35 @@ fn check(a: &SceneArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn solve_options(a: &SceneArgs) -> SolveOptions {
+    SolveOptions {
+        tolerance: a.tolerance,
+        ..Default::default()
+    }
+}
+
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     check(&a.scene)?;
     if a.distances == 0 || a.distances > 24 {
         anyhow::bail!("--distances must be between 1 and 24 (got {})", a.distances);
     }
-    let scene = load_scene(&a.scene, a.scene.views)?;
+    let methods = if a.methods.is_empty() {
+        eval::default_methods()
+    } else {
+        a.methods.clone()
+    };
+    // Every file read, then every file written, checked before anything is built.
+    let plan = OutputPlan::new();
+    let scene = load_scene(&a.scene, a.scene.views, &methods, &plan)?;
     let opts = Options {
-        methods: if a.methods.is_empty() {
-            eval::default_methods()
-        } else {
-            a.methods.clone()
-        },
+        methods,
         distances: a.distances,
         size: a.scene.size,
         samples: a.scene.samples,
         image_views: a.images,
         renderer: a.scene.renderer,
     };
+    eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = ProgressBar::new(0);
         b.set_style(
@@ -222,7 +295,10 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
             }
         }
     };
-    let report = eval::evaluate(&scene, &opts, &a.out, &mut progress)?;
+    let solve = solve_options(&a.scene);
+    let report = eval::evaluate_into(&scene, &opts, solve, &a.out, &plan, &mut progress)?;
+    // Every file is staged: renamed into place together (a failure before leaves nothing).
+    plan.commit()?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -284,8 +360,14 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
 
 pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     check(&a.scene)?;
+    if !(a.distance > 0.0 && a.distance.is_finite()) {
+        anyhow::bail!("--distance must be positive (got {})", a.distance);
+    }
     let views = a.scene.views.max(a.view + 1);
-    let scene = load_scene(&a.scene, views)?;
+    let method = a.method.unwrap_or(Method::Box);
+    let methods = [method];
+    let plan = OutputPlan::new();
+    let scene = load_scene(&a.scene, views, &methods, &plan)?;
     let Some(view) = scene.views.get(a.view) else {
         anyhow::bail!(
             "--view {} out of range: the scene has {} views",
@@ -293,14 +375,12 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
             scene.views.len()
         );
     };
-    if !(a.distance > 0.0 && a.distance.is_finite()) {
-        anyhow::bail!("--distance must be positive (got {})", a.distance);
-    }
+    // Refused before any work when it would replace an input.
+    plan.output(&a.out)?;
     let camera = scene.orbit.camera(view, a.distance, a.scene.size);
     let frame = Frame::new(&scene.mesh, &camera);
-    let method = a.method.unwrap_or(Method::Box);
-    let methods = [method];
-    let (chains, _) = eval::build_chains(&scene, &methods, &mut |_| {})?;
+    let solve = solve_options(&a.scene);
+    let (chains, _) = eval::build_chains_with(&scene, &methods, solve, &mut |_| {})?;
     let stored = eval::as_stored(&scene.texture, &chains[0].1);
     let r = if a.truth {
         render::truth(&frame, &stored[0], scene.edges, a.scene.samples)
@@ -327,14 +407,15 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
             t[3] = 1.0;
         }
     }
-    pamip::write::write_png(
-        &a.out,
+    let png = pamip::write::encode_png(
         &img,
         StoredFormat {
             depth: BitDepth::U8,
             channels: 4,
         },
     )?;
+    plan.stage(&a.out, &png)?;
+    plan.commit()?;
     println!(
         "{}: {} of {} ({}), view {} at distance {}, {} covered pixels, mean LOD {:.2}",
         a.out.display(),

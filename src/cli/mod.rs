@@ -121,6 +121,11 @@ struct DemoArgs {
     /// Texture size of the example, in texels per side (16 or more).
     #[arg(long, value_name = "N", default_value_t = pamip::demo::DEFAULT_SIZE)]
     size: usize,
+    /// Memory budget, such as 4GiB, 512MiB or 8GB (default: the machine's physical memory).
+    /// The memory the run needs is estimated before the example is made; a run that would
+    /// need more stops with an error that says how much, and writes nothing.
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    max_memory: Option<u64>,
     #[command(flatten)]
     common: Common,
 }
@@ -276,12 +281,43 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
     if a.size < 16 {
         anyhow::bail!("--size must be at least 16 (got {})", a.size);
     }
-    let ex = pamip::demo::example(a.size);
+    let n = a.size;
+    pamip::limits::check_texture_size("--size", n, n)?;
     let mesh = a.out.join("demo.obj");
     let texture = a.out.join("demo_texture.png");
-    pamip::demo::write_example(&ex, &a.out)?;
     let job = job(mesh.clone(), None, None, a.out.clone(), &a.common);
-    generate(&job, a.common.json, &pamip::limits::Limits::default())?;
+    let limits = pamip::limits::Limits {
+        max_memory: a.max_memory,
+    };
+    // What generate checks once the example is on disk, checked before it is made or written
+    // (so that a refused run writes nothing): the codec, and the memory of the run with the
+    // example's mesh and its texture (8-bit RGB; the PNG at most its raw size plus deflate's
+    // stored-block overhead).
+    pamip::encode::check_codec(job.codec, job.formats.contains(&Format::Dds))?;
+    let raw = (n * (3 * n + 1)) as u64;
+    let info = pamip::texture::load::TextureInfo {
+        width: n,
+        height: n,
+        format: pamip::texture::StoredFormat {
+            depth: pamip::texture::BitDepth::U8,
+            channels: 3,
+        },
+        encoded_bytes: raw + raw / 4096 + 4096,
+    };
+    pipeline::check_run_memory(
+        &limits,
+        &mesh,
+        &pamip::demo::mesh(),
+        pamip::Edges::both(job.edge.unwrap_or_default()),
+        &info,
+        &job.methods,
+        &job.formats,
+        job.objective,
+    )?;
+    let ex = pamip::demo::example(n);
+    pamip::demo::write_example(&ex, &a.out)?;
+    drop(ex);
+    generate(&job, a.common.json, &limits)?;
     if !a.common.json {
         println!("example mesh:    {}", mesh.display());
         println!(

@@ -2,12 +2,10 @@
 //! shows the summary, the plots and the side-by-side renders with their numbers.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use super::images::Strip;
 use super::plot::{method_color, Plot};
 use super::{Report, Row};
-use crate::error::Result;
 
 /// Escapes text for HTML.
 pub fn escape(s: &str) -> String {
@@ -48,8 +46,8 @@ margin-right:6px;vertical-align:middle}.strip{overflow-x:auto;margin:4px 0 18px}
 .caps{display:flex}.caps div{font-size:12px;text-align:center;overflow:hidden;\
 white-space:nowrap}img{display:block}.note{color:#555;font-size:13px}";
 
-/// Writes `index.html` into `out`.
-pub fn write_index(out: &Path, report: &Report, plots: &[Plot], strips: &[Strip]) -> Result<()> {
+/// The page `index.html` (relative links to the plots and strips).
+pub fn index(report: &Report, plots: &[Plot], strips: &[Strip]) -> String {
     let methods: Vec<String> = report.summary.iter().map(|s| s.method.clone()).collect();
     // Colour of each method: its position in the settings' list (as in the plots).
     let order: Vec<String> = report
@@ -276,5 +274,5 @@ pub fn write_index(out: &Path, report: &Report, plots: &[Plot], strips: &[Strip]
         }
     }
     h.push_str("</body></html>\n");
-    crate::write::atomic_write(&out.join("index.html"), h.as_bytes())
+    h
 }

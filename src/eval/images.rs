@@ -8,8 +8,6 @@
 //! methods (a round number above the largest method's 99th percentile), dark purple (0) to
 //! yellow (scale and above).
 
-use std::path::Path;
-
 use crate::error::Result;
 use crate::render::Render;
 use crate::texture::{BitDepth, StoredFormat};
@@ -86,15 +84,20 @@ fn pixel_errors(test: &Render, dtest: &[f32], truth: &Render, dtruth: &[f32]) ->
         .collect()
 }
 
-/// Writes `images/<view>_d<distance>.png` into `dir` and says what it holds.
-pub fn write_strip(
-    dir: &Path,
+/// The strip of `view` at `distance`, relative to the output directory:
+/// `images/<view>_d<distance>.png` (known before any render, so that it can be planned).
+pub fn file_name(view: &str, distance: f64) -> String {
+    format!("images/{view}_d{distance}.png")
+}
+
+/// The strip of one view at one distance, as PNG bytes (for [`file_name`]), and what it holds.
+pub fn strip(
     view: &str,
     distance: f64,
     truth: &Render,
     dtruth: &[f32],
     renders: &[(String, Render, Vec<f32>)],
-) -> Result<Strip> {
+) -> Result<(Strip, Vec<u8>)> {
     let (w, h) = (truth.width, truth.height);
     let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
     for (p, _) in truth.mask.iter().enumerate().filter(|(_, &m)| m) {
@@ -194,9 +197,7 @@ pub fn write_strip(
             }
         });
     }
-    let name = format!("{view}_d{distance}.png");
-    crate::write::write_png(
-        &dir.join(&name),
+    let png = crate::write::encode_png(
         &img,
         StoredFormat {
             depth: BitDepth::U8,
@@ -205,14 +206,15 @@ pub fn write_strip(
     )?;
     let mut columns = vec!["truth".to_string()];
     columns.extend(renders.iter().map(|r| r.0.clone()));
-    Ok(Strip {
+    let strip = Strip {
         view: view.to_string(),
         distance,
-        file: format!("images/{name}"),
+        file: file_name(view, distance),
         tile_width: tw,
         tile_height: th,
         scale,
         columns,
         heat_scale,
-    })
+    };
+    Ok((strip, png))
 }

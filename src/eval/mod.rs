@@ -5,8 +5,8 @@
 //!
 //! The protocol, fixed before any result:
 //!
-//! * **Chains.** Each method's chain is built by [`MipBuilder`] over one shared
-//!   [`SurfaceMeasure`] and then stored as the texture would be shipped: encoded to the input's
+//! * **Chains.** Each method's chain is built by [`crate::method::MipBuilder`] over one shared
+//!   [`crate::measure::SurfaceMeasure`] and then stored as the texture would be shipped: encoded to the input's
 //!   stored format (8-bit sRGB for 8-bit images) and decoded back, so that what is rendered is
 //!   what a GPU would read (clamped and quantised).
 //! * **Test render.** [`crate::render::render`]: one sample at each pixel centre, exact UV
@@ -19,12 +19,16 @@
 //!   working values.
 //! * **Views.** The scene's [`View`]s at distances `1, 2, 4, ...` times the distance at which the
 //!   bounding sphere fills the image height.
+//!
+//! Every output file is named before anything is built ([`output_files`]), checked against the
+//! inputs in an [`OutputPlan`], staged as it is made and renamed into place together at the
+//! end: a failed or interrupted evaluation leaves nothing.
 
 pub mod html;
 pub mod images;
 pub mod plot;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::Serialize;
@@ -34,11 +38,11 @@ use crate::color::ColorSpace;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::measure::SurfaceMeasure;
 use crate::mesh::Mesh;
-use crate::method::{Method, MipBuilder};
+use crate::method::{Method, SolveOptions};
 use crate::render::{self, scene, Frame, Orbit, Render, View};
 use crate::texture::{BitDepth, StoredFormat, Texture};
+use crate::write::OutputPlan;
 
 /// What `pamip eval` compares when no method is named: every method that knows the surface,
 /// and `box`, the baseline (the image-space `tent` and `lanczos3` only when asked).
@@ -71,6 +75,9 @@ impl std::str::FromStr for Renderer {
         }
     }
 }
+
+/// What the plane scene calls its mesh ([`Scene::mesh_name`]; errors about it name this).
+pub const PLANE_MESH: &str = "built-in nonuniform plane";
 
 /// A mesh with its texture and the views to evaluate it from.
 #[derive(Clone, Debug)]
@@ -138,7 +145,7 @@ impl Scene {
         let orbit = Orbit::of(&mesh, fov_y_deg);
         Scene {
             kind: "plane",
-            mesh_name: "built-in nonuniform plane".into(),
+            mesh_name: PLANE_MESH.into(),
             texture_name,
             mesh,
             texture,
@@ -314,24 +321,38 @@ fn psnr(rmse: f64) -> Option<f64> {
 pub type BuiltChain = (Method, MipChain, f64);
 
 /// Builds each method's chain over one shared surface measure; returns the chains with their
-/// build times (seconds) and the measuring time.
+/// build times (seconds) and the measuring time. [`build_chains_with`] with the default solver
+/// options.
 pub fn build_chains(
     scene: &Scene,
     methods: &[Method],
     progress: &mut dyn FnMut(Progress),
 ) -> Result<(Vec<BuiltChain>, f64)> {
+    build_chains_with(scene, methods, SolveOptions::default(), progress)
+}
+
+/// [`build_chains`] with the least-squares methods solving per `solve` (its bounds come from
+/// the texture's storable range). The measure and the builder are generate's
+/// ([`crate::pipeline::measure_surface`], [`crate::pipeline::builder`]): UVs past the limits
+/// and a mesh with nothing to measure are errors naming the scene's mesh.
+pub fn build_chains_with(
+    scene: &Scene,
+    methods: &[Method],
+    solve: SolveOptions,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(Vec<BuiltChain>, f64)> {
     let img = &scene.texture.image;
     let t = Instant::now();
-    let measure = if methods.iter().any(|m| m.needs_moments()) {
-        SurfaceMeasure::new(&scene.mesh, img.width, img.height, scene.edges)
-    } else {
-        SurfaceMeasure::areas(&scene.mesh, img.width, img.height, scene.edges)
-    };
+    let measure = crate::pipeline::measure_surface(
+        Path::new(&scene.mesh_name),
+        &scene.mesh,
+        img.width,
+        img.height,
+        scene.edges,
+        methods.iter().any(|m| m.needs_moments()),
+    )?;
     let measure_s = t.elapsed().as_secs_f64();
-    let (lo, hi) = scene.texture.storable_range();
-    let builder = MipBuilder::new(img, scene.edges)
-        .with_measure(&measure)
-        .with_bounds(lo as f64, hi as f64);
+    let builder = crate::pipeline::builder(&scene.texture, scene.edges, &measure, solve);
     let mut out: Vec<BuiltChain> = Vec::new();
     for &m in methods {
         if out.iter().any(|c| c.0 == m) {
@@ -345,6 +366,44 @@ pub fn build_chains(
     Ok((out, measure_s))
 }
 
+/// Every file an evaluation of `scene` with `opts` may write into `out`: `report.json`,
+/// `index.html`, the plots (the mean and one per view) and the strips (the first
+/// `image_views` views at every distance; a strip whose truth covers no pixel is left out).
+/// Known before anything is built, so that they can be checked against the inputs.
+pub fn output_files(scene: &Scene, opts: &Options, out: &Path) -> Vec<PathBuf> {
+    let mut files = vec![out.join("report.json"), out.join("index.html")];
+    files.push(out.join(plot::file_name(None)));
+    files.extend(
+        scene
+            .views
+            .iter()
+            .map(|v| out.join(plot::file_name(Some(&v.name)))),
+    );
+    for v in scene.views.iter().take(opts.image_views) {
+        for &d in &scene::distance_factors(opts.distances) {
+            files.push(out.join(images::file_name(&v.name, d)));
+        }
+    }
+    files
+}
+
+/// Plans [`output_files`] in `plan` (whose inputs are recorded): refuses, before anything is
+/// written, an `out` that is a file and an output that would land on an input or on another
+/// output.
+pub fn plan_outputs(scene: &Scene, opts: &Options, out: &Path, plan: &OutputPlan) -> Result<()> {
+    if std::fs::metadata(out).is_ok_and(|m| !m.is_dir()) {
+        // An input given as --out is refused as such.
+        plan.output(out)?;
+        return Err(Error::Usage(format!(
+            "{}: --out is a file, not a directory; choose a directory for the outputs",
+            out.display()
+        )));
+    }
+    output_files(scene, opts, out)
+        .iter()
+        .try_for_each(|f| plan.output(f))
+}
+
 /// The test renderer of one evaluation.
 enum TestRenderer {
     Software,
@@ -353,11 +412,30 @@ enum TestRenderer {
 }
 
 /// Runs the evaluation of `scene` and writes everything into `out`: `report.json`,
-/// `plots/*.svg`, `images/*.png` and `index.html`.
+/// `plots/*.svg`, `images/*.png` and `index.html`, all together at the end (nothing is
+/// replaced if it fails). [`evaluate_into`] with a plan of its own and the default solver
+/// options.
 pub fn evaluate(
     scene: &Scene,
     opts: &Options,
     out: &Path,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Report> {
+    let plan = OutputPlan::new();
+    plan_outputs(scene, opts, out, &plan)?;
+    let report = evaluate_into(scene, opts, SolveOptions::default(), out, &plan, progress)?;
+    plan.commit()?;
+    Ok(report)
+}
+
+/// Runs the evaluation of `scene` and stages every file of `out` in `plan` (see
+/// [`plan_outputs`]); the caller commits. The least-squares methods solve per `solve`.
+pub fn evaluate_into(
+    scene: &Scene,
+    opts: &Options,
+    solve: SolveOptions,
+    out: &Path,
+    plan: &OutputPlan,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Report> {
     if opts.methods.is_empty() {
@@ -368,8 +446,9 @@ pub fn evaluate(
             "size, samples, distances and views must all be at least 1".into(),
         ));
     }
+    crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
-    let (chains, measure_s) = build_chains(scene, &opts.methods, progress)?;
+    let (chains, measure_s) = build_chains_with(scene, &opts.methods, solve, progress)?;
     let stored: Vec<Vec<Image>> = chains
         .iter()
         .map(|(_, c, _)| as_stored(&scene.texture, c))
@@ -395,8 +474,6 @@ pub fn evaluate(
         }
     };
 
-    let images_dir = out.join("images");
-    std::fs::create_dir_all(&images_dir).map_err(|e| Error::output(&images_dir, e))?;
     let factors = scene::distance_factors(opts.distances);
     progress(Progress::Renders(
         scene.views.len() * factors.len() * (1 + chains.len()),
@@ -453,14 +530,10 @@ pub fn evaluate(
             }
             if vi < opts.image_views && truth.pixels() > 0 {
                 let t = Instant::now();
-                strips.push(images::write_strip(
-                    &images_dir,
-                    &view.name,
-                    factor,
-                    &truth,
-                    &dtruth,
-                    &renders,
-                )?);
+                let (strip, png) = images::strip(&view.name, factor, &truth, &dtruth, &renders)?;
+                // Staged now (a temporary file beside its place), renamed with the rest.
+                plan.stage(&out.join(&strip.file), &png)?;
+                strips.push(strip);
                 images_s += t.elapsed().as_secs_f64();
             }
         }
@@ -515,24 +588,23 @@ pub fn evaluate(
         timings,
     };
     let t = Instant::now();
-    let plots = plot::write_plots(&out.join("plots"), &report, &scene.views, &factors)?;
-    html::write_index(out, &report, &plots, &strips)?;
-    write_json(&out.join("report.json"), &report)?;
+    let mut plots = Vec::new();
+    for (p, svg) in plot::plots(&report, &scene.views, &factors)? {
+        plan.stage(&out.join(&p.file), svg.as_bytes())?;
+        plots.push(p);
+    }
+    let page = html::index(&report, &plots, &strips);
+    plan.stage(&out.join("index.html"), page.as_bytes())?;
     report
         .timings
         .insert("write".into(), t.elapsed().as_secs_f64().into());
     report
         .timings
         .insert("total".into(), t_total.elapsed().as_secs_f64().into());
-    // Rewrite with the final timings.
-    write_json(&out.join("report.json"), &report)?;
-    Ok(report)
-}
-
-fn write_json(path: &Path, report: &Report) -> Result<()> {
-    let s = serde_json::to_string_pretty(report)
+    let json = serde_json::to_string_pretty(&report)
         .map_err(|e| Error::Usage(format!("report.json: {e}")))?;
-    crate::write::atomic_write(path, s.as_bytes())
+    plan.stage(&out.join("report.json"), json.as_bytes())?;
+    Ok(report)
 }
 
 /// Per-method means over the rows, ranked by mean RMSE.

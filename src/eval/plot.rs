@@ -1,8 +1,6 @@
 //! SVG plots of the error against distance, one line per method: one plot per view and one of
 //! the mean over views (plotters, SVG backend).
 
-use std::path::Path;
-
 use plotters::prelude::*;
 
 use super::Report;
@@ -98,14 +96,18 @@ fn draw(title: &str, series: &Series, max_log2: f64) -> Result<String> {
     Ok(svg)
 }
 
-/// Writes `plots/rmse_mean.svg` and `plots/rmse_<view>.svg` into `dir` (the `plots` folder).
-pub fn write_plots(
-    dir: &Path,
-    report: &Report,
-    views: &[View],
-    factors: &[f64],
-) -> Result<Vec<Plot>> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
+/// The plot of `view` (`None`: the mean over views), relative to the output directory:
+/// `plots/rmse_mean.svg` or `plots/rmse_<view>.svg`.
+pub fn file_name(view: Option<&str>) -> String {
+    match view {
+        None => "plots/rmse_mean.svg".to_string(),
+        Some(v) => format!("plots/rmse_{v}.svg"),
+    }
+}
+
+/// The plots of a report, each with its SVG text: the mean over views, then one per view
+/// (files [`file_name`]).
+pub fn plots(report: &Report, views: &[View], factors: &[f64]) -> Result<Vec<(Plot, String)>> {
     let methods: Vec<String> = report
         .settings
         .get("methods")
@@ -118,24 +120,18 @@ pub fn write_plots(
         .unwrap_or_default();
     let max_log2 = (factors.len().max(1) - 1) as f64;
     let mut plots = Vec::new();
-    let mut write = |view: Option<&str>, series: Series| -> Result<()> {
-        let (title, name) = match view {
-            None => (
-                "RMSE against distance, mean over views".to_string(),
-                "rmse_mean.svg".to_string(),
-            ),
-            Some(v) => (
-                format!("RMSE against distance, view {v}"),
-                format!("rmse_{v}.svg"),
-            ),
+    let mut add = |view: Option<&str>, series: Series| -> Result<()> {
+        let title = match view {
+            None => "RMSE against distance, mean over views".to_string(),
+            Some(v) => format!("RMSE against distance, view {v}"),
         };
         let svg = draw(&title, &series, max_log2)?;
-        crate::write::atomic_write(&dir.join(&name), svg.as_bytes())?;
-        plots.push(Plot {
+        let plot = Plot {
             view: view.map(String::from),
             title,
-            file: format!("plots/{name}"),
-        });
+            file: file_name(view),
+        };
+        plots.push((plot, svg));
         Ok(())
     };
     let mean: Series = methods
@@ -156,7 +152,7 @@ pub fn write_plots(
             (m.clone(), pts)
         })
         .collect();
-    write(None, mean)?;
+    add(None, mean)?;
     for v in views {
         let series: Series = methods
             .iter()
@@ -170,7 +166,7 @@ pub fn write_plots(
                 (m.clone(), pts)
             })
             .collect();
-        write(Some(&v.name), series)?;
+        add(Some(&v.name), series)?;
     }
     Ok(plots)
 }
