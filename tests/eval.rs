@@ -334,3 +334,90 @@ fn cli_eval_and_render_end_to_end() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!dir.path().join("none").exists());
 }
+
+/// Every file `evaluate` writes is one that `output_files` named before anything was built
+/// (here every strip's truth covers pixels, so the two lists are equal).
+#[test]
+fn output_files_are_exactly_what_evaluate_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    small_plane_eval(dir.path());
+    let scene = Scene::plane(None, 64, Edges::both(EdgeMode::Repeat), 1, 40.0);
+    let opts = Options {
+        methods: vec![Method::Box, Method::PamBox],
+        distances: 3,
+        size: 48,
+        samples: 2,
+        image_views: 2,
+        renderer: Renderer::Software,
+    };
+    let mut planned = eval::output_files(&scene, &opts, dir.path());
+    planned.sort();
+    let mut written = Vec::new();
+    let mut stack = vec![dir.path().to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                written.push(p);
+            }
+        }
+    }
+    written.sort();
+    assert_eq!(written, planned);
+}
+
+/// `eval --tolerance` reaches the least-squares solver: a loose tolerance stops it early and
+/// changes its chain's error, the image-space baseline's not at all.
+#[test]
+fn eval_tolerance_reaches_the_solver() {
+    let dir = tempfile::tempdir().unwrap();
+    let rmse = |tolerance: &str| -> Vec<(String, f64)> {
+        let out = dir.path().join(format!("t{tolerance}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
+            .args([
+                "eval",
+                "--scene",
+                "plane",
+                "--plane-texture-size",
+                "64",
+                "--size",
+                "32",
+                "--distances",
+                "3",
+                "--samples",
+                "1",
+                "--images",
+                "0",
+                "-m",
+                "box",
+                "-m",
+                "pam-bilinear",
+                "--tolerance",
+                tolerance,
+                "--json",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let mut s: Vec<(String, f64)> = v["summary"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                let m = s["method"].as_str().unwrap().to_string();
+                (m, s["rmse"].as_f64().unwrap())
+            })
+            .collect();
+        s.sort_by(|a, b| a.0.cmp(&b.0));
+        s
+    };
+    let (tight, loose) = (rmse("1e-6"), rmse("0.9"));
+    assert_eq!(tight[0], loose[0], "box does not solve");
+    assert_eq!(tight[1].0, "pam-bilinear");
+    assert_ne!(tight[1].1, loose[1].1, "the tolerance changed nothing");
+}
