@@ -259,7 +259,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         a.methods.clone()
     };
     // Every file read, then every file written, checked before anything is built.
-    let plan = OutputPlan::new();
+    let plan = OutputPlan::new().with_hint("choose another --out");
     let scene = load_scene(&a.scene, a.scene.views, &methods, &plan)?;
     let opts = Options {
         methods,
@@ -366,7 +366,7 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     let views = a.scene.views.max(a.view + 1);
     let method = a.method.unwrap_or(Method::Box);
     let methods = [method];
-    let plan = OutputPlan::new();
+    let plan = OutputPlan::new().with_hint("choose another --out");
     let scene = load_scene(&a.scene, views, &methods, &plan)?;
     let Some(view) = scene.views.get(a.view) else {
         anyhow::bail!(

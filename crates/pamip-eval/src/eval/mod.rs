@@ -421,7 +421,7 @@ pub fn evaluate(
     out: &Path,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Report> {
-    let plan = OutputPlan::new();
+    let plan = OutputPlan::new().with_hint("choose another output directory");
     plan_outputs(scene, opts, out, &plan)?;
     let report = evaluate_into(scene, opts, SolveOptions::default(), out, &plan, progress)?;
     plan.commit()?;
