@@ -989,7 +989,20 @@ fn interrupts_leave_all_or_nothing() {
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
     let mut interrupted = 0;
-    for (k, frac) in [0.05, 0.3, 0.6, 0.8, 0.9, 0.97].iter().enumerate() {
+    // A loaded machine runs slower than the calibration run: signals then come too early or
+    // too late for some fractions. Rounds with earlier fractions follow until two runs were
+    // interrupted (every run is checked whatever its outcome).
+    let fractions = [0.05, 0.3, 0.6, 0.8, 0.9, 0.97];
+    let rounds = [1.0, 0.5, 0.25, 1.5];
+    let tries = rounds
+        .iter()
+        .flat_map(|r| fractions.iter().map(move |f| f * r))
+        .enumerate();
+    for (k, frac) in tries {
+        if interrupted >= 2 && k >= fractions.len() {
+            break;
+        }
+        let frac = &frac;
         let out = format!("o{k}");
         let child = Command::new(env!("CARGO_BIN_EXE_pamip"))
             .args(args(&out))
