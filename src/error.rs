@@ -15,13 +15,24 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// Options that cannot work together, or a value out of range.
+    /// Options that cannot work together, a value out of range, or outputs that would land on
+    /// an input or on each other.
     #[error("{}", one_line(.0))]
     Usage(String),
     /// A valid input whose processing would exceed a limit of pamip or of the run (cells a
     /// measurement may visit, memory budget); the message says what it would need.
     #[error("{}", one_line(.0))]
     Limit(String),
+    /// An encoder or decoder (Basis Universal, `intel_tex`, zstd, the PNG encoder) failed or
+    /// refused data that pamip gave it; `what` names it and the output, such as `UASTC` or
+    /// `KTX2 output`.
+    #[error("{}: {}", one_line(what), one_line(message))]
+    Encode { what: String, message: String },
+    /// A broken precondition: a bug in pamip, or in a program that calls the library with
+    /// what no valid run makes (an empty mip chain for a writer, a method built without the
+    /// surface measure it needs). Input, however hostile, should never lead here.
+    #[error("internal error: {}", one_line(.0))]
+    Internal(String),
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -57,6 +68,12 @@ impl Error {
             source,
         }
     }
+    pub fn encode(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Encode {
+            what: what.into(),
+            message: message.into(),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -71,5 +88,9 @@ mod tests {
         assert_eq!(s, "dir/a\\nb.gltf: buffer 0 (x\\ny\\r\\u{1b}): cannot read");
         assert_eq!(Error::Usage("plain".into()).to_string(), "plain");
         assert_eq!(Error::Limit("a\tb".into()).to_string(), "a\\tb");
+        let e = Error::encode("UASTC", "the encoder failed:\nbadly");
+        assert_eq!(e.to_string(), "UASTC: the encoder failed:\\nbadly");
+        let e = Error::Internal("empty\rchain".into());
+        assert_eq!(e.to_string(), "internal error: empty\\rchain");
     }
 }

@@ -39,14 +39,45 @@ fn main() -> ExitCode {
     let Ok(result) = result else {
         let last = LAST_PANIC.lock().unwrap_or_else(|p| p.into_inner());
         eprintln!("error: {last} (this is a bug in pamip; please report it)");
-        return ExitCode::from(101);
+        return ExitCode::from(BUG);
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One line, naming the file and the problem; status 2 for every input error.
-            eprintln!("error: {}", e.to_string().replace('\n', " "));
-            ExitCode::from(2)
+            // One line, naming the file and the problem.
+            let line = e.to_string().replace('\n', " ");
+            let status = exit_status(&e);
+            if status == BUG {
+                eprintln!("error: {line} (this is a bug in pamip; please report it)");
+            } else {
+                eprintln!("error: {line}");
+            }
+            ExitCode::from(status)
         }
     }
 }
+
+/// The status of a run that failed with `e`: 2 for everything the user can act on, [`BUG`]
+/// for what means a bug.
+fn exit_status(e: &anyhow::Error) -> u8 {
+    use pamip::Error;
+    // The command's own errors (clap aside) are one-line messages or the library's errors.
+    let Some(e) = e.chain().find_map(|c| c.downcast_ref::<Error>()) else {
+        return 2;
+    };
+    match e {
+        // What the user gave or asked for, or an encoder that refused the data: fix the input,
+        // the options or the environment.
+        Error::Input { .. }
+        | Error::Output { .. }
+        | Error::Usage(_)
+        | Error::Limit(_)
+        | Error::Encode { .. } => 2,
+        // A broken precondition is a bug like a panic, and reported as one: one status for
+        // "pamip is wrong, report it", whether it was caught as an error or as a panic.
+        Error::Internal(_) => BUG,
+    }
+}
+
+/// The status of a bug: a panic's (Rust's own convention) and an [`pamip::Error::Internal`].
+const BUG: u8 = 101;

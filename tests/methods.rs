@@ -156,3 +156,33 @@ fn output_is_identical_for_any_thread_count() {
     assert_eq!(run(1), run(2));
     assert_eq!(run(1), run(3));
 }
+
+#[test]
+fn a_method_without_the_measure_it_needs_is_an_internal_error() {
+    let img = common::noise(16, 8, 3, 4);
+    let edges = Edges::both(EdgeMode::Repeat);
+    let areas = SurfaceMeasure::areas(&common::atlas(), 16, 8, edges);
+    let other = SurfaceMeasure::new(&common::atlas(), 8, 8, edges);
+    for m in Method::ALL {
+        let plain = MipBuilder::new(&img, edges).build(m);
+        let thin = MipBuilder::new(&img, edges).with_measure(&areas).build(m);
+        let wrong = MipBuilder::new(&img, edges).with_measure(&other).build(m);
+        if m.uses_surface() {
+            // A caller's bug, reported as such (not a usage error, not a panic).
+            for r in [&plain, &wrong] {
+                assert!(matches!(r, Err(pamip::Error::Internal(_))), "{m}: {r:?}");
+            }
+            assert_eq!(
+                matches!(thin, Err(pamip::Error::Internal(_))),
+                m.needs_moments(),
+                "{m}"
+            );
+        } else {
+            // Image-space methods ignore whatever measure they are given.
+            let want = plain.unwrap().levels;
+            assert_eq!(want.len(), pamip::image::level_count(16, 8));
+            assert_eq!(thin.unwrap().levels, want, "{m}");
+            assert_eq!(wrong.unwrap().levels, want, "{m}");
+        }
+    }
+}

@@ -427,18 +427,20 @@ fn ktx2_float_keeps_values_outside_unit_range() {
 fn ktx2_rejects_bad_chains() {
     let f = fmt(BitDepth::U8, 4);
     let usage = |r: pamip::Result<Vec<u8>>| matches!(r, Err(Error::Usage(_)));
-    assert!(usage(wktx2::encode_ktx2(&[], f, ColorSpace::Srgb)));
+    // A chain no method makes is the caller's bug.
+    let internal = |r: pamip::Result<Vec<u8>>| matches!(r, Err(Error::Internal(_)));
+    assert!(internal(wktx2::encode_ktx2(&[], f, ColorSpace::Srgb)));
     // Level 1 of 5x3 is 2x1, not 3x2 (rounding up) or 2x2.
     let mut bad = chain(5, 3, 4, None);
     bad[1] = pattern(3, 2, 4, 0);
-    assert!(usage(wktx2::encode_ktx2(&bad, f, ColorSpace::Srgb)));
+    assert!(internal(wktx2::encode_ktx2(&bad, f, ColorSpace::Srgb)));
     let mut bad = chain(8, 8, 4, None);
     bad[2] = pattern(2, 1, 4, 0);
-    assert!(usage(wktx2::encode_ktx2(&bad, f, ColorSpace::Srgb)));
+    assert!(internal(wktx2::encode_ktx2(&bad, f, ColorSpace::Srgb)));
     // One level past 1x1.
     let mut long = chain(4, 4, 4, None);
     long.push(pattern(1, 1, 4, 0));
-    assert!(usage(wktx2::encode_ktx2(&long, f, ColorSpace::Srgb)));
+    assert!(internal(wktx2::encode_ktx2(&long, f, ColorSpace::Srgb)));
     // Channels that disagree with the format, within a level or across levels.
     let mut mixed = chain(4, 4, 4, None);
     mixed[1] = pattern(2, 2, 3, 0);

@@ -61,7 +61,7 @@ pub struct UastcLevel {
 pub fn encode(levels: &[Image], color: ColorSpace, opts: &UastcOptions) -> Result<Vec<UastcLevel>> {
     let first = levels
         .first()
-        .ok_or_else(|| Error::Usage("UASTC: empty mip chain".into()))?;
+        .ok_or_else(|| Error::Internal("UASTC: empty mip chain".into()))?;
     if opts.quality > 4 {
         return Err(Error::Usage(format!(
             "UASTC quality {} out of range (0 to 4)",
@@ -70,10 +70,13 @@ pub fn encode(levels: &[Image], color: ColorSpace, opts: &UastcOptions) -> Resul
     }
     let max = basis::TEXTURE_DIMENSION_MAX as usize;
     if first.width > max || first.height > max {
-        return Err(Error::Usage(format!(
-            "UASTC: {}x{} is larger than Basis Universal's {max}",
-            first.width, first.height
-        )));
+        return Err(Error::encode(
+            "UASTC",
+            format!(
+                "{}x{} is larger than Basis Universal's {max}",
+                first.width, first.height
+            ),
+        ));
     }
     let mut params = basis::CompressorParams::new();
     params.set_basis_format(basis::BasisTextureFormat::UASTC4x4);
@@ -111,28 +114,39 @@ pub fn encode(levels: &[Image], color: ColorSpace, opts: &UastcOptions) -> Resul
     // quality in range, image sizes within the library's limits, no generated mipmaps).
     let ok = unsafe { compressor.init(&params) };
     if !ok {
-        return Err(Error::Usage(
-            "UASTC: the Basis Universal encoder refused its parameters".into(),
+        return Err(Error::encode(
+            "UASTC",
+            "the Basis Universal encoder refused its parameters",
         ));
     }
     // SAFETY: as above.
-    unsafe { compressor.process() }
-        .map_err(|e| Error::Usage(format!("UASTC: the Basis Universal encoder failed: {e:?}")))?;
+    unsafe { compressor.process() }.map_err(|e| {
+        Error::encode(
+            "UASTC",
+            format!("the Basis Universal encoder failed: {e:?}"),
+        )
+    })?;
     let out = slices(compressor.basis_file())
-        .map_err(|m| Error::Usage(format!("UASTC: unexpected .basis output: {m}")))?;
+        .map_err(|m| Error::encode("UASTC", format!("unexpected .basis output: {m}")))?;
     if out.len() != levels.len() {
-        return Err(Error::Usage(format!(
-            "UASTC: the encoder wrote {} levels for a chain of {}",
-            out.len(),
-            levels.len()
-        )));
+        return Err(Error::encode(
+            "UASTC",
+            format!(
+                "the encoder wrote {} levels for a chain of {}",
+                out.len(),
+                levels.len()
+            ),
+        ));
     }
     for (l, (o, i)) in out.iter().zip(levels).enumerate() {
         if (o.width, o.height) != (i.width, i.height) {
-            return Err(Error::Usage(format!(
-                "UASTC: level {l} came back {}x{}, expected {}x{}",
-                o.width, o.height, i.width, i.height
-            )));
+            return Err(Error::encode(
+                "UASTC",
+                format!(
+                    "level {l} came back {}x{}, expected {}x{}",
+                    o.width, o.height, i.width, i.height
+                ),
+            ));
         }
     }
     Ok(out)
@@ -143,13 +157,17 @@ pub fn encode(levels: &[Image], color: ColorSpace, opts: &UastcOptions) -> Resul
 pub fn decode(level: &UastcLevel, has_alpha: bool) -> Result<Vec<u8>> {
     let (bx, by) = (level.width.div_ceil(4), level.height.div_ceil(4));
     if level.blocks.len() != bx * by * 16 {
-        return Err(Error::Usage(format!(
-            "UASTC: {} bytes for a {}x{} level (expected {})",
-            level.blocks.len(),
-            level.width,
-            level.height,
-            bx * by * 16
-        )));
+        // Blocks read from a file reach here (asset verification): data, not a bug.
+        return Err(Error::encode(
+            "UASTC",
+            format!(
+                "{} bytes for a {}x{} level (expected {})",
+                level.blocks.len(),
+                level.width,
+                level.height,
+                bx * by * 16
+            ),
+        ));
     }
     // The crate's `LowLevelUastcTranscoder::transcode_slice` computes the row pitch of
     // uncompressed outputs in blocks (a quarter of the width): call the library directly with
@@ -185,7 +203,7 @@ pub fn decode(level: &UastcLevel, has_alpha: bool) -> Result<Vec<u8>> {
         ok
     };
     if !ok {
-        return Err(Error::Usage("UASTC: transcoding failed".into()));
+        return Err(Error::encode("UASTC", "transcoding failed"));
     }
     Ok(rgba)
 }

@@ -229,17 +229,19 @@ impl<'a> MipBuilder<'a> {
         })
     }
 
+    /// The measure, checked for `method`. A missing or mismatched measure is a bug of the
+    /// caller (the pipeline always measures what its methods need).
     fn measure(&self, method: Method) -> Result<&'a SurfaceMeasure> {
         let m = self.measure.ok_or_else(|| {
-            Error::Usage(format!("method {method} needs a mesh (a surface measure)"))
+            Error::Internal(format!("method {method} needs a mesh (a surface measure)"))
         })?;
         if method.needs_moments() && !m.has_moments() {
-            return Err(Error::Usage(format!(
+            return Err(Error::Internal(format!(
                 "method {method} needs a surface measure with moments (SurfaceMeasure::new)"
             )));
         }
         if (m.width(), m.height()) != (self.level0.width, self.level0.height) {
-            return Err(Error::Usage(format!(
+            return Err(Error::Internal(format!(
                 "surface measure is for {}x{}, texture is {}x{}",
                 m.width(),
                 m.height(),

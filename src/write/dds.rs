@@ -86,20 +86,20 @@ pub fn encode_dds(
 ) -> Result<Vec<u8>> {
     let n = levels.len();
     if n == 0 || width == 0 || height == 0 {
-        return Err(Error::Usage("DDS output: empty mip chain".into()));
+        return Err(Error::Internal("DDS output: empty mip chain".into()));
     }
     if n > level_count(width, height)
         || u32::try_from(width).is_err()
         || u32::try_from(height).is_err()
     {
-        return Err(Error::Usage(format!(
+        return Err(Error::Internal(format!(
             "DDS output: {n} levels of {width}x{height} do not form a mip chain"
         )));
     }
     for (l, d) in levels.iter().enumerate() {
         let (w, h) = level_size(width, height, l);
         if d.len() != format.level_bytes(w, h) {
-            return Err(Error::Usage(format!(
+            return Err(Error::Internal(format!(
                 "DDS output: level {l} ({w}x{h}) has {} bytes, expected {}",
                 d.len(),
                 format.level_bytes(w, h)

@@ -164,12 +164,12 @@ pub fn write_ktx2(
 fn check_chain(levels: &[Image], format: StoredFormat) -> Result<()> {
     let first = levels
         .first()
-        .ok_or_else(|| Error::Usage("KTX2 output: empty mip chain".into()))?;
+        .ok_or_else(|| Error::Internal("KTX2 output: empty mip chain".into()))?;
     check_level(first, format, "KTX2 output, level 0")?;
     let (w, h) = (first.width, first.height);
     let full = level_count(w, h);
     if levels.len() > full {
-        return Err(Error::Usage(format!(
+        return Err(Error::Internal(format!(
             "KTX2 output: {} levels given, but a {w}x{h} chain has at most {full}",
             levels.len()
         )));
@@ -178,7 +178,7 @@ fn check_chain(levels: &[Image], format: StoredFormat) -> Result<()> {
         check_level(level, format, &format!("KTX2 output, level {l}"))?;
         let (wl, hl) = level_size(w, h, l);
         if (level.width, level.height) != (wl, hl) {
-            return Err(Error::Usage(format!(
+            return Err(Error::Internal(format!(
                 "KTX2 output: level {l} is {}x{}, expected {wl}x{hl} for a {w}x{h} chain",
                 level.width, level.height
             )));

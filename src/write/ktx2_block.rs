@@ -106,16 +106,16 @@ pub fn encode_ktx2_blocks(
 ) -> Result<Vec<u8>> {
     let n = levels.len();
     if n == 0 || width == 0 || height == 0 {
-        return Err(Error::Usage("KTX2 output: empty mip chain".into()));
+        return Err(Error::Internal("KTX2 output: empty mip chain".into()));
     }
     if n > level_count(width, height) {
-        return Err(Error::Usage(format!(
+        return Err(Error::Internal(format!(
             "KTX2 output: {n} levels given, but a {width}x{height} chain has at most {}",
             level_count(width, height)
         )));
     }
     if u32::try_from(width).is_err() || u32::try_from(height).is_err() {
-        return Err(Error::Usage(format!(
+        return Err(Error::Internal(format!(
             "KTX2 output: {width}x{height} is too large"
         )));
     }
@@ -123,7 +123,7 @@ pub fn encode_ktx2_blocks(
         let (w, h) = level_size(width, height, l);
         let want = w.div_ceil(4) * h.div_ceil(4) * kind.block_bytes();
         if data.len() != want {
-            return Err(Error::Usage(format!(
+            return Err(Error::Internal(format!(
                 "KTX2 output: level {l} ({w}x{h}) has {} bytes of blocks, expected {want}",
                 data.len()
             )));
@@ -137,7 +137,7 @@ pub fn encode_ktx2_blocks(
                 .par_iter()
                 .map(|d| zstd::bulk::compress(d, z).map(Into::into))
                 .collect::<std::io::Result<_>>()
-                .map_err(|e| Error::Usage(format!("KTX2 output: zstd failed: {e}")))?
+                .map_err(|e| Error::encode("KTX2 output", format!("zstd failed: {e}")))?
         }
     };
     let scheme = if zstd.is_some() {

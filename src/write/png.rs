@@ -42,7 +42,7 @@ pub fn encode_png(level: &Image, format: StoredFormat) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     PngEncoder::new(&mut out)
         .write_image(&buf, level.width as u32, level.height as u32, color)
-        .map_err(|e| Error::Usage(format!("PNG output: {e}")))?;
+        .map_err(|e| Error::encode("PNG output", e.to_string()))?;
     Ok(out)
 }
 
