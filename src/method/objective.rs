@@ -18,11 +18,13 @@
 //! [`Objective`] assembles the matrices once (the same exact assembly as the least-squares
 //! methods, without their regularisation) and then evaluates any number of chains.
 
+use rayon::prelude::*;
+
 use crate::chain::MipChain;
 use crate::image::Image;
 use crate::measure::{CellGrid, SurfaceMeasure};
 
-use super::least_squares::objective_terms;
+use super::least_squares::operator::{Block, Coefs, CHUNK};
 use super::least_squares::system::{assemble, Assembly};
 
 /// The exact objectives of chains of one level-0 image over one surface measure.
@@ -35,7 +37,7 @@ pub struct Objective {
 }
 
 /// The quadratic forms of one chain: per level `1..L`, `Q_l`, `X_l` (0 at `L`) and `B_l`.
-pub(crate) struct Terms {
+struct Terms {
     pub q: Vec<f64>,
     pub x: Vec<f64>,
     pub b: Vec<f64>,
@@ -118,4 +120,78 @@ pub fn objective(measure: &SurfaceMeasure, chain: &MipChain) -> f64 {
 pub fn bilinear_objective(measure: &SurfaceMeasure, chain: &MipChain, level: usize) -> f64 {
     assert!(level >= 1, "level 0 is the input: its objective is 0");
     Objective::new(measure, &chain.levels[0]).bilinear(chain)[level - 1]
+}
+
+/// The quadratic forms `Q_l = c_l' M_ll c_l`, `X_l = c_l' M_l,l+1 c_(l+1)` and `B_l = b_l' c_l`
+/// of the levels `1..L` given, summed over channels (see the module docs).
+fn objective_terms(asm: &Assembly, levels: &[Image]) -> Terms {
+    assert_eq!(levels.len(), asm.levels.len(), "wrong number of levels");
+    for (img, s) in levels.iter().zip(&asm.levels) {
+        assert_eq!(
+            (img.width, img.height),
+            (s.width(), s.height()),
+            "level size"
+        );
+    }
+    match asm.channels {
+        1 => terms::<1>(asm, levels),
+        2 => terms::<2>(asm, levels),
+        3 => terms::<3>(asm, levels),
+        4 => terms::<4>(asm, levels),
+        n => panic!("{n} channels: at most 4 are supported"),
+    }
+}
+
+fn terms<const G: usize>(asm: &Assembly, levels: &[Image]) -> Terms {
+    let c: Vec<Vec<f64>> = levels
+        .iter()
+        .map(|img| img.data.iter().map(|&v| v as f64).collect())
+        .collect();
+    let block = Block {
+        levels: &asm.levels,
+        first: 0,
+    };
+    let n = asm.levels.len();
+    let dot = |a: &[f64], b: &[f64]| -> f64 {
+        let parts: Vec<f64> = a
+            .par_chunks(CHUNK * G)
+            .zip(b.par_chunks(CHUNK * G))
+            .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum())
+            .collect();
+        parts.iter().sum()
+    };
+    let mut t = Terms {
+        q: vec![0.0; n],
+        x: vec![0.0; n],
+        b: vec![0.0; n],
+    };
+    for li in 0..n {
+        let mut y = vec![0.0; c[li].len()];
+        let same = Coefs {
+            same: 1.0,
+            up: 0.0,
+            down: 0.0,
+        };
+        block.apply_level::<G>(li, same, &c, None, None, &mut y, false);
+        t.q[li] = dot(&c[li], &y);
+        if li + 1 < n {
+            let up = Coefs {
+                same: 0.0,
+                up: 1.0,
+                down: 0.0,
+            };
+            block.apply_level::<G>(li, up, &c, None, None, &mut y, false);
+            t.x[li] = dot(&c[li], &y);
+        }
+        let b: Vec<f64> = asm.levels[li]
+            .rows
+            .iter()
+            .flat_map(|r| r.b.iter().copied())
+            .collect();
+        t.b[li] = dot(&b, &c[li]);
+    }
+    for v in t.q.iter_mut().chain(t.x.iter_mut()).chain(t.b.iter_mut()) {
+        *v *= asm.scale;
+    }
+    t
 }

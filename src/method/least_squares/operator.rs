@@ -288,3 +288,8 @@ pub(crate) fn reduce<const N: usize>(
 pub(crate) fn split_mut(v: &mut [Vec<f64>], g: usize) -> Vec<&mut [f64]> {
     v.iter_mut().flat_map(|l| l.chunks_mut(CHUNK * g)).collect()
 }
+
+/// Splits every level of `v` (`G` values per texel) at the chunk boundaries, read-only.
+pub(crate) fn split_ref(v: &[Vec<f64>], g: usize) -> Vec<&[f64]> {
+    v.iter().flat_map(|l| l.chunks(CHUNK * g)).collect()
+}

@@ -235,7 +235,7 @@ fn warm_start_is_pam_tent() {
     let asm = assemble(&m, &img);
     let tent = crate::method::pam::tent_levels(&img, &m, Edges::both(EdgeMode::Clamp));
     for (li, t) in tent.iter().enumerate() {
-        let sys = System::new(&asm, Kind::Bilinear(li), 1e-4);
+        let sys = Problem::new(&asm, Kind::Bilinear(li), 1e-4);
         for j in 0..t.texels() {
             if sys.used[0][j] {
                 for c in 0..3 {
@@ -299,7 +299,7 @@ fn phases() {
     );
     if phase == "system" {
         let t = std::time::Instant::now();
-        let sys = System::new(&asm, Kind::Trilinear, 1e-6);
+        let sys = Problem::new(&asm, Kind::Trilinear, 1e-6);
         eprintln!(
             "system {:.3}s {} {}",
             t.elapsed().as_secs_f64(),

@@ -1,0 +1,250 @@
+//! The least-squares methods (DESIGN.md sections 3 and 5): `pam-bilinear`, `pam-trilinear` and
+//! their range-constrained forms.
+//!
+//! * **Systems.** [`system::assemble`] builds, exactly, `M_ll`, `M_l,l+1` and `b_l` for every
+//!   level. `pam-bilinear` solves `M_ll c_l = b_l` per level; `pam-trilinear` solves the
+//!   block-tridiagonal normal equations of `E` for all levels at once, with rows
+//!   `same_l M_ll c_l + (1/6) (M_l,l-1 c_(l-1) + M_l,l+1 c_(l+1)) = w_l b_l`, where
+//!   `same_l = 2/3` (`1/3` at the coarsest level `L`) and
+//!   `w_l = same_l + 1/6 [l > 1] + 1/6 [l < L]`: the level-0 coupling `(1/6) M_1,0 c_0 =
+//!   (1/6) b_1` has moved to the right-hand side, which gives `w_1 = 5/6` (or `1/3` when
+//!   `L = 1`), `w_L = 1/2` and `w_l = 1` between.
+//! * **Unused texels** (`integral phi rho` at most `1e-14` of the surface, as for `pam-tent`)
+//!   are left out of every system and gutter-filled by push-pull.
+//! * **Regularisation.** Every used texel gets the Tikhonov term `tau_j (c_j - t_j)^2`, `t` the
+//!   `pam-tent` value, with `tau_j = eps * max { A_kk : k = j or a stencil neighbour of j, used }`
+//!   and `eps = 1e-6` ([`SolveOptions::regularization`]). It bounds the Jacobi-scaled
+//!   eigenvalues of texels that meet the surface in a sliver (or of charts smaller than a
+//!   texel) away from zero, and pulls such texels to the tent value. The scale is the largest
+//!   diagonal nearby, not the mean diagonal: densities differ by orders of magnitude between
+//!   charts, and a mean-diagonal term would weigh 100 times more, relatively, in a chart 100
+//!   times sparser than the mean. The constant was measured (`tests/least_squares.rs` checks
+//!   the result): on an atlas of charts whose densities differ 100-fold, a noise texture,
+//!   texels whose hat support is covered move by at most `4e-4` next to a chart border
+//!   (`1e-5` two texels in; `eps = 1e-4` moved them by up to `1.3e-2`, three 8-bit steps)
+//!   while the iteration counts of real assets do not change (a mesh of scattered
+//!   sub-texel triangles needs about twice the iterations of `eps = 1e-4`).
+//! * **Solving** ([`SolveOptions`]): conjugate gradients preconditioned by additive Schwarz over
+//!   2 x 2 texel patches ([`precond`]; in uniform regions it halves Jacobi's iterations, and at
+//!   charts a few texels wide it needs 6 times fewer), all channels of a group at once (the
+//!   matrix is shared), warm-started from `pam-tent`, stopping when the relative residual
+//!   `||b - A c||_W / ||b||_W <= tolerance` in every channel, where
+//!   `||v||_W^2 = sum_j v_j^2 / A_jj`: each texel's residual weighted by the inverse of its
+//!   diagonal, which weights texels by the surface they carry, every level alike, instead of
+//!   letting the coarse levels' large entries dominate. The reported residual is recomputed
+//!   from scratch at the end.
+//! * **Bounds** (the constrained methods): MPRGP (Dostál, *Optimal Quadratic Programming
+//!   Algorithms*, 2009: conjugate gradients on the free set, expansion steps by a fixed-step
+//!   projected gradient when a bound is hit, proportioning steps that release bound
+//!   coefficients), applied to the Jacobi-scaled problem, which converges R-linearly for any
+//!   strictly convex QP. It stops when the projected gradient (the KKT residual) is below the
+//!   tolerance in the same norm.
+//!
+//! Vectors take `4 x 8` bytes per texel and channel; channels are solved in groups so that
+//! these stay under [`VECTOR_BUDGET`] (all channels at once up to 4096^2). Every reduction is a
+//! sum of fixed chunks in a fixed order: results are identical for any number of threads.
+//!
+//! The parts, one job each:
+//!
+//! | file | job |
+//! | --- | --- |
+//! | [`system`] | exact assembly of `M_ll`, `M_l,l+1` and `b_l` (DESIGN.md section 4) |
+//! | [`operator`] | products of the assembled matrices with multi-level vectors |
+//! | [`precond`] | the additive Schwarz preconditioner over 2 x 2 texel patches |
+//! | [`problem`] | one solve's SPD system: levels, regularisation, Jacobi weights, warm start |
+//! | [`pcg`] | preconditioned conjugate gradients (the unconstrained methods) |
+//! | [`mprgp`] | MPRGP (the constrained methods) |
+//! | this file | the methods: which problems, which solver, channel groups, gutter filling |
+//!
+//! The objectives these methods minimise are evaluated in [`super::objective`].
+
+// The numerical kernels index several arrays (taps, slots, channels) by one index: index
+// loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+mod mprgp;
+pub(crate) mod operator;
+mod pcg;
+mod precond;
+mod problem;
+pub(crate) mod system;
+
+use rayon::prelude::*;
+
+use crate::chain::SolverReport;
+use crate::edge::Edges;
+use crate::gutter::push_pull;
+use crate::image::Image;
+use crate::measure::SurfaceMeasure;
+use problem::{warm_start, Kind, Outcome, Problem};
+use system::Assembly;
+
+/// How the least-squares methods solve their systems.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveOptions {
+    /// Stop at this relative residual (see the module docs for the norm). Default `1e-6`.
+    pub tolerance: f64,
+    /// Give up after this many iterations per solve (the report says what was reached).
+    pub max_iterations: usize,
+    /// The storable range `(lo, hi)` of working values for the constrained methods; `None`
+    /// means `(0, 1)`, the range of normalised formats. Unused by the unconstrained ones.
+    pub bounds: Option<(f64, f64)>,
+    /// The Tikhonov constant `eps` (see the module docs). Default `1e-6`.
+    pub regularization: f64,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            tolerance: 1e-6,
+            max_iterations: 2000,
+            bounds: None,
+            regularization: 1e-6,
+        }
+    }
+}
+
+/// Bytes of solver vectors (4 per channel, `f64`) above which channels are solved in groups:
+/// three channels of a 8192^2 chain (22.4 million texels over its levels) still fit.
+pub const VECTOR_BUDGET: usize = 9 << 28;
+
+/// Channels solved together: as many as fit [`VECTOR_BUDGET`], at most 4 (`vectors` per
+/// channel: 4 for conjugate gradients, 5 for MPRGP).
+fn group_size(channels: usize, texels: usize, vectors: usize) -> usize {
+    let per_channel = vectors * 8 * texels.max(1);
+    (VECTOR_BUDGET / per_channel)
+        .clamp(1, 4)
+        .min(channels.max(1))
+}
+
+/// Solves `sys` for every channel, writing the used texels of `out` (images of its levels).
+fn solve_all(
+    sys: &Problem,
+    opts: &SolveOptions,
+    bounds: Option<(f64, f64)>,
+    out: &mut [Image],
+) -> Vec<Outcome> {
+    let ch = sys.asm.channels;
+    let vectors = if bounds.is_some() { 5 } else { 4 };
+    let g = group_size(ch, sys.texels().iter().sum(), vectors);
+    let mut outcomes = Vec::new();
+    let mut c0 = 0;
+    while c0 < ch {
+        let gs = g.min(ch - c0);
+        let o = match gs {
+            1 => solve_group::<1>(sys, c0, opts, bounds, out),
+            2 => solve_group::<2>(sys, c0, opts, bounds, out),
+            3 => solve_group::<3>(sys, c0, opts, bounds, out),
+            _ => solve_group::<4>(sys, c0, opts, bounds, out),
+        };
+        outcomes.push(o);
+        c0 += gs;
+    }
+    outcomes
+}
+
+fn solve_group<const G: usize>(
+    sys: &Problem,
+    c0: usize,
+    opts: &SolveOptions,
+    bounds: Option<(f64, f64)>,
+    out: &mut [Image],
+) -> Outcome {
+    let mut x = warm_start::<G>(sys, c0, bounds);
+    let o = match bounds {
+        None => pcg::pcg::<G>(sys, c0, &mut x, opts.tolerance, opts.max_iterations),
+        Some(b) => mprgp::mprgp::<G>(sys, c0, &mut x, b, opts.tolerance, opts.max_iterations),
+    };
+    for (pos, (img, x)) in out.iter_mut().zip(&x).enumerate() {
+        let ch = img.channels;
+        let used = &sys.used[pos];
+        img.data.par_chunks_mut(ch).enumerate().for_each(|(j, t)| {
+            if used[j] {
+                for k in 0..G {
+                    t[c0 + k] = x[j * G + k] as f32;
+                }
+            }
+        });
+    }
+    o
+}
+
+/// Which least-squares method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LsMethod {
+    pub trilinear: bool,
+    pub constrained: bool,
+}
+
+/// Levels `1..L` of a least-squares method, and what the solver reached.
+pub(crate) fn levels(
+    level0: &Image,
+    measure: &SurfaceMeasure,
+    edges: Edges,
+    method: LsMethod,
+    opts: &SolveOptions,
+) -> (Vec<Image>, SolverReport) {
+    let asm = system::assemble_with(measure, level0, method.trilinear);
+    solve_assembly(&asm, level0.channels, edges, method, opts)
+}
+
+fn solve_assembly(
+    asm: &Assembly,
+    channels: usize,
+    edges: Edges,
+    method: LsMethod,
+    opts: &SolveOptions,
+) -> (Vec<Image>, SolverReport) {
+    let mut out: Vec<Image> = asm
+        .levels
+        .iter()
+        .map(|s| Image::new(s.width(), s.height(), channels))
+        .collect();
+    let bounds = method
+        .constrained
+        .then(|| opts.bounds.unwrap_or((0.0, 1.0)));
+    let eps = opts.regularization;
+    let mut report = SolverReport {
+        iterations: Vec::new(),
+        relative_residual: 0.0,
+    };
+    let mut used: Vec<Vec<bool>> = Vec::new();
+    if method.trilinear {
+        if !asm.levels.is_empty() {
+            let sys = Problem::new(asm, Kind::Trilinear, eps);
+            for o in solve_all(&sys, opts, bounds, &mut out) {
+                report.iterations.push(o.iterations);
+                report.relative_residual = report.relative_residual.max(o.residual);
+            }
+            used = sys.used;
+        }
+    } else {
+        // The levels' systems are independent: solved concurrently, the small levels fill the
+        // gaps the large one's parallel loops leave (each solve is deterministic on its own).
+        let solved: Vec<(Vec<Outcome>, Vec<bool>)> = out
+            .par_iter_mut()
+            .enumerate()
+            .map(|(li, img)| {
+                let mut sys = Problem::new(asm, Kind::Bilinear(li), eps);
+                let outcomes = solve_all(&sys, opts, bounds, std::slice::from_mut(img));
+                (outcomes, sys.used.pop().unwrap_or_default())
+            })
+            .collect();
+        for (outcomes, u) in solved {
+            report
+                .iterations
+                .push(outcomes.iter().map(|o| o.iterations).max().unwrap_or(0));
+            for o in &outcomes {
+                report.relative_residual = report.relative_residual.max(o.residual);
+            }
+            used.push(u);
+        }
+    }
+    for (img, used) in out.iter_mut().zip(&used) {
+        push_pull(img, used, edges);
+    }
+    (out, report)
+}
+
+#[cfg(test)]
+mod tests;
