@@ -17,7 +17,6 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::image::{level_count, level_size};
-use crate::measure::grid::Axis;
 use crate::method::Method;
 use crate::pipeline::Format;
 use crate::texture::BitDepth;
@@ -279,35 +278,12 @@ fn files(s: &RunShape, levels: usize) -> u64 {
     (per_method * s.methods.len() as u64).max(1)
 }
 
-/// Cells of the coarse grid `G_1` (dense per-cell moments of the surface methods that
-/// integrate hats) of a `w x h` texture.
-fn coarse_cells(w: usize, h: usize) -> u64 {
-    let levels = level_count(w, h);
-    if levels < 2 {
-        return 0;
-    }
-    let mode = crate::edge::EdgeMode::Repeat;
-    let nx = Axis::coarse(w, 1, levels, mode).cells() as u64;
-    let ny = Axis::coarse(h, 1, levels, mode).cells() as u64;
-    nx * ny
-}
-
 /// The working set of one method beyond its finished chain and the surface measure: the
-/// temporaries it holds at its peak. Calibrated against the counting allocator
-/// (`tests/limits.rs`); a method added to [`Method`] without its own line gets the largest.
+/// temporaries it holds at its peak, from the method's row of the table
+/// ([`crate::method::MethodInfo::memory`]). Calibrated against the counting allocator
+/// (`tests/limits.rs`).
 pub fn method_bytes(m: Method, w: usize, h: usize, channels: usize) -> u64 {
-    let n = (w * h) as u64;
-    let c = channels as u64;
-    // Dense per-cell moments on `G_1`: nine `rho` moments and four `f rho` moments per channel.
-    let grid = coarse_cells(w, h) * (72 + 32 * c);
-    match m {
-        Method::Box => 12 * n + 2 * n * c * F32,
-        Method::Tent | Method::Lanczos3 => 4 * n * c * F32,
-        Method::BoxIgnore | Method::PamBox => 24 * n + 2 * n * c * F32,
-        Method::PamTent => grid + grid * 3 / 4 + 2 * n * c * F32,
-        #[allow(unreachable_patterns)]
-        _ => grid + 24 * n + 2 * n * c * F32,
-    }
+    (m.info().memory)(w, h, channels)
 }
 
 #[cfg(test)]

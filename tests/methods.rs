@@ -158,6 +158,46 @@ fn output_is_identical_for_any_thread_count() {
 }
 
 #[test]
+fn the_method_table_answers_every_question_about_a_method() {
+    use pamip::method::table::TABLE;
+    use pamip::method::Needs;
+    assert_eq!(Method::ALL.len(), TABLE.len());
+    let mut names = std::collections::HashSet::new();
+    for (i, (&m, row)) in Method::ALL.iter().zip(&TABLE).enumerate() {
+        assert_eq!(m, row.method, "row {i}");
+        assert_eq!(m.info().name, row.name);
+        assert!(names.insert(m.name()), "{m}: name taken");
+        // The command line's name is the one Display writes and FromStr reads.
+        assert_eq!(m.to_string(), row.name);
+        assert_eq!(row.name.parse::<Method>(), Ok(m));
+        assert!(!m.description().is_empty() && !m.description().contains('\n'));
+        assert_eq!(m.uses_surface(), row.needs != Needs::Nothing, "{m}");
+        assert_eq!(m.needs_moments(), row.needs == Needs::Moments, "{m}");
+        // The image-space baselines ignore the mesh; every `pam-*` method reads it.
+        assert_eq!(
+            m.uses_surface(),
+            !matches!(m, Method::Box | Method::Tent | Method::Lanczos3)
+        );
+        assert_eq!(
+            m.needs_moments(),
+            m.name().starts_with("pam-") && m != Method::PamBox
+        );
+        assert_eq!(
+            m.shown_in_eval(),
+            !matches!(m, Method::Tent | Method::Lanczos3),
+            "{m}"
+        );
+        assert_eq!(
+            pamip::limits::method_bytes(m, 64, 32, 3),
+            (row.memory)(64, 32, 3),
+            "{m}"
+        );
+    }
+    let err = "pam-nothing".parse::<Method>().unwrap_err();
+    assert!(err.contains("pam-trilinear-constrained"), "{err}");
+}
+
+#[test]
 fn a_method_without_the_measure_it_needs_is_an_internal_error() {
     let img = common::noise(16, 8, 3, 4);
     let edges = Edges::both(EdgeMode::Repeat);

@@ -1,14 +1,24 @@
 //! Mip methods (DESIGN.md section 3): each one makes levels `1..L` from level 0.
 //!
+//! [`Method`] names them; its [`table`] says, per method, the name, what it needs, its memory
+//! and how it is built. Each family is built in its own file: [`boxes`] (`box`, `box-ignore`,
+//! `pam-box`), [`kernels`] (`tent`, `lanczos3`), [`pam`] (`pam-tent`) and [`least_squares`]
+//! (`pam-bilinear`, `pam-trilinear` and their constrained forms); [`image_space`] holds the
+//! image-space filters the first two use.
+//!
 //! [`MipBuilder`] holds what several methods of one run share: the input level, the edge modes
 //! and, for the methods that know the mesh, the [`SurfaceMeasure`].
 
+mod boxes;
 pub mod image_space;
+mod kernels;
 mod least_squares;
 pub mod objective;
 mod pam;
+pub mod table;
 
 pub use least_squares::SolveOptions;
+pub use table::{MethodInfo, Needs};
 
 use std::fmt;
 use std::str::FromStr;
@@ -16,72 +26,83 @@ use std::str::FromStr;
 use crate::chain::MipChain;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
-use crate::image::{level_count, level_size, Image};
+use crate::image::Image;
 use crate::measure::SurfaceMeasure;
+use table::{Source, TABLE};
 
-/// A way to make a mip chain; the names are those of the command line.
+/// A way to make a mip chain. Each variant's name, description, needs and memory are in its
+/// row of [`table::TABLE`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Method {
-    /// Mean of the texels under each texel (image space).
+    /// `box`
     Box,
-    /// Tent kernel of one destination texel radius, from level 0 (image space).
+    /// `tent`
     Tent,
-    /// Lanczos kernel, `a = 3` destination texels, from level 0 (image space).
+    /// `lanczos3`
     Lanczos3,
-    /// `box` over the texels some triangle overlaps, then gutter filling.
+    /// `box-ignore`
     BoxIgnore,
-    /// Texels weighted by the surface area they carry ("sum Color x Area / sum Area").
+    /// `pam-box`
     PamBox,
-    /// The level's own hat, normalised and weighted by the surface measure.
+    /// `pam-tent`
     PamTent,
-    /// Per level, the least-squares fit of its bilinear reconstruction over the surface.
+    /// `pam-bilinear`
     PamBilinear,
-    /// `pam-bilinear` with every coefficient in the storable range.
+    /// `pam-bilinear-constrained`
     PamBilinearConstrained,
-    /// All levels at once, least squares over every trilinear level of detail.
+    /// `pam-trilinear`
     PamTrilinear,
-    /// `pam-trilinear` with every coefficient in the storable range.
+    /// `pam-trilinear-constrained`
     PamTrilinearConstrained,
 }
 
 impl Method {
-    pub const ALL: [Method; 10] = [
-        Method::Box,
-        Method::Tent,
-        Method::Lanczos3,
-        Method::BoxIgnore,
-        Method::PamBox,
-        Method::PamTent,
-        Method::PamBilinear,
-        Method::PamBilinearConstrained,
-        Method::PamTrilinear,
-        Method::PamTrilinearConstrained,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Box => "box",
-            Method::Tent => "tent",
-            Method::Lanczos3 => "lanczos3",
-            Method::BoxIgnore => "box-ignore",
-            Method::PamBox => "pam-box",
-            Method::PamTent => "pam-tent",
-            Method::PamBilinear => "pam-bilinear",
-            Method::PamBilinearConstrained => "pam-bilinear-constrained",
-            Method::PamTrilinear => "pam-trilinear",
-            Method::PamTrilinearConstrained => "pam-trilinear-constrained",
+    /// Every method, in the table's order.
+    pub const ALL: [Method; TABLE.len()] = {
+        let mut all = [Method::Box; TABLE.len()];
+        let mut i = 0;
+        while i < all.len() {
+            all[i] = TABLE[i].method;
+            i += 1;
         }
+        all
+    };
+
+    /// The method's row of the table.
+    pub fn info(self) -> &'static MethodInfo {
+        &TABLE[self as usize]
+    }
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        self.info().name
+    }
+
+    /// What the method does, in one line.
+    pub fn description(self) -> &'static str {
+        self.info().description
+    }
+
+    /// What the method reads besides level 0.
+    pub fn needs(self) -> Needs {
+        self.info().needs
     }
 
     /// Whether the method reads the surface measure (all but the image-space baselines).
     pub fn uses_surface(self) -> bool {
-        !matches!(self, Method::Box | Method::Tent | Method::Lanczos3)
+        self.needs() != Needs::Nothing
     }
 
     /// Whether the method needs the measure's moments ([`SurfaceMeasure::new`]) rather than
     /// only per-texel areas ([`SurfaceMeasure::areas`]).
     pub fn needs_moments(self) -> bool {
-        self.uses_surface() && !matches!(self, Method::BoxIgnore | Method::PamBox)
+        self.needs() == Needs::Moments
+    }
+
+    /// Whether `pamip eval` compares the method when none is named (all but `tent` and
+    /// `lanczos3`, image-space kernels that `box` already represents).
+    pub fn shown_in_eval(self) -> bool {
+        self.info().shown_in_eval
     }
 }
 
@@ -147,85 +168,17 @@ impl<'a> MipBuilder<'a> {
 
     /// The full chain of `method`, level 0 included.
     pub fn build(&self, method: Method) -> Result<MipChain> {
-        let img = self.level0;
-        let levels = level_count(img.width, img.height);
-        let mut out = vec![img.clone()];
-        let mut solver = None;
-        match method {
-            Method::Box => {
-                let mut w = vec![1.0; img.texels()];
-                for _ in 1..levels {
-                    let (next, nw) = image_space::box_reduce(out.last().unwrap(), &w);
-                    out.push(next);
-                    w = nw;
-                }
-            }
-            Method::Tent | Method::Lanczos3 => {
-                for l in 1..levels {
-                    let (w, h) = level_size(img.width, img.height, l);
-                    out.push(if method == Method::Tent {
-                        image_space::tent_level(img, w, h, self.edges)
-                    } else {
-                        image_space::lanczos3_level(img, w, h, self.edges)
-                    });
-                }
-            }
-            Method::BoxIgnore | Method::PamBox => {
-                let areas = self.measure(method)?.texel_areas();
-                let mut w: Vec<f64> = if method == Method::PamBox {
-                    areas
-                } else {
-                    areas
-                        .iter()
-                        .map(|&a| if a > 0.0 { 1.0 } else { 0.0 })
-                        .collect()
-                };
-                let mut used = vec![w.iter().map(|&x| x > 0.0).collect::<Vec<bool>>()];
-                for _ in 1..levels {
-                    let (next, mut nw) = image_space::box_reduce(out.last().unwrap(), &w);
-                    if method == Method::BoxIgnore {
-                        // A texel counts when any texel under it does (c = sum m f / sum m).
-                        nw.iter_mut()
-                            .for_each(|x| *x = if *x > 0.0 { 1.0 } else { 0.0 });
-                    }
-                    used.push(nw.iter().map(|&x| x > 0.0).collect());
-                    out.push(next);
-                    w = nw;
-                }
-                // The chain is its own push pyramid: one pull pass fills every level's gutter.
-                crate::gutter::pull_chain(&mut out, &used, self.edges);
-            }
-            Method::PamTent => {
-                let measure = self.measure(method)?;
-                out.extend(pam::tent_levels(img, measure, self.edges));
-            }
-            Method::PamBilinear
-            | Method::PamBilinearConstrained
-            | Method::PamTrilinear
-            | Method::PamTrilinearConstrained => {
-                let measure = self.measure(method)?;
-                let ls = least_squares::LsMethod {
-                    trilinear: matches!(
-                        method,
-                        Method::PamTrilinear | Method::PamTrilinearConstrained
-                    ),
-                    constrained: matches!(
-                        method,
-                        Method::PamBilinearConstrained | Method::PamTrilinearConstrained
-                    ),
-                };
-                // The solver's peak is the chain's: hold no copy of level 0 meanwhile.
-                out.clear();
-                let (levels, report) =
-                    least_squares::levels(img, measure, self.edges, ls, &self.options);
-                out.push(img.clone());
-                out.extend(levels);
-                solver = Some(report);
-            }
-        }
-        Ok(MipChain {
-            levels: out,
-            solver,
+        let info = method.info();
+        let measure = match info.needs {
+            Needs::Nothing => None,
+            _ => Some(self.measure(method)?),
+        };
+        (info.build)(&Source {
+            method,
+            level0: self.level0,
+            edges: self.edges,
+            measure,
+            options: &self.options,
         })
     }
 

@@ -1,9 +1,31 @@
-//! The parameterization-aware filters that integrate over the surface (DESIGN.md section 3).
+//! `pam-tent`, the parameterization-aware filter that integrates the level's own hat over the
+//! surface (DESIGN.md section 3).
 
+use super::table::{moment_grid_bytes, Source, F32};
+use crate::chain::MipChain;
 use crate::edge::Edges;
+use crate::error::Result;
 use crate::gutter::push_pull;
 use crate::image::Image;
 use crate::measure::{CellGrid, SurfaceMeasure};
+
+/// `pam-tent`: level 0 and [`tent_levels`].
+pub(crate) fn build_tent(src: &Source<'_>) -> Result<MipChain> {
+    let measure = src.measure()?;
+    let mut levels = vec![src.level0.clone()];
+    levels.extend(tent_levels(src.level0, measure, src.edges));
+    Ok(MipChain {
+        levels,
+        solver: None,
+    })
+}
+
+/// Working set of `pam-tent`, mostly dense moments (calibrated by `tests/limits.rs`).
+pub(crate) fn tent_bytes(w: usize, h: usize, channels: usize) -> u64 {
+    let (n, c) = ((w * h) as u64, channels as u64);
+    let grid = moment_grid_bytes(w, h, channels);
+    grid + grid * 3 / 4 + 2 * n * c * F32
+}
 
 /// `pam-tent` levels `1..L`: `c_lk = integral(phi_lk f rho) / integral(phi_lk rho)`, exact on
 /// the coarse grids; texels whose hat never meets the surface are gutter-filled.

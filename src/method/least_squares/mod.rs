@@ -71,8 +71,10 @@ pub(crate) mod system;
 
 use rayon::prelude::*;
 
-use crate::chain::SolverReport;
+use super::table::{moment_grid_bytes, Source, F32};
+use crate::chain::{MipChain, SolverReport};
 use crate::edge::Edges;
+use crate::error::Result;
 use crate::gutter::push_pull;
 use crate::image::Image;
 use crate::measure::SurfaceMeasure;
@@ -176,8 +178,51 @@ pub(crate) struct LsMethod {
     pub constrained: bool,
 }
 
+/// `pam-bilinear`.
+pub(crate) fn build_bilinear(src: &Source<'_>) -> Result<MipChain> {
+    build(src, false, false)
+}
+
+/// `pam-bilinear-constrained`.
+pub(crate) fn build_bilinear_constrained(src: &Source<'_>) -> Result<MipChain> {
+    build(src, false, true)
+}
+
+/// `pam-trilinear`.
+pub(crate) fn build_trilinear(src: &Source<'_>) -> Result<MipChain> {
+    build(src, true, false)
+}
+
+/// `pam-trilinear-constrained`.
+pub(crate) fn build_trilinear_constrained(src: &Source<'_>) -> Result<MipChain> {
+    build(src, true, true)
+}
+
+fn build(src: &Source<'_>, trilinear: bool, constrained: bool) -> Result<MipChain> {
+    let measure = src.measure()?;
+    let method = LsMethod {
+        trilinear,
+        constrained,
+    };
+    // The solver's peak is the chain's: hold no copy of level 0 meanwhile.
+    let (levels, report) = levels(src.level0, measure, src.edges, method, src.options);
+    let mut out = vec![src.level0.clone()];
+    out.extend(levels);
+    Ok(MipChain {
+        levels: out,
+        solver: Some(report),
+    })
+}
+
+/// Working set of the least-squares methods beside the assembly's dense moments (calibrated
+/// by `tests/limits.rs`).
+pub(crate) fn working_bytes(w: usize, h: usize, channels: usize) -> u64 {
+    let (n, c) = ((w * h) as u64, channels as u64);
+    moment_grid_bytes(w, h, channels) + 24 * n + 2 * n * c * F32
+}
+
 /// Levels `1..L` of a least-squares method, and what the solver reached.
-pub(crate) fn levels(
+fn levels(
     level0: &Image,
     measure: &SurfaceMeasure,
     edges: Edges,
