@@ -294,21 +294,11 @@ fn files(s: &RunShape, levels: usize) -> u64 {
 }
 
 /// The working set of one method beyond its finished chain and the surface measure: the
-/// temporaries it holds at its peak. Calibrated against the counting allocator
-/// (`tests/limits.rs`); a method added to [`Method`] without its own line gets the largest.
+/// temporaries it holds at its peak, from the method's row of the table
+/// ([`crate::method::MethodInfo::memory`]). Calibrated against the counting allocator
+/// (`tests/limits.rs`).
 pub fn method_bytes(m: Method, w: usize, h: usize, channels: usize) -> u64 {
-    let n = (w * h) as u64;
-    let c = channels as u64;
-    // Dense per-cell moments on `G_1`: nine `rho` moments and four `f rho` moments per channel.
-    let grid = crate::measure::coarse_cells(w, h) * (72 + 32 * c);
-    match m {
-        Method::Box => 12 * n + 2 * n * c * F32,
-        Method::Tent | Method::Lanczos3 => 4 * n * c * F32,
-        Method::BoxIgnore | Method::PamBox => 24 * n + 2 * n * c * F32,
-        Method::PamTent => grid + grid * 3 / 4 + 2 * n * c * F32,
-        #[allow(unreachable_patterns)]
-        _ => grid + 24 * n + 2 * n * c * F32,
-    }
+    (m.info().memory)(w, h, channels)
 }
 
 #[cfg(test)]
