@@ -29,6 +29,18 @@
 //!
 //! An asset given by its path alone goes to `out/<its path>`; `out` defaults to `pamip-out`.
 //!
+//! **Planned before anything runs.** A manifest that is not an object with a non-empty
+//! `assets` array, an asset that is the manifest itself, one asset listed twice (by any
+//! spelling) without an `output` of its own, and an output that is absolute or climbs out of
+//! `out` are refused. Then every asset's outputs (the asset, its new images, copies of its
+//! files, its stamp) are planned against every asset's inputs and against each other
+//! ([`OutputPlan`]): a batch in which one asset would overwrite another's files is refused
+//! before anything is written. An asset that cannot be read fails alone, when it runs.
+//!
+//! **All or nothing per asset.** Each asset's files and its stamp are staged and renamed into
+//! place together: a failed or interrupted asset leaves its old outputs and old stamp as they
+//! were, and the other assets are kept.
+//!
 //! ```
 //! use pamip::batch::{plan_dir, run, shard, BatchOptions, Status};
 //! use pamip::asset::GltfOptions;
@@ -42,7 +54,8 @@
 //! assert_eq!(again[0].status, Status::UpToDate);
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::collections::HashSet;
+use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex};
 use std::time::Instant;
@@ -52,6 +65,8 @@ use sha2::{Digest, Sha256};
 
 use crate::asset::{self, container, GltfOptions};
 use crate::error::{Error, Result};
+use crate::limits::{read_input, Limits};
+use crate::write::OutputPlan;
 
 /// One asset to process.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -72,6 +87,9 @@ pub struct BatchOptions {
     /// Bytes the assets running at once may need together; an asset waits until its estimate
     /// fits (one runs alone whatever its size).
     pub memory_budget: u64,
+    /// What each texture's run is checked against before its texture is decoded (as in
+    /// `pamip generate`); `--max-memory` sets both this and `memory_budget`.
+    pub limits: Limits,
     /// Process even the assets whose outputs are up to date.
     pub force: bool,
 }
@@ -81,6 +99,7 @@ impl Default for BatchOptions {
         BatchOptions {
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
             memory_budget: default_memory_budget(),
+            limits: Limits::default(),
             force: false,
         }
     }
@@ -128,7 +147,7 @@ pub fn plan_manifest(path: &Path) -> Result<Vec<BatchJob>> {
 
 /// [`plan_manifest`] with `defaults` under the manifest's own options.
 pub fn plan_manifest_with(path: &Path, defaults: &GltfOptions) -> Result<Vec<BatchJob>> {
-    let text = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
+    let text = read_input(path)?;
     let m: Value = serde_json::from_slice(&text)
         .map_err(|e| Error::input(path, format!("not a JSON manifest: {e}")))?;
     let base = path
@@ -136,72 +155,207 @@ pub fn plan_manifest_with(path: &Path, defaults: &GltfOptions) -> Result<Vec<Bat
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let fail = |msg: String| Error::input(path, msg);
+    let Some(top) = m.as_object() else {
+        return Err(fail(format!(
+            "is {}, not a manifest: expected a JSON object with an \"assets\" array",
+            json_kind(&m)
+        )));
+    };
     let allowed = ["out", "options", "assets"];
-    if let Some(k) = m
-        .as_object()
-        .and_then(|o| o.keys().find(|k| !allowed.contains(&k.as_str())))
-    {
+    if let Some(k) = top.keys().find(|k| !allowed.contains(&k.as_str())) {
         return Err(fail(format!(
             "unknown key '{k}' (expected {})",
             allowed.join(", ")
         )));
     }
-    let out = base.join(m["out"].as_str().unwrap_or("pamip-out"));
+    let out_name = match top.get("out") {
+        None => "pamip-out",
+        Some(Value::String(s)) => s.as_str(),
+        Some(v) => return Err(fail(format!("\"out\" is {}, not a path", json_kind(v)))),
+    };
+    let out = base.join(out_name);
+    if top.get("options").is_some_and(|o| !o.is_object()) {
+        return Err(fail("\"options\" is not an object of options".into()));
+    }
     let mut defaults_json = serde_json::to_value(defaults).expect("options serialise");
     merge(&mut defaults_json, &m["options"]);
     let assets = m["assets"]
         .as_array()
         .ok_or_else(|| fail("needs an \"assets\" array".into()))?;
+    if assets.is_empty() {
+        return Err(fail(
+            "lists no assets; put the .gltf and .glb files in \"assets\"".into(),
+        ));
+    }
+    let manifest = canonical(path);
+    // (canonical input, entry label, whether the entry names its own output)
+    let mut listed: Vec<(PathBuf, String, bool)> = Vec::new();
     let mut jobs = Vec::new();
+    let mut labels = Vec::new();
     for (i, a) in assets.iter().enumerate() {
         let (input, output, own) = match a {
             Value::String(s) => (s.clone(), None, Value::Null),
-            Value::Object(o) => (
-                o.get("input")
-                    .and_then(Value::as_str)
-                    .ok_or_else(|| fail(format!("assets[{i}] has no \"input\"")))?
-                    .to_string(),
-                o.get("output").and_then(Value::as_str).map(str::to_string),
-                o.get("options").cloned().unwrap_or(Value::Null),
-            ),
+            Value::Object(o) => {
+                let entry = ["input", "output", "options"];
+                if let Some(k) = o.keys().find(|k| !entry.contains(&k.as_str())) {
+                    return Err(fail(format!(
+                        "assets[{i}]: unknown key '{k}' (expected {})",
+                        entry.join(", ")
+                    )));
+                }
+                let output = match o.get("output") {
+                    None => None,
+                    Some(Value::String(s)) => Some(s.clone()),
+                    Some(_) => return Err(fail(format!("assets[{i}]: \"output\" is not a path"))),
+                };
+                if o.get("options").is_some_and(|v| !v.is_object()) {
+                    return Err(fail(format!("assets[{i}]: \"options\" is not an object")));
+                }
+                (
+                    o.get("input")
+                        .and_then(Value::as_str)
+                        .ok_or_else(|| fail(format!("assets[{i}] has no \"input\"")))?
+                        .to_string(),
+                    output,
+                    o.get("options").cloned().unwrap_or(Value::Null),
+                )
+            }
             _ => return Err(fail(format!("assets[{i}] is neither a path nor an object"))),
         };
+        let label = format!("assets[{i}] ({input})");
         let mut opts = defaults_json.clone();
         merge(&mut opts, &own);
-        let options: GltfOptions = serde_json::from_value(opts)
-            .map_err(|e| fail(format!("assets[{i}] ({input}): options: {e}")))?;
-        let output = match output {
-            Some(o) => out.join(o),
-            None => out.join(&input),
-        };
+        let options: GltfOptions =
+            serde_json::from_value(opts).map_err(|e| fail(format!("{label}: options: {e}")))?;
+        options
+            .check()
+            .map_err(|e| fail(format!("{label}: options: {e}")))?;
+        // Outputs stay inside `out`: nothing of a batch lands beside its inputs by accident.
+        let rel = output.as_deref().unwrap_or(&input);
+        if !stays_below(Path::new(rel)) {
+            let what = match &output {
+                Some(o) => format!("output '{o}'"),
+                None => format!("its output (\"out\"/{input})"),
+            };
+            return Err(fail(format!(
+                "{label}: {what} is not a file inside \"out\" ({}); give it an \"output\" that is a relative path inside \"out\"",
+                out.display()
+            )));
+        }
+        let input_path = base.join(&input);
+        let canon = canonical(&input_path);
+        if canon == manifest {
+            return Err(fail(format!(
+                "{label} is the manifest itself; list .gltf and .glb assets"
+            )));
+        }
+        if let Some((_, other, other_own)) = listed.iter().find(|(c, _, _)| *c == canon) {
+            if !(output.is_some() && *other_own) {
+                return Err(fail(format!(
+                    "{label} is the same file as {other}; list each asset once, or give each entry its own \"output\""
+                )));
+            }
+        }
+        listed.push((canon, label.clone(), output.is_some()));
         jobs.push(BatchJob {
-            input: base.join(&input),
-            output,
+            input: input_path,
+            output: out.join(rel),
             options,
             name: input,
         });
+        labels.push(label);
     }
-    check_outputs(path, &jobs)?;
+    check_plan(path, &jobs, &labels, &[path.to_path_buf()])?;
     Ok(jobs)
 }
 
+/// What a JSON value is, for messages.
+fn json_kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// The canonical form of `p`, or (for a file that does not exist) its absolute form with `.`
+/// and `..` applied: two spellings of one file compare equal.
+fn canonical(p: &Path) -> PathBuf {
+    p.canonicalize().unwrap_or_else(|_| {
+        let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        let mut out = PathBuf::new();
+        for c in abs.components() {
+            match c {
+                Component::CurDir => {}
+                Component::ParentDir => {
+                    out.pop();
+                }
+                c => out.push(c.as_os_str()),
+            }
+        }
+        out
+    })
+}
+
+/// Whether `rel`, relative to a directory, names a file inside it: not absolute, and no `..`
+/// that climbs out of it.
+fn stays_below(rel: &Path) -> bool {
+    let mut depth = 0usize;
+    for c in rel.components() {
+        match c {
+            Component::Normal(_) => depth += 1,
+            Component::CurDir => {}
+            Component::ParentDir if depth > 0 => depth -= 1,
+            Component::ParentDir | Component::RootDir | Component::Prefix(_) => return false,
+        }
+    }
+    depth > 0
+}
+
 /// Every `.gltf` and `.glb` under `dir` (recursively, in path order; `out` and hidden
-/// directories skipped), each to `out/<its path under dir>`.
+/// directories skipped), each to `out/<its path under dir>`. Only regular files are assets
+/// (FIFOs and devices are skipped); a symlink to a directory is followed only when it leads
+/// out of `dir` to a directory not walked yet (never back up: a link to `..` would walk the
+/// tree again, forever with two such links), and a file reached twice is one asset.
 pub fn plan_dir(dir: &Path, out: &Path, options: &GltfOptions) -> Result<Vec<BatchJob>> {
+    let cannot =
+        |d: &Path, e: std::io::Error| Error::input(d, format!("cannot read the directory: {e}"));
+    let root = dir.canonicalize().map_err(|e| cannot(dir, e))?;
     let out_canon = out.canonicalize().ok();
-    let mut found = Vec::new();
+    let mut walked: HashSet<PathBuf> = HashSet::from([root.clone()]);
+    let mut found: Vec<(PathBuf, PathBuf)> = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
-        let entries = std::fs::read_dir(&d)
-            .map_err(|e| Error::input(&d, format!("cannot read the directory: {e}")))?;
-        for e in entries.flatten() {
+        let mut entries: Vec<std::fs::DirEntry> = std::fs::read_dir(&d)
+            .map_err(|e| cannot(&d, e))?
+            .flatten()
+            .collect();
+        entries.sort_by_key(|e| e.file_name());
+        for e in entries {
+            if e.file_name().to_string_lossy().starts_with('.') {
+                continue;
+            }
             let p = e.path();
-            let hidden = e.file_name().to_string_lossy().starts_with('.');
-            if p.is_dir() {
-                if !hidden && p.canonicalize().ok() != out_canon {
-                    stack.push(p);
+            let Ok(kind) = e.file_type() else { continue };
+            // What the entry is, through a symlink (a dangling one is nothing).
+            let Ok(meta) = std::fs::metadata(&p) else {
+                continue;
+            };
+            let Ok(canon) = p.canonicalize() else {
+                continue;
+            };
+            if meta.is_dir() {
+                let back_up = root.starts_with(&canon);
+                let inside = kind.is_symlink() && canon.starts_with(&root);
+                if back_up || inside || Some(&canon) == out_canon.as_ref() || !walked.insert(canon)
+                {
+                    continue;
                 }
-            } else if !hidden
+                stack.push(p);
+            } else if meta.is_file()
                 && matches!(
                     p.extension()
                         .and_then(|x| x.to_str())
@@ -210,14 +364,16 @@ pub fn plan_dir(dir: &Path, out: &Path, options: &GltfOptions) -> Result<Vec<Bat
                     Some("gltf" | "glb")
                 )
             {
-                found.push(p);
+                found.push((p, canon));
             }
         }
     }
     found.sort();
+    let mut seen = HashSet::new();
+    found.retain(|(_, canon)| seen.insert(canon.clone()));
     let jobs: Vec<BatchJob> = found
         .into_iter()
-        .map(|p| {
+        .map(|(p, _)| {
             let rel = p.strip_prefix(dir).unwrap_or(&p).to_path_buf();
             BatchJob {
                 output: out.join(&rel),
@@ -230,18 +386,43 @@ pub fn plan_dir(dir: &Path, out: &Path, options: &GltfOptions) -> Result<Vec<Bat
     if jobs.is_empty() {
         return Err(Error::input(dir, "no .gltf or .glb file in it"));
     }
-    check_outputs(dir, &jobs)?;
+    let labels: Vec<String> = jobs.iter().map(|j| j.name.clone()).collect();
+    check_plan(dir, &jobs, &labels, &[])?;
     Ok(jobs)
 }
 
-fn check_outputs(what: &Path, jobs: &[BatchJob]) -> Result<()> {
-    let mut seen = std::collections::HashSet::new();
-    for j in jobs {
-        if !seen.insert(&j.output) {
-            return Err(Error::input(
-                what,
-                format!("two assets write {}", j.output.display()),
-            ));
+/// Plans every job's outputs (the asset, its side files, its stamp) against every job's
+/// inputs (and `more_inputs`: the manifest) and against each other, before anything runs. A
+/// job whose asset cannot be planned (unreadable, invalid) is checked with what is known of
+/// it (its input, its output and stamp); it fails when it runs. The error names `what` and
+/// the job's label.
+fn check_plan(
+    what: &Path,
+    jobs: &[BatchJob],
+    labels: &[String],
+    more_inputs: &[PathBuf],
+) -> Result<()> {
+    let plans: Vec<Option<asset::AssetPlan>> = jobs
+        .iter()
+        .map(|j| asset::plan_gltf(&j.input, &j.output, &j.options).ok())
+        .collect();
+    let plan = OutputPlan::new();
+    plan.inputs(more_inputs);
+    for (j, p) in jobs.iter().zip(&plans) {
+        match p {
+            Some(p) => plan.inputs(p.inputs()),
+            None => plan.input(&j.input),
+        }
+    }
+    for ((j, p), label) in jobs.iter().zip(&plans).zip(labels) {
+        let mut outputs = match p {
+            Some(p) => p.outputs(),
+            None => vec![j.output.clone()],
+        };
+        outputs.push(stamp_path(&j.output));
+        for o in outputs {
+            plan.output(&o)
+                .map_err(|e| Error::input(what, format!("{label}: {e}")))?;
         }
     }
     Ok(())
@@ -302,8 +483,7 @@ pub fn stamp_path(output: &Path) -> PathBuf {
 
 /// SHA-256 (hex) of everything `job`'s output depends on.
 pub fn input_hash(job: &BatchJob) -> Result<String> {
-    let bytes = std::fs::read(&job.input)
-        .map_err(|e| Error::input(&job.input, format!("cannot read: {e}")))?;
+    let bytes = read_input(&job.input)?;
     let c = container::read(&job.input, &bytes)?;
     let mut h = Sha256::new();
     h.update(concat!("pamip ", env!("CARGO_PKG_VERSION"), "\n"));
@@ -314,7 +494,7 @@ pub fn input_hash(job: &BatchJob) -> Result<String> {
     let dir = job.input.parent().unwrap_or(Path::new("."));
     for (uri, rel) in container::external_files(&c.json) {
         let p = dir.join(&rel);
-        let data = std::fs::read(&p).map_err(|e| Error::input(&p, format!("cannot read: {e}")))?;
+        let data = read_input(&p)?;
         h.update(uri.as_bytes());
         h.update((data.len() as u64).to_le_bytes());
         h.update(&data);
@@ -326,29 +506,46 @@ fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
-fn file_hash(p: &Path) -> Option<(String, u64)> {
-    let d = std::fs::read(p).ok()?;
-    Some((hex(&Sha256::digest(&d)), d.len() as u64))
+fn sha256(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
 }
 
-/// The bytes recorded in a stamp if it says `job`'s outputs are up to date with `key`.
-fn up_to_date(job: &BatchJob, key: &str) -> Option<u64> {
-    let stamp: Value =
-        serde_json::from_slice(&std::fs::read(stamp_path(&job.output)).ok()?).ok()?;
+/// The bytes recorded in `job`'s stamp if it says the outputs are up to date with `key`;
+/// `None` when there is no stamp or it is out of date (or an output it lists is gone or
+/// changed). A stamp that is not a regular file (a FIFO, a device) is an error naming it.
+fn up_to_date(job: &BatchJob, key: &str) -> Result<Option<u64>> {
+    let path = stamp_path(&job.output);
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Ok(None);
+    }
+    let Ok(stamp) = serde_json::from_slice::<Value>(&read_input(&path)?) else {
+        return Ok(None);
+    };
     if stamp["inputs"].as_str() != Some(key) {
-        return None;
+        return Ok(None);
     }
     let dir = job.output.parent().unwrap_or(Path::new("."));
     let mut bytes = 0;
-    for f in stamp["outputs"].as_array()? {
-        let (p, want) = (f["path"].as_str()?, f["sha256"].as_str()?);
-        let (got, len) = file_hash(&dir.join(p))?;
-        if got != want {
-            return None;
+    let Some(files) = stamp["outputs"].as_array() else {
+        return Ok(None);
+    };
+    for f in files {
+        let (Some(p), Some(want)) = (f["path"].as_str(), f["sha256"].as_str()) else {
+            return Ok(None);
+        };
+        // What pamip writes lies inside the output's directory.
+        if !container::stays_inside(Path::new(p)) {
+            return Ok(None);
         }
-        bytes += len;
+        let Ok(data) = read_input(&dir.join(p)) else {
+            return Ok(None);
+        };
+        if sha256(&data) != want {
+            return Ok(None);
+        }
+        bytes += data.len() as u64;
     }
-    Some(bytes)
+    Ok(Some(bytes))
 }
 
 /// A rough peak-memory estimate of one asset: its largest texture's texels times what the
@@ -364,7 +561,7 @@ pub fn estimate_memory(job: &BatchJob) -> u64 {
 }
 
 fn largest_texture(job: &BatchJob) -> Option<u64> {
-    let bytes = std::fs::read(&job.input).ok()?;
+    let bytes = read_input(&job.input).ok()?;
     let c = container::read(&job.input, &bytes).ok()?;
     let dir = job.input.parent().unwrap_or(Path::new("."));
     let mut best = 0u64;
@@ -409,7 +606,7 @@ pub fn run(
                     }
                     *used += need;
                 }
-                let outcome = run_one(job, opts.force);
+                let outcome = run_one_within(job, opts.force, &opts.limits);
                 {
                     let mut used = in_use.lock().unwrap_or_else(|e| e.into_inner());
                     *used -= need;
@@ -431,37 +628,51 @@ pub fn run(
 /// One job: skipped when up to date, else processed and stamped; errors and panics become a
 /// failed outcome.
 pub fn run_one(job: &BatchJob, force: bool) -> Outcome {
+    run_one_within(job, force, &Limits::default())
+}
+
+/// [`run_one`], each texture's run checked against `limits`. The asset's files and its stamp
+/// (whose hashes are those of the staged bytes) are staged in one [`OutputPlan`] and renamed
+/// into place together: a failure leaves the old outputs and the old stamp as they were.
+pub fn run_one_within(job: &BatchJob, force: bool, limits: &Limits) -> Outcome {
     let t = Instant::now();
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
         || -> Result<(Status, usize, u64)> {
             let key = input_hash(job)?;
             if !force {
-                if let Some(bytes) = up_to_date(job, &key) {
+                if let Some(bytes) = up_to_date(job, &key)? {
                     return Ok((Status::UpToDate, 0, bytes));
                 }
             }
-            let report = asset::process_gltf(&job.input, &job.output, &job.options)?;
+            let asset = asset::plan_gltf(&job.input, &job.output, &job.options)?;
+            let plan = OutputPlan::new();
+            asset.register(&plan)?;
+            let stamp = stamp_path(&job.output);
+            plan.output(&stamp)?;
+            let made = asset.make(limits, &mut |_, _, _| {})?;
+            made.stage(&plan)?;
             let dir = job.output.parent().unwrap_or(Path::new("."));
             let mut outputs = Vec::new();
             let mut bytes = 0;
-            for f in &report.files {
-                let (sha, len) = file_hash(f)
-                    .ok_or_else(|| Error::input(f, "cannot read back what was written"))?;
-                bytes += len;
+            for (f, data) in &made.files {
+                bytes += data.len() as u64;
                 let rel = f.strip_prefix(dir).unwrap_or(f);
-                outputs.push(serde_json::json!({"path": rel.to_string_lossy(), "sha256": sha}));
+                outputs.push(
+                    serde_json::json!({"path": rel.to_string_lossy(), "sha256": sha256(data)}),
+                );
             }
-            let stamp = serde_json::json!({
+            let stamp_json = serde_json::json!({
                 "pamip": env!("CARGO_PKG_VERSION"),
                 "input": job.name,
                 "inputs": key,
                 "outputs": outputs,
             });
-            crate::write::atomic_write(
-                &stamp_path(&job.output),
-                &serde_json::to_vec_pretty(&stamp).expect("JSON"),
+            plan.stage(
+                &stamp,
+                &serde_json::to_vec_pretty(&stamp_json).expect("JSON"),
             )?;
-            Ok((Status::Done, report.images.len(), bytes))
+            plan.commit()?;
+            Ok((Status::Done, made.report.images.len(), bytes))
         },
     ));
     let (status, chains, bytes) = match result {

@@ -9,6 +9,7 @@ use crate::chain::MipChain;
 use crate::chain::SolverReport;
 use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
+use crate::encode::{encode_levels, CodecSettings, Container, EncodeOptions, Sampling};
 use crate::error::{Error, Result};
 use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, SurfaceMeasure};
@@ -242,6 +243,17 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
 /// with nothing replaced (outputs are staged and committed together); a method that fails or
 /// panics is reported in [`Report::failed`] and the other methods' outputs are still written.
 pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
+    run_with_codec(job, limits, &CodecSettings::default(), progress)
+}
+
+/// [`run_with`], the KTX2 and DDS outputs encoded with `codec` (UASTC quality, zstd level).
+pub fn run_with_codec(
+    job: &Job,
+    limits: &Limits,
+    codec: &CodecSettings,
+    progress: &mut dyn FnMut(Stage),
+) -> Result<Report> {
+    codec.check()?;
     if job.methods.is_empty() {
         return Err(Error::Usage("no method given".into()));
     }
@@ -304,7 +316,7 @@ pub fn run_with(job: &Job, limits: &Limits, progress: &mut dyn FnMut(Stage)) -> 
 
     progress(Stage::Write);
     let t = Instant::now();
-    let mut methods = write_chains(job, &loaded, &chains)?;
+    let mut methods = write_chains(job, &loaded, &chains, codec)?;
     time("write", t);
     for (r, ((_, chain), e)) in methods.iter_mut().zip(chains.iter().zip(objectives)) {
         r.solver = chain.solver.clone();
@@ -505,6 +517,7 @@ fn write_chains(
     job: &Job,
     loaded: &Loaded,
     chains: &[(Method, MipChain)],
+    codec: &CodecSettings,
 ) -> Result<Vec<MethodReport>> {
     use rayon::prelude::*;
     let tex = &loaded.texture;
@@ -566,14 +579,20 @@ fn write_chains(
     tasks.par_iter().try_for_each(|(path, k, level, f)| {
         let bytes = match level {
             Some(l) => write::encode_png(&stored[*k][*l], tex.format)?,
-            None => crate::encode::encode_chain(
-                &stored[*k],
-                tex.format,
-                tex.color,
-                job.channels.normal_map,
-                job.codec,
-                *f == Format::Dds,
-            )?,
+            None => {
+                let opts = EncodeOptions {
+                    container: match f {
+                        Format::Dds => Container::Dds,
+                        _ => Container::Ktx2,
+                    },
+                    codec: job.codec,
+                    settings: *codec,
+                    sampling: Sampling::Stored {
+                        normal_map: job.channels.normal_map,
+                    },
+                };
+                encode_levels(&stored[*k], tex.format, tex.color, &opts)?.bytes
+            }
         };
         batch.stage(path, &bytes)
     })?;

@@ -120,6 +120,10 @@ pub fn file_uri(uri: &str) -> Option<PathBuf> {
     if uri.starts_with("data:") || uri.contains("://") {
         return None;
     }
+    Some(PathBuf::from(percent_decode(uri)))
+}
+
+fn percent_decode(uri: &str) -> String {
     let b = uri.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
@@ -134,7 +138,7 @@ pub fn file_uri(uri: &str) -> Option<PathBuf> {
         out.push(b[i]);
         i += 1;
     }
-    Some(PathBuf::from(String::from_utf8_lossy(&out).into_owned()))
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// The files an asset refers to (buffers and images with relative or file URIs), as
@@ -148,6 +152,29 @@ pub fn external_files(json: &Value) -> Vec<(String, PathBuf)> {
                     out.push((uri.to_string(), p));
                 }
             }
+        }
+    }
+    out
+}
+
+/// The files that `file:` URIs of buffers and images name (which [`external_files`] leaves
+/// out), spelled every way the mesh loader may read them: `file://<path>` and `file:<path>`,
+/// percent-decoded or not, relative ones below `base`. Outputs must not land on any of them.
+pub fn scheme_files(json: &Value, base: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for key in ["buffers", "images"] {
+        for item in json[key].as_array().into_iter().flatten() {
+            let Some(uri) = item["uri"].as_str() else {
+                continue;
+            };
+            let Some(rest) = uri
+                .strip_prefix("file://")
+                .or_else(|| uri.strip_prefix("file:"))
+            else {
+                continue;
+            };
+            out.push(base.join(rest));
+            out.push(base.join(percent_decode(rest)));
         }
     }
     out

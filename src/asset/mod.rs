@@ -50,15 +50,15 @@ use crate::channels::{AlphaMode, Channels};
 use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
 use crate::encode::uastc::UastcOptions;
-use crate::encode::{self, BlockFormat, Codec};
+use crate::encode::{self, Codec, CodecSettings, EncodeOptions, Sampling};
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::measure::SurfaceMeasure;
+use crate::limits::Limits;
 use crate::mesh::{LoadOptions, Mesh, TextureRef};
-use crate::method::{Method, MipBuilder};
-use crate::texture::load_texture;
-use crate::write::dds::DdsFormat;
-use crate::write::ktx2_block::BlockKind;
+use crate::method::{Method, MipBuilder, SolveOptions};
+use crate::pipeline::{self, Format};
+use crate::texture::load::load_texture_checked;
+use crate::write::OutputPlan;
 use container::array;
 use roles::{Class, Role};
 
@@ -84,6 +84,15 @@ pub struct GltfOptions {
     pub uastc: UastcOptions,
     /// zstd level of the UASTC supercompression (1 to 22).
     pub zstd_level: i32,
+    /// Relative residual at which the least-squares methods stop (`--tolerance`; DESIGN.md
+    /// section 5). Left out of the JSON when it is the default, so that the stamps of `pamip
+    /// batch` made before this option existed still match.
+    #[serde(skip_serializing_if = "is_default_tolerance")]
+    pub tolerance: f64,
+}
+
+fn is_default_tolerance(t: &f64) -> bool {
+    *t == SolveOptions::default().tolerance
 }
 
 impl Default for GltfOptions {
@@ -95,7 +104,38 @@ impl Default for GltfOptions {
             alpha_coverage: None,
             mask_coverage: true,
             uastc: UastcOptions::default(),
-            zstd_level: 18,
+            zstd_level: encode::DEFAULT_ZSTD_LEVEL,
+            tolerance: SolveOptions::default().tolerance,
+        }
+    }
+}
+
+impl GltfOptions {
+    /// Refuses settings out of range ([`Error::Usage`] naming the option).
+    pub fn check(&self) -> Result<()> {
+        self.codec_settings().check()?;
+        if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
+            return Err(Error::Usage(format!(
+                "--tolerance {} is not between 0 and 1 (such as 1e-6)",
+                self.tolerance
+            )));
+        }
+        Ok(())
+    }
+
+    /// The encoders' settings of these options.
+    pub fn codec_settings(&self) -> CodecSettings {
+        CodecSettings {
+            uastc: self.uastc,
+            zstd_level: self.zstd_level,
+        }
+    }
+
+    /// The file each chain is encoded into: KTX2 for UASTC, else DDS.
+    pub fn container(&self) -> encode::Container {
+        match self.codec {
+            Codec::Uastc => encode::Container::Ktx2,
+            Codec::Bc7 | Codec::None => encode::Container::Dds,
         }
     }
 }
@@ -182,16 +222,87 @@ pub fn process_gltf_with(
     opts: &GltfOptions,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<GltfReport> {
+    process_gltf_within(input, output, opts, &Limits::default(), progress)
+}
+
+/// [`process_gltf_with`] within `limits` (each texture's run is checked against the memory
+/// budget before the texture is decoded).
+///
+/// The plan comes first ([`plan_gltf`]): the asset is read and checked, and every file it
+/// reads and every file it will write is put in one [`OutputPlan`], which refuses an output
+/// that would land on an input or on another output before any chain is made. Then the
+/// chains ([`AssetPlan::make`]); every file is staged and all are renamed into place together.
+pub fn process_gltf_within(
+    input: &Path,
+    output: &Path,
+    opts: &GltfOptions,
+    limits: &Limits,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<GltfReport> {
     let start = Instant::now();
-    if !(1..=22).contains(&opts.zstd_level) {
-        return Err(Error::Usage(format!(
-            "zstd level {} out of range (1 to 22)",
-            opts.zstd_level
-        )));
+    let asset = plan_gltf(input, output, opts)?;
+    let plan = OutputPlan::new();
+    asset.register(&plan)?;
+    let made = asset.make(limits, progress)?;
+    made.stage(&plan)?;
+    plan.commit()?;
+    let mut report = made.report;
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// An asset read and checked, with every file its processing reads and writes named: the plan
+/// step of [`process_gltf`] ([`plan_gltf`]). Nothing has been made or written yet.
+pub struct AssetPlan {
+    input: PathBuf,
+    output: PathBuf,
+    opts: GltfOptions,
+    bytes: Vec<u8>,
+    container: container::Container,
+    groups: Vec<Group>,
+    /// Each group's new image file beside a `.gltf` output (`None`: in a GLB's binary chunk).
+    image_names: Vec<Option<String>>,
+    /// Where a GLB input's binary chunk goes beside a `.gltf` output.
+    bin_name: Option<String>,
+    /// Files the input refers to, copied beside an output in another directory: (from, to).
+    copies: Vec<(PathBuf, PathBuf)>,
+    /// URIs that leave the input's directory, rewritten to point back at its files: (old, new).
+    rewrites: Vec<(String, String)>,
+    extension: &'static str,
+    inputs: Vec<PathBuf>,
+    /// The groups' warnings, then (after the chains' own) the rewrites'.
+    warnings: Vec<String>,
+    rewrite_warnings: Vec<String>,
+    start: Instant,
+}
+
+/// An asset's chains made: what [`AssetPlan::make`] returns, ready to be staged.
+pub struct MadeAsset {
+    /// The report; its `files` are those of [`MadeAsset::files`].
+    pub report: GltfReport,
+    /// Every file to write with its bytes, the output asset last.
+    pub files: Vec<(PathBuf, Vec<u8>)>,
+}
+
+impl MadeAsset {
+    /// Stages every file in `plan` (nothing is replaced until its commit).
+    pub fn stage(&self, plan: &OutputPlan) -> Result<()> {
+        for (path, bytes) in &self.files {
+            plan.stage(path, bytes)?;
+        }
+        Ok(())
     }
-    let bytes =
-        std::fs::read(input).map_err(|e| Error::input(input, format!("cannot read: {e}")))?;
-    let mut c = container::read(input, &bytes)?;
+}
+
+/// The plan step of [`process_gltf`]: reads `input` (a regular file only), runs the glTF
+/// checks of the mesh loader on the whole document ([`crate::mesh::gltf::check_document`]),
+/// groups its textures and names every file the run will read and write. Reads no other file.
+pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<AssetPlan> {
+    let start = Instant::now();
+    opts.check()?;
+    let bytes = crate::limits::read_input(input)?;
+    crate::mesh::gltf::check_document(input, &bytes)?;
+    let c = container::read(input, &bytes)?;
     let in_dir = parent(input);
     let out_dir = parent(output);
     let glb_out = container::is_glb(output);
@@ -202,10 +313,7 @@ pub fn process_gltf_with(
     let external = container::external_files(&c.json);
     let mut inputs: Vec<PathBuf> = vec![input.to_path_buf()];
     inputs.extend(external.iter().map(|(_, p)| in_dir.join(p)));
-    let inputs_canon: Vec<PathBuf> = inputs
-        .iter()
-        .filter_map(|p| p.canonicalize().ok())
-        .collect();
+    inputs.extend(container::scheme_files(&c.json, &in_dir));
 
     let mut warnings = Vec::new();
     let groups = groups(&c.json, opts, extension, &mut warnings);
@@ -214,30 +322,19 @@ pub fn process_gltf_with(
         .map(|s| sanitize(&s.to_string_lossy()))
         .unwrap_or_else(|| "asset".into());
 
-    let mut images = Vec::new();
-    let mut side_files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    // The new images' names beside a .gltf output: unique, and none an input's.
     let mut names: BTreeSet<String> = BTreeSet::new();
-    for (g, group) in groups.iter().enumerate() {
-        let label = image_label(&c.json, group.source);
-        progress(g, groups.len(), &label);
-        let t0 = Instant::now();
-        let made = make_chain(input, &bytes, group, opts, &mut warnings)?;
-        let image = array(&mut c.json, "images").len();
-        let mime = match opts.codec {
-            Codec::Uastc => "image/ktx2",
-            _ => "image/vnd-ms.dds",
-        };
-        let uri = if glb_out {
-            let view = c.append_to_bin(&made.bytes);
-            array(&mut c.json, "images")
-                .push(serde_json::json!({"bufferView": view, "mimeType": mime}));
-            None
-        } else {
-            let ext = if opts.codec == Codec::Uastc {
-                "ktx2"
-            } else {
-                "dds"
-            };
+    let ext = match opts.container() {
+        encode::Container::Ktx2 => "ktx2",
+        encode::Container::Dds => "dds",
+    };
+    let image_names: Vec<Option<String>> = groups
+        .iter()
+        .map(|group| {
+            if glb_out {
+                return None;
+            }
+            let label = image_label(&c.json, group.source);
             let mut name = format!("{out_stem}_{label}.{ext}");
             let mut k = 2;
             while names.contains(&name) || external.iter().any(|(_, p)| p == Path::new(&name)) {
@@ -245,109 +342,229 @@ pub fn process_gltf_with(
                 k += 1;
             }
             names.insert(name.clone());
-            let uri = uri_encode(&name);
-            array(&mut c.json, "images").push(serde_json::json!({"uri": uri, "mimeType": mime}));
-            side_files.push((out_dir.join(&name), made.bytes.clone()));
-            Some(uri)
-        };
-        for &t in &group.textures {
-            let tex = &mut c.json["textures"][t];
-            if !tex["extensions"].is_object() {
-                tex["extensions"] = serde_json::json!({});
-            }
-            tex["extensions"][extension] = serde_json::json!({ "source": image });
-        }
-        images.push(ImageReport {
-            textures: group.textures.clone(),
-            source: group.source,
-            role: group.role.name(),
-            color: group.role.color_space(),
-            normal_map: group.role.class() == Class::Normal,
-            edges: group.edges,
-            tex_coords: group.tex_coords.iter().copied().collect(),
-            width: made.width,
-            height: made.height,
-            levels: made.levels,
-            triangles: made.triangles,
-            alpha_coverage: made.coverage,
-            method: made.method.name(),
-            format: made.format,
-            image,
-            uri,
-            bytes: made.bytes.len(),
-            seconds: t0.elapsed().as_secs_f64(),
-        });
-    }
-    progress(groups.len(), groups.len(), "writing");
-    if !images.is_empty() {
-        let used = array(&mut c.json, "extensionsUsed");
-        if !used.iter().any(|e| e.as_str() == Some(extension)) {
-            used.push(Value::from(extension));
-        }
-    }
-
+            Some(name)
+        })
+        .collect();
     // The binary chunk of a GLB input goes beside a .gltf output.
-    if !glb_out {
-        if let Some(bin) = c.bin.take() {
-            let name = format!("{out_stem}.bin");
-            c.json["buffers"][0]["uri"] = Value::from(uri_encode(&name));
-            side_files.push((out_dir.join(&name), bin));
-        }
-    }
-    // Files the input refers to, for an output in another directory.
+    let bin_name = (!glb_out && c.bin.is_some()).then(|| format!("{out_stem}.bin"));
+
+    // Files the input refers to, for an output in another directory: a relative URI inside
+    // the input's directory is copied to the same relative place; one that leaves it (`..`)
+    // is rewritten to point back at the input's file.
     let same_dir = match (in_dir.canonicalize(), out_dir.canonicalize()) {
         (Ok(a), Ok(b)) => a == b,
         _ => in_dir == out_dir,
     };
+    let mut copies: Vec<(PathBuf, PathBuf)> = Vec::new();
+    let mut rewrites = Vec::new();
+    let mut rewrite_warnings = Vec::new();
     if !same_dir {
-        relocate(
-            &mut c.json,
-            &external,
-            &in_dir,
-            &out_dir,
-            &mut side_files,
-            &mut warnings,
-        )?;
-    }
-
-    let main = if glb_out {
-        c.to_glb()?
-    } else {
-        c.to_gltf_text()?
-    };
-    for p in side_files
-        .iter()
-        .map(|(p, _)| p)
-        .chain([&output.to_path_buf()])
-    {
-        if let Ok(canon) = p.canonicalize() {
-            if inputs_canon.contains(&canon) {
-                return Err(Error::Usage(format!(
-                    "{}: output would overwrite an input of {}; choose another --out",
-                    p.display(),
-                    input.display()
-                )));
+        let mut written: Vec<PathBuf> = image_names
+            .iter()
+            .flatten()
+            .chain(&bin_name)
+            .map(|n| out_dir.join(n))
+            .collect();
+        for (uri, rel) in &external {
+            if rel.is_absolute() {
+                continue;
+            }
+            let src = in_dir.join(rel);
+            if container::stays_inside(rel) {
+                let dst = out_dir.join(rel);
+                if !written.contains(&dst) {
+                    written.push(dst.clone());
+                    copies.push((src, dst));
+                }
+            } else {
+                let target = relative_to(&out_dir, &src).unwrap_or_else(|| src.clone());
+                let new_uri = uri_encode(&target.to_string_lossy().replace('\\', "/"));
+                rewrite_warnings.push(format!(
+                    "'{uri}' lies outside the input's directory; the output refers to it as '{new_uri}'"
+                ));
+                rewrites.push((uri.clone(), new_uri));
             }
         }
     }
-    let mut files = Vec::new();
-    std::fs::create_dir_all(&out_dir).map_err(|e| Error::output(&out_dir, e))?;
-    for (p, data) in &side_files {
-        crate::write::atomic_write(p, data)?;
-        files.push(p.clone());
-    }
-    crate::write::atomic_write(output, &main)?;
-    files.push(output.to_path_buf());
-    Ok(GltfReport {
+    Ok(AssetPlan {
         input: input.to_path_buf(),
         output: output.to_path_buf(),
-        codec: opts.codec,
+        opts: opts.clone(),
+        bytes,
+        container: c,
+        groups,
+        image_names,
+        bin_name,
+        copies,
+        rewrites,
         extension,
-        images,
+        inputs,
         warnings,
-        files,
-        seconds: start.elapsed().as_secs_f64(),
+        rewrite_warnings,
+        start,
     })
+}
+
+impl AssetPlan {
+    /// Every file the run reads: the asset and every file it refers to.
+    pub fn inputs(&self) -> &[PathBuf] {
+        &self.inputs
+    }
+
+    /// Every file the run writes, the output asset first, then the new images, a GLB input's
+    /// binary chunk and the copies of the files the input refers to.
+    pub fn outputs(&self) -> Vec<PathBuf> {
+        let out_dir = parent(&self.output);
+        let mut out = vec![self.output.clone()];
+        out.extend(
+            self.image_names
+                .iter()
+                .flatten()
+                .chain(&self.bin_name)
+                .map(|n| out_dir.join(n)),
+        );
+        out.extend(self.copies.iter().map(|(_, to)| to.clone()));
+        out
+    }
+
+    /// Puts the inputs and the outputs in `plan`, which refuses (nothing written) an output
+    /// that would land on an input or on another output.
+    pub fn register(&self, plan: &OutputPlan) -> Result<()> {
+        plan.inputs(&self.inputs);
+        for o in self.outputs() {
+            plan.output(&o)?;
+        }
+        Ok(())
+    }
+
+    /// The work step: every group's chain, encoded, and the new asset; nothing is written
+    /// (stage the files with [`MadeAsset::stage`]). Each texture's run is checked against
+    /// `limits` before the texture is decoded.
+    pub fn make(
+        self,
+        limits: &Limits,
+        progress: &mut dyn FnMut(usize, usize, &str),
+    ) -> Result<MadeAsset> {
+        let AssetPlan {
+            input,
+            output,
+            opts,
+            bytes,
+            container: mut c,
+            groups,
+            image_names,
+            bin_name,
+            copies,
+            rewrites,
+            extension,
+            inputs: _,
+            mut warnings,
+            rewrite_warnings,
+            start,
+        } = self;
+        let out_dir = parent(&output);
+        let mut images = Vec::new();
+        let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+        for (g, group) in groups.iter().enumerate() {
+            let label = image_label(&c.json, group.source);
+            progress(g, groups.len(), &label);
+            let t0 = Instant::now();
+            let made = make_chain(&input, &bytes, group, &opts, limits, &mut warnings)?;
+            let image = array(&mut c.json, "images").len();
+            let mime = match opts.codec {
+                Codec::Uastc => "image/ktx2",
+                _ => "image/vnd-ms.dds",
+            };
+            let size = made.bytes.len();
+            let uri = match &image_names[g] {
+                None => {
+                    let view = c.append_to_bin(&made.bytes);
+                    array(&mut c.json, "images")
+                        .push(serde_json::json!({"bufferView": view, "mimeType": mime}));
+                    None
+                }
+                Some(name) => {
+                    let uri = uri_encode(name);
+                    array(&mut c.json, "images")
+                        .push(serde_json::json!({"uri": uri, "mimeType": mime}));
+                    files.push((out_dir.join(name), made.bytes));
+                    Some(uri)
+                }
+            };
+            for &t in &group.textures {
+                let tex = &mut c.json["textures"][t];
+                if !tex["extensions"].is_object() {
+                    tex["extensions"] = serde_json::json!({});
+                }
+                tex["extensions"][extension] = serde_json::json!({ "source": image });
+            }
+            images.push(ImageReport {
+                textures: group.textures.clone(),
+                source: group.source,
+                role: group.role.name(),
+                color: group.role.color_space(),
+                normal_map: group.role.class() == Class::Normal,
+                edges: group.edges,
+                tex_coords: group.tex_coords.iter().copied().collect(),
+                width: made.width,
+                height: made.height,
+                levels: made.levels,
+                triangles: made.triangles,
+                alpha_coverage: made.coverage,
+                method: made.method.name(),
+                format: made.format,
+                image,
+                uri,
+                bytes: size,
+                seconds: t0.elapsed().as_secs_f64(),
+            });
+        }
+        progress(groups.len(), groups.len(), "writing");
+        if !images.is_empty() {
+            let used = array(&mut c.json, "extensionsUsed");
+            if !used.iter().any(|e| e.as_str() == Some(extension)) {
+                used.push(Value::from(extension));
+            }
+        }
+        if let Some(name) = &bin_name {
+            let bin = c.bin.take().unwrap_or_default();
+            c.json["buffers"][0]["uri"] = Value::from(uri_encode(name));
+            files.push((out_dir.join(name), bin));
+        }
+        for (from, to) in copies {
+            let data = crate::limits::read_input(&from)?;
+            files.push((to, data));
+        }
+        for (uri, new_uri) in &rewrites {
+            for key in ["buffers", "images"] {
+                for item in array(&mut c.json, key).iter_mut() {
+                    if item["uri"].as_str() == Some(uri.as_str()) {
+                        item["uri"] = Value::from(new_uri.clone());
+                    }
+                }
+            }
+        }
+        warnings.extend(rewrite_warnings);
+        let main = if container::is_glb(&output) {
+            c.to_glb()?
+        } else {
+            c.to_gltf_text()?
+        };
+        files.push((output.clone(), main));
+        Ok(MadeAsset {
+            report: GltfReport {
+                input,
+                output,
+                codec: opts.codec,
+                extension,
+                images,
+                warnings,
+                files: files.iter().map(|(p, _)| p.clone()).collect(),
+                seconds: start.elapsed().as_secs_f64(),
+            },
+            files,
+        })
+    }
 }
 
 /// The textures to process, grouped; conflicts and skipped textures become warnings.
@@ -455,12 +672,15 @@ struct Made {
     method: Method,
 }
 
-/// One group's chain, encoded.
+/// One group's chain, encoded: loaded, checked, measured, built and encoded through the
+/// functions every command uses (`pipeline::check_run_memory`, `pipeline::measure_surface`,
+/// `pipeline::builder`, `encode::encode_levels`).
 fn make_chain(
     input: &Path,
     bytes: &[u8],
     group: &Group,
     opts: &GltfOptions,
+    limits: &Limits,
     warnings: &mut Vec<String>,
 ) -> Result<Made> {
     let mut triangles = Vec::new();
@@ -479,8 +699,27 @@ fn make_chain(
     }
     let source =
         source.ok_or_else(|| Error::input(input, format!("image {} has no data", group.source)))?;
+    let mesh = Mesh { triangles };
     let class = group.role.class();
-    let mut texture = load_texture(&source, Some(group.role.color_space()))?;
+    let container = opts.container();
+    let file_format = match container {
+        encode::Container::Ktx2 => Format::Ktx2,
+        encode::Container::Dds => Format::Dds,
+    };
+    // The UV and cell-visit limits and the memory budget, from the texture's header.
+    let mut texture = load_texture_checked(&source, Some(group.role.color_space()), &mut |info| {
+        pipeline::check_run_memory(
+            limits,
+            input,
+            &mesh,
+            group.edges,
+            info,
+            &[opts.method],
+            &[file_format],
+            false,
+        )
+        .map(|_| ())
+    })?;
     let coverage = group
         .coverage
         .map(f32::from_bits)
@@ -496,135 +735,62 @@ fn make_chain(
     };
     let level0 = channels.before(&mut texture)?;
     let (w, h) = (texture.image.width, texture.image.height);
-    let mesh = Mesh { triangles };
+    let solve = SolveOptions {
+        tolerance: opts.tolerance,
+        ..SolveOptions::default()
+    };
     let mut method = opts.method;
     let measure = if method.uses_surface() {
-        let m = if method.needs_moments() {
-            SurfaceMeasure::new(&mesh, w, h, group.edges)
-        } else {
-            SurfaceMeasure::areas(&mesh, w, h, group.edges)
-        };
-        if m.stats().surface_area > 0.0 {
-            Some(m)
-        } else {
-            warnings.push(format!(
-                "image {}: no triangle that uses it has both a 3-D and a UV area; made with box instead of {method}",
-                group.source
-            ));
-            method = Method::Box;
-            None
+        match pipeline::measure_surface(input, &mesh, w, h, group.edges, method.needs_moments()) {
+            Ok(m) => Some(m),
+            // Its one input error: no triangle has both a 3-D and a UV area (its limits are
+            // `Error::Limit`). An asset may map a texture that way; box needs no surface.
+            Err(Error::Input { .. }) => {
+                warnings.push(format!(
+                    "image {}: no triangle that uses it has both a 3-D and a UV area; made with box instead of {method}",
+                    group.source
+                ));
+                method = Method::Box;
+                None
+            }
+            Err(e) => return Err(e),
         }
     } else {
         None
     };
-    let (lo, hi) = texture.storable_range();
-    let mut builder =
-        MipBuilder::new(&texture.image, group.edges).with_bounds(f64::from(lo), f64::from(hi));
-    if let Some(m) = &measure {
-        builder = builder.with_measure(m);
-    }
+    let builder = match &measure {
+        Some(m) => pipeline::builder(&texture, group.edges, m, solve),
+        None => {
+            let (lo, hi) = texture.storable_range();
+            MipBuilder::new(&texture.image, group.edges)
+                .with_solve_options(solve)
+                .with_bounds(f64::from(lo), f64::from(hi))
+        }
+    };
     let mut chain = builder.build(method)?;
     drop(measure);
     channels.after(&mut chain, level0.as_ref(), &texture, group.edges);
     let stored: Vec<Image> = chain.levels.iter().map(|l| texture.to_stored(l)).collect();
-    let n = stored.len();
-    let color = texture.color;
-    let (bytes, format) = match opts.codec {
-        Codec::Uastc => {
-            let levels = encode::uastc::encode(&stored, color, &opts.uastc)?;
-            let blocks: Vec<Vec<u8>> = levels.into_iter().map(|l| l.blocks).collect();
-            let kind = BlockKind::Uastc {
-                color,
-                alpha: encode::has_alpha(&stored),
-            };
-            (
-                crate::write::ktx2_block::encode_ktx2_blocks(
-                    kind,
-                    w,
-                    h,
-                    &blocks,
-                    Some(opts.zstd_level),
-                )?,
-                "UASTC",
-            )
-        }
-        Codec::Bc7 => {
-            let f = if texture.format.channels == 1 && group.role == Role::Occlusion {
-                BlockFormat::Bc4
-            } else {
-                BlockFormat::Bc7 {
-                    srgb: color == ColorSpace::Srgb,
-                }
-            };
-            let blocks = encode::bc::compress_chain(&stored, f);
-            (
-                crate::write::dds::encode_dds(DdsFormat::Block(f), w, h, &blocks)?,
-                f.name(),
-            )
-        }
-        Codec::None => {
-            let srgb = color == ColorSpace::Srgb;
-            let levels = crate::write::dds::rgba8_levels(&stored);
-            let name = if srgb {
-                "R8G8B8A8_SRGB"
-            } else {
-                "R8G8B8A8_UNORM"
-            };
-            (
-                crate::write::dds::encode_dds(DdsFormat::Rgba8 { srgb }, w, h, &levels)?,
-                name,
-            )
-        }
+    drop(chain);
+    let encode_opts = EncodeOptions {
+        container,
+        codec: Some(opts.codec),
+        settings: opts.codec_settings(),
+        sampling: Sampling::Gltf {
+            red_only: group.role == Role::Occlusion,
+        },
     };
+    let encoded = encode::encode_levels(&stored, texture.format, texture.color, &encode_opts)?;
     Ok(Made {
-        bytes,
-        format,
+        bytes: encoded.bytes,
+        format: encoded.format,
         width: w,
         height: h,
-        levels: n,
+        levels: stored.len(),
         triangles: mesh.triangles.len(),
         coverage,
         method,
     })
-}
-
-/// Makes the files the input refers to reachable from the output's directory: a relative URI
-/// inside the input's directory is copied to the same relative place; one that leaves it
-/// (`..`) is rewritten to point back at the input's file.
-fn relocate(
-    json: &mut Value,
-    external: &[(String, PathBuf)],
-    in_dir: &Path,
-    out_dir: &Path,
-    side_files: &mut Vec<(PathBuf, Vec<u8>)>,
-    warnings: &mut Vec<String>,
-) -> Result<()> {
-    for (uri, rel) in external {
-        if rel.is_absolute() {
-            continue;
-        }
-        let src = in_dir.join(rel);
-        if container::stays_inside(rel) {
-            if side_files.iter().any(|(p, _)| p == &out_dir.join(rel)) {
-                continue;
-            }
-            let data =
-                std::fs::read(&src).map_err(|e| Error::input(&src, format!("cannot read: {e}")))?;
-            side_files.push((out_dir.join(rel), data));
-        } else {
-            let target = relative_to(out_dir, &src).unwrap_or_else(|| src.clone());
-            let new_uri = uri_encode(&target.to_string_lossy().replace('\\', "/"));
-            for key in ["buffers", "images"] {
-                for item in array(json, key).iter_mut() {
-                    if item["uri"].as_str() == Some(uri.as_str()) {
-                        item["uri"] = Value::from(new_uri.clone());
-                    }
-                }
-            }
-            warnings.push(format!("'{uri}' lies outside the input's directory; the output refers to it as '{new_uri}'"));
-        }
-    }
-    Ok(())
 }
 
 /// `to` relative to directory `from` (both made absolute), if they share a root.

@@ -90,7 +90,7 @@ pub fn decode_uastc_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
 /// # Ok::<(), pamip::Error>(())
 /// ```
 pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
+    let bytes = crate::limits::read_input(path)?;
     let c = container::read(path, &bytes)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut out = Vec::new();
@@ -155,7 +155,8 @@ pub fn image_bytes(c: &Container, dir: &Path, i: usize) -> std::result::Result<V
         }
         let p = container::file_uri(uri)
             .ok_or_else(|| format!("image {i}: URI '{uri}' is not a file"))?;
-        return std::fs::read(dir.join(&p)).map_err(|e| format!("{}: {e}", dir.join(p).display()));
+        let file = dir.join(p);
+        return crate::limits::read_bounded(&file).map_err(|e| format!("{}: {e}", file.display()));
     }
     let v = img["bufferView"]
         .as_u64()

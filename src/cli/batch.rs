@@ -19,9 +19,16 @@ pub struct BatchArgs {
     #[arg(long, short = 'o', value_name = "DIR", default_value = "pamip-out")]
     pub out: PathBuf,
     /// Assets processed at once (default: the number of cores); fewer run together when their
-    /// estimated memory would exceed half of the memory available.
+    /// estimated memory would exceed the memory budget (--max-memory, default half of the
+    /// memory available).
     #[arg(long, short = 'j', value_name = "N")]
     pub jobs: Option<usize>,
+    /// Memory budget, such as 4GiB, 512MiB or 8GB: each texture's run is checked against it
+    /// before its texture is decoded, as in `pamip generate` (an asset that would need more
+    /// fails alone), and the assets running at once share it. Default: the machine's physical
+    /// memory for one texture, half of the memory available for the assets at once.
+    #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
+    pub max_memory: Option<u64>,
     /// Process only the I-th of N disjoint parts of the list (1 <= I <= N), e.g. one per
     /// machine of a CI matrix or a Slurm array.
     #[arg(long, value_name = "I/N", value_parser = batch::parse_shard)]
@@ -56,6 +63,10 @@ pub fn run(a: BatchArgs) -> anyhow::Result<()> {
     if let Some(j) = a.jobs {
         opts.jobs = j.max(1);
     }
+    if let Some(m) = a.max_memory {
+        opts.memory_budget = m;
+        opts.limits.max_memory = Some(m);
+    }
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = ProgressBar::new(jobs.len() as u64);
         b.set_style(
@@ -89,8 +100,17 @@ pub fn run(a: BatchArgs) -> anyhow::Result<()> {
     } else {
         print_table(&outcomes, total, a.shard);
     }
-    if failed > 0 {
-        anyhow::bail!("{failed} of {} assets failed", outcomes.len());
+    if let Some((o, e)) = outcomes.iter().find_map(|o| match &o.status {
+        Status::Failed(e) => Some((o, e)),
+        _ => None,
+    }) {
+        // One line: how many, and the first failure, naming its asset (the table has them all).
+        let first = if e.contains(&o.name) {
+            e.clone()
+        } else {
+            format!("{}: {e}", o.name)
+        };
+        anyhow::bail!("{failed} of {} assets failed; {first}", outcomes.len());
     }
     Ok(())
 }

@@ -21,6 +21,11 @@ pub struct GltfArgs {
     pub out: Option<PathBuf>,
     #[command(flatten)]
     pub settings: GltfSettings,
+    /// Memory budget, such as 4GiB, 512MiB or 8GB (default: the machine's physical memory).
+    /// The memory each texture's run needs is estimated before the texture is decoded; one
+    /// that would need more stops with an error that says how much, and nothing is written.
+    #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
+    pub max_memory: Option<u64>,
     /// Print the report as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -48,12 +53,11 @@ pub struct GltfSettings {
     /// Do not adjust the alpha of MASK materials' base-colour textures.
     #[arg(long)]
     pub no_mask_coverage: bool,
-    /// UASTC encoder effort, 0 (fastest) to 4 (slowest).
-    #[arg(long, value_name = "N", default_value_t = 2)]
-    pub uastc_quality: u32,
-    /// zstd level of the KTX2 supercompression, 1 to 22.
-    #[arg(long, value_name = "N", default_value_t = 18)]
-    pub zstd_level: i32,
+    /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
+    #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = super::parse_tolerance)]
+    pub tolerance: f64,
+    #[command(flatten)]
+    pub encoder: super::CodecArgs,
 }
 
 impl GltfSettings {
@@ -64,10 +68,12 @@ impl GltfSettings {
             alpha: self.alpha,
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
-            zstd_level: self.zstd_level,
+            tolerance: self.tolerance,
             ..GltfOptions::default()
         };
-        o.uastc.quality = self.uastc_quality;
+        let codec = self.encoder.settings();
+        o.uastc = codec.uastc;
+        o.zstd_level = codec.zstd_level;
         o
     }
 }
@@ -106,13 +112,17 @@ pub fn run(a: GltfArgs) -> anyhow::Result<()> {
         b.enable_steady_tick(std::time::Duration::from_millis(100));
         b
     });
-    let report = asset::process_gltf_with(&a.input, &out, &opts, &mut |done, total, what| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-            b.set_message(what.to_string());
-        }
-    });
+    let limits = pamip::limits::Limits {
+        max_memory: a.max_memory,
+    };
+    let report =
+        asset::process_gltf_within(&a.input, &out, &opts, &limits, &mut |done, total, what| {
+            if let Some(b) = &bar {
+                b.set_length(total as u64);
+                b.set_position(done as u64);
+                b.set_message(what.to_string());
+            }
+        });
     if let Some(b) = bar {
         b.finish_and_clear();
     }

@@ -89,6 +89,38 @@ struct Common {
     /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
     #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = parse_tolerance)]
     tolerance: f64,
+    #[command(flatten)]
+    encoder: CodecArgs,
+}
+
+/// The encoders' settings, the same options for generate, demo, gltf and batch.
+#[derive(Args, Debug, Clone)]
+pub struct CodecArgs {
+    /// UASTC encoder effort (--codec uastc), 0 (fastest) to 4 (slowest).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = pamip::encode::uastc::UastcOptions::default().quality,
+        value_parser = clap::value_parser!(u32).range(0..=4)
+    )]
+    pub uastc_quality: u32,
+    /// zstd level of the UASTC supercompression in KTX2 (--codec uastc), 1 to 22.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = pamip::encode::DEFAULT_ZSTD_LEVEL,
+        value_parser = clap::value_parser!(i32).range(1..=22)
+    )]
+    pub zstd_level: i32,
+}
+
+impl CodecArgs {
+    pub fn settings(&self) -> pamip::encode::CodecSettings {
+        let mut s = pamip::encode::CodecSettings::default();
+        s.uastc.quality = self.uastc_quality;
+        s.zstd_level = self.zstd_level;
+        s
+    }
 }
 
 #[derive(Args, Debug)]
@@ -156,7 +188,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let limits = pamip::limits::Limits {
                 max_memory: a.max_memory,
             };
-            generate(&job, a.common.json, &limits).map(|_| ())
+            generate(&job, a.common.json, &limits, &a.common.encoder.settings()).map(|_| ())
         }
         Command::Demo(a) => demo(a),
         Command::Bench(a) => bench::run(a),
@@ -209,9 +241,10 @@ fn generate(
     job: &Job,
     json: bool,
     limits: &pamip::limits::Limits,
+    codec: &pamip::encode::CodecSettings,
 ) -> anyhow::Result<pipeline::Report> {
     let mut bar = progress::Stages::new(job.methods.len() + 3);
-    let report = pipeline::run_with(job, limits, &mut |s| bar.stage(s))?;
+    let report = pipeline::run_with_codec(job, limits, codec, &mut |s| bar.stage(s))?;
     bar.finish();
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -281,7 +314,12 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
     let texture = a.out.join("demo_texture.png");
     pamip::demo::write_example(&ex, &a.out)?;
     let job = job(mesh.clone(), None, None, a.out.clone(), &a.common);
-    generate(&job, a.common.json, &pamip::limits::Limits::default())?;
+    generate(
+        &job,
+        a.common.json,
+        &pamip::limits::Limits::default(),
+        &a.common.encoder.settings(),
+    )?;
     if !a.common.json {
         println!("example mesh:    {}", mesh.display());
         println!(

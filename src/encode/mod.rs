@@ -124,22 +124,212 @@ impl BlockFormat {
     }
 }
 
+/// The zstd level of the UASTC supercompression unless one is given (`--zstd-level`).
+pub const DEFAULT_ZSTD_LEVEL: i32 = 18;
+
+/// The file a chain is encoded into.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Container {
+    /// KTX2: uncompressed texels (the default), BC or UASTC blocks.
+    Ktx2,
+    /// DDS with the DX10 header: BC blocks (the default) or uncompressed RGBA8.
+    Dds,
+}
+
+/// How the chain's texels will be sampled, which picks the block format of [`Codec::Bc7`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    /// As stored (`pamip generate`): a normal map through X and Y (BC5; the shader rebuilds
+    /// Z), one channel as it is (BC4), anything else as RGBA (BC7).
+    Stored { normal_map: bool },
+    /// As glTF samples it: RGB(A) whatever the image holds (BC7; a normal map keeps Z), except
+    /// a one-channel image read through its red channel alone, as occlusion is (BC4).
+    Gltf { red_only: bool },
+}
+
+impl Sampling {
+    /// The block format of a chain with `channels` stored channels in `color`.
+    pub fn block_format(self, channels: usize, color: ColorSpace) -> BlockFormat {
+        match self {
+            Sampling::Stored { normal_map } => BlockFormat::choose(channels, color, normal_map),
+            Sampling::Gltf { red_only: true } if channels == 1 => BlockFormat::Bc4,
+            Sampling::Gltf { .. } => BlockFormat::Bc7 {
+                srgb: color == ColorSpace::Srgb,
+            },
+        }
+    }
+}
+
+/// The encoders' settings every command shares (`--uastc-quality`, `--zstd-level`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CodecSettings {
+    pub uastc: uastc::UastcOptions,
+    /// zstd level of the UASTC supercompression, 1 to 22.
+    pub zstd_level: i32,
+}
+
+impl Default for CodecSettings {
+    fn default() -> Self {
+        CodecSettings {
+            uastc: uastc::UastcOptions::default(),
+            zstd_level: DEFAULT_ZSTD_LEVEL,
+        }
+    }
+}
+
+impl CodecSettings {
+    /// Refuses settings out of range ([`crate::Error::Usage`] naming the setting).
+    pub fn check(&self) -> crate::Result<()> {
+        if !(1..=22).contains(&self.zstd_level) {
+            return Err(crate::Error::Usage(format!(
+                "--zstd-level {} is out of range (1 to 22)",
+                self.zstd_level
+            )));
+        }
+        if self.uastc.quality > 4 {
+            return Err(crate::Error::Usage(format!(
+                "--uastc-quality {} is out of range (0 to 4)",
+                self.uastc.quality
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// How to encode a chain: the one codec dispatch of every command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncodeOptions {
+    pub container: Container,
+    /// `None`: the container's default (uncompressed for KTX2, BC for DDS).
+    pub codec: Option<Codec>,
+    pub settings: CodecSettings,
+    pub sampling: Sampling,
+}
+
+/// An encoded chain: the file's bytes and what its texels are (`UASTC`, `BC7_SRGB`,
+/// `R8G8B8A8_UNORM`, ...).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Encoded {
+    pub bytes: Vec<u8>,
+    pub format: &'static str,
+}
+
+fn uastc_needs_ktx2() -> crate::Error {
+    crate::Error::Usage(
+        "--codec uastc needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
+            .into(),
+    )
+}
+
 /// Checks that `codec` can be written in the containers of a run (`dds`: a DDS output is
 /// asked for).
 pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
     if dds && codec == Some(Codec::Uastc) {
-        return Err(crate::Error::Usage(
-            "--codec uastc needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
-                .into(),
-        ));
+        return Err(uastc_needs_ktx2());
     }
     Ok(())
 }
 
+/// Encodes a chain (stored values in `format` and `color`, level 0 first) as one file, as
+/// `opts` says. Block-compressed and UASTC outputs take 8 bits per channel; the block format
+/// of BC follows [`EncodeOptions::sampling`].
+///
+/// ```
+/// use pamip::encode::{encode_levels, CodecSettings, Codec, Container, EncodeOptions, Sampling};
+/// use pamip::texture::{BitDepth, StoredFormat};
+/// use pamip::{ColorSpace, Image};
+/// let chain = [Image::filled(4, 4, &[0.5]), Image::filled(2, 2, &[0.5]), Image::filled(1, 1, &[0.5])];
+/// let format = StoredFormat { depth: BitDepth::U8, channels: 1 };
+/// let opts = EncodeOptions {
+///     container: Container::Dds,
+///     codec: Some(Codec::Bc7),
+///     settings: CodecSettings::default(),
+///     sampling: Sampling::Gltf { red_only: true },
+/// };
+/// assert_eq!(encode_levels(&chain, format, ColorSpace::Linear, &opts).unwrap().format, "BC4_UNORM");
+/// ```
+pub fn encode_levels(
+    levels: &[Image],
+    format: crate::texture::StoredFormat,
+    color: ColorSpace,
+    opts: &EncodeOptions,
+) -> crate::Result<Encoded> {
+    use crate::write::{dds as wdds, ktx2_block};
+    let first = levels
+        .first()
+        .ok_or_else(|| crate::Error::Usage("empty mip chain".into()))?;
+    let (w, h) = (first.width, first.height);
+    let srgb = color == ColorSpace::Srgb;
+    let block = || opts.sampling.block_format(format.channels, color);
+    let codec = opts.codec.unwrap_or(match opts.container {
+        Container::Ktx2 => Codec::None,
+        Container::Dds => Codec::Bc7,
+    });
+    let (bytes, name) = match (opts.container, codec) {
+        (Container::Ktx2, Codec::None) => {
+            let name = match format.depth {
+                crate::texture::BitDepth::U8 if srgb => "R8G8B8A8_SRGB",
+                crate::texture::BitDepth::U8 => "R8G8B8A8_UNORM",
+                crate::texture::BitDepth::U16 => "R16G16B16A16_UNORM",
+                crate::texture::BitDepth::F32 => "R32G32B32A32_SFLOAT",
+            };
+            (crate::write::encode_ktx2(levels, format, color)?, name)
+        }
+        (Container::Ktx2, Codec::Bc7) => {
+            let f = block();
+            let blocks = bc::compress_chain(levels, f);
+            let kind = ktx2_block::BlockKind::Bc(f);
+            (
+                ktx2_block::encode_ktx2_blocks(kind, w, h, &blocks, None)?,
+                f.name(),
+            )
+        }
+        (Container::Ktx2, Codec::Uastc) => {
+            opts.settings.check()?;
+            let enc = uastc::encode(levels, color, &opts.settings.uastc)?;
+            let blocks: Vec<Vec<u8>> = enc.into_iter().map(|l| l.blocks).collect();
+            let kind = ktx2_block::BlockKind::Uastc {
+                color,
+                alpha: has_alpha(levels),
+            };
+            let zstd = Some(opts.settings.zstd_level);
+            (
+                ktx2_block::encode_ktx2_blocks(kind, w, h, &blocks, zstd)?,
+                "UASTC",
+            )
+        }
+        (Container::Dds, Codec::Bc7) => {
+            let f = block();
+            let blocks = bc::compress_chain(levels, f);
+            (
+                wdds::encode_dds(wdds::DdsFormat::Block(f), w, h, &blocks)?,
+                f.name(),
+            )
+        }
+        (Container::Dds, Codec::None) => {
+            let rgba = wdds::rgba8_levels(levels);
+            let name = if srgb {
+                "R8G8B8A8_SRGB"
+            } else {
+                "R8G8B8A8_UNORM"
+            };
+            (
+                wdds::encode_dds(wdds::DdsFormat::Rgba8 { srgb }, w, h, &rgba)?,
+                name,
+            )
+        }
+        (Container::Dds, Codec::Uastc) => return Err(uastc_needs_ktx2()),
+    };
+    Ok(Encoded {
+        bytes,
+        format: name,
+    })
+}
+
 /// Encodes a chain (stored values, level 0 first) as one KTX2 file, or as one DDS file when
-/// `dds`, with `codec` (default: none for KTX2, BC for DDS). Block-compressed and UASTC
-/// outputs take 8 bits per channel; BC5 is used for normal maps, BC4 for one channel, BC7
-/// (sRGB when `color` is) otherwise.
+/// `dds`, with `codec` (default: none for KTX2, BC for DDS) and the default
+/// [`CodecSettings`]: [`encode_levels`] with [`Sampling::Stored`]. BC5 is used for normal
+/// maps, BC4 for one channel, BC7 (sRGB when `color` is) otherwise.
 ///
 /// ```
 /// use pamip::encode::{encode_chain, Codec};
@@ -158,53 +348,13 @@ pub fn encode_chain(
     codec: Option<Codec>,
     dds: bool,
 ) -> crate::Result<Vec<u8>> {
-    use crate::write::{dds as wdds, ktx2_block};
-    check_codec(codec, dds)?;
-    let first = levels
-        .first()
-        .ok_or_else(|| crate::Error::Usage("empty mip chain".into()))?;
-    let (w, h) = (first.width, first.height);
-    let block = || BlockFormat::choose(format.channels, color, normal_map);
-    match (dds, codec) {
-        (false, None | Some(Codec::None)) => crate::write::encode_ktx2(levels, format, color),
-        (false, Some(Codec::Bc7)) => {
-            let f = block();
-            ktx2_block::encode_ktx2_blocks(
-                ktx2_block::BlockKind::Bc(f),
-                w,
-                h,
-                &bc::compress_chain(levels, f),
-                None,
-            )
-        }
-        (false, Some(Codec::Uastc)) => {
-            let enc = uastc::encode(levels, color, &uastc::UastcOptions::default())?;
-            let blocks: Vec<Vec<u8>> = enc.into_iter().map(|l| l.blocks).collect();
-            let kind = ktx2_block::BlockKind::Uastc {
-                color,
-                alpha: has_alpha(levels),
-            };
-            ktx2_block::encode_ktx2_blocks(kind, w, h, &blocks, Some(18))
-        }
-        (true, None | Some(Codec::Bc7)) => {
-            let f = block();
-            wdds::encode_dds(
-                wdds::DdsFormat::Block(f),
-                w,
-                h,
-                &bc::compress_chain(levels, f),
-            )
-        }
-        (true, Some(Codec::None)) => wdds::encode_dds(
-            wdds::DdsFormat::Rgba8 {
-                srgb: color == ColorSpace::Srgb,
-            },
-            w,
-            h,
-            &wdds::rgba8_levels(levels),
-        ),
-        (true, Some(Codec::Uastc)) => unreachable!("refused by check_codec"),
-    }
+    let opts = EncodeOptions {
+        container: if dds { Container::Dds } else { Container::Ktx2 },
+        codec,
+        settings: CodecSettings::default(),
+        sampling: Sampling::Stored { normal_map },
+    };
+    encode_levels(levels, format, color, &opts).map(|e| e.bytes)
 }
 
 /// The stored values of a level as RGBA8: grey is replicated to RGB, alpha is 255 where the

@@ -47,12 +47,14 @@ pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<LoadedMesh> {
 /// [`load_gltf`] on the file's bytes; `path` names the file in errors and is the base for
 /// relative URIs.
 pub fn load_gltf_slice(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMesh> {
-    // The checks below are meant to keep the `gltf` crate away from every input it would
-    // panic on; this is the safety net for any case they miss.
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        load_inner(path, bytes, opts)
-    }))
-    .unwrap_or_else(|_| {
+    guarded(path, || load_inner(path, bytes, opts))
+}
+
+/// `f`, a panic of the `gltf` crate becoming an input error about `path`. The checks are meant
+/// to keep the crate away from every input it would panic on; this is the safety net for any
+/// case they miss.
+fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
         Err(Error::input(
             path,
             "malformed glTF (the reader failed on it); check the file with the Khronos glTF \
@@ -61,12 +63,25 @@ pub fn load_gltf_slice(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<
     })
 }
 
-fn load_inner(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMesh> {
+/// Checks a whole glTF document as [`load_gltf`] does before it reads any mesh: the GLB
+/// header, the JSON, and the glTF validation (indices in range, required fields, supported
+/// extensions). `path` names the file in errors. Reads no other file.
+pub fn check_document(path: &Path, bytes: &[u8]) -> Result<()> {
+    guarded(path, || parse_checked(path, bytes).map(|_| ()))
+}
+
+/// The document and its GLB binary chunk, once [`check_document`]'s checks have passed.
+fn parse_checked(path: &Path, bytes: &[u8]) -> Result<gl::Gltf> {
     check_glb_header(path, bytes)?;
-    let gl::Gltf { document, blob } = gl::Gltf::from_slice_without_validation(bytes)
+    let gltf = gl::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| Error::input(path, format!("not a valid glTF 2.0 file: {}", one_line(e))))?;
+    validate(path, &gltf.document)?;
+    Ok(gltf)
+}
+
+fn load_inner(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMesh> {
+    let gl::Gltf { document, blob } = parse_checked(path, bytes)?;
     let doc = &document;
-    validate(path, doc)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let (buffers, files) = load_buffers(path, doc, &base, blob)?;
 
