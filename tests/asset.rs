@@ -291,3 +291,199 @@ fn never_overwrites_its_input() {
     assert!(err.to_string().contains("overwrite an input"), "{err}");
     assert_eq!(std::fs::read(&input).unwrap(), before);
 }
+
+#[test]
+fn the_plan_names_every_file_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = sample::write_sample(&dir.path().join("in"), SIZE, false).unwrap();
+    let out = dir.path().join("out/s.gltf");
+    let opts = GltfOptions {
+        method: Method::Box,
+        codec: Codec::Bc7,
+        ..GltfOptions::default()
+    };
+    let plan = pamip::asset::plan_gltf(&input, &out, &opts).unwrap();
+    let in_dir = dir.path().join("in");
+    let external = [
+        "sample.bin",
+        "sample_basecolor.png",
+        "sample_normal.png",
+        "sample_orm.png",
+    ];
+    let mut inputs = vec![input.clone()];
+    inputs.extend(external.iter().map(|f| in_dir.join(f)));
+    assert_eq!(plan.inputs(), &inputs[..]);
+    // The asset first, then one DDS per chain (four: the emissive texture shares the base
+    // colour's image through another sampler), then the copies of the input's files.
+    let outputs = plan.outputs();
+    assert_eq!(outputs[0], out);
+    let dds: Vec<&std::path::PathBuf> = outputs
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "dds"))
+        .collect();
+    assert_eq!(dds.len(), 4, "{outputs:?}");
+    for f in external {
+        assert!(outputs.contains(&dir.path().join("out").join(f)), "{f}");
+    }
+    assert_eq!(outputs.len(), 1 + 4 + external.len());
+    // The work makes exactly the planned files and writes none of them.
+    let made = plan
+        .make(&pamip::limits::Limits::default(), &mut |_, _, _| {})
+        .unwrap();
+    let mut made_files: Vec<_> = made.files.iter().map(|(p, _)| p.clone()).collect();
+    assert_eq!(made_files.last(), Some(&out), "the asset comes last");
+    assert_eq!(made.report.files, made_files);
+    let mut planned = outputs.clone();
+    planned.sort();
+    made_files.sort();
+    assert_eq!(made_files, planned);
+    assert!(!dir.path().join("out").exists(), "make wrote something");
+    let writes = pamip::write::OutputPlan::new();
+    made.stage(&writes).unwrap();
+    assert!(!out.exists(), "staged files replaced before the commit");
+    writes.commit().unwrap();
+    assert!(planned.iter().all(|p| p.is_file()));
+}
+
+#[test]
+fn an_output_on_an_input_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = sample::write_sample(dir.path(), SIZE, false).unwrap();
+    let before = std::fs::read(dir.path().join("sample_orm.png")).unwrap();
+    // The copy of sample.bin beside s/o.gltf would be the input's own buffer.
+    std::fs::create_dir(dir.path().join("s")).unwrap();
+    std::os::unix::fs::symlink("../sample.bin", dir.path().join("s/sample.bin")).unwrap();
+    // The normal map is gone: the work would fail on it, but the refusal comes before any.
+    std::fs::remove_file(dir.path().join("sample_normal.png")).unwrap();
+    let err = process_gltf(
+        &input,
+        &dir.path().join("s/o.gltf"),
+        &GltfOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("s/sample.bin: output would overwrite an input"),
+        "{err}"
+    );
+    let err = process_gltf(
+        &input,
+        &dir.path().join("sample_orm.png"),
+        &GltfOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("output would overwrite an input"), "{err}");
+    assert_eq!(
+        std::fs::read(dir.path().join("sample_orm.png")).unwrap(),
+        before
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path().join("s")).unwrap().collect();
+    assert_eq!(left.len(), 1, "only the link");
+}
+
+#[test]
+fn whole_document_checks_run_even_without_textures() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text) in [("a.gltf", "{}"), ("b.gltf", "[]"), ("c.gltf", "null")] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        let err =
+            process_gltf(&p, &dir.path().join("o.gltf"), &GltfOptions::default()).unwrap_err();
+        assert!(matches!(err, pamip::Error::Input { .. }), "{err}");
+        assert!(err.to_string().contains(name), "{err}");
+    }
+    assert!(!dir.path().join("o.gltf").exists());
+}
+
+/// A square whose UVs are all `0 0` (no UV area: nothing to measure), image and buffer as data
+/// URIs.
+fn flat_uv_square() -> serde_json::Value {
+    let pos: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
+    let mut bin: Vec<u8> = pos.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
+    bin.extend([0f32; 8].iter().flat_map(|x| x.to_le_bytes()));
+    bin.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()));
+    let img =
+        image::RgbImage::from_fn(8, 8, |x, y| image::Rgb([(x * 30) as u8, (y * 30) as u8, 7]));
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 0}],
+        "images": [{"uri": format!("data:image/png;base64,{}", base64(&png.into_inner()))}],
+        "buffers": [{"byteLength": bin.len(), "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    })
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            s.push(if k <= c.len() {
+                A[(n >> (18 - 6 * k) & 63) as usize] as char
+            } else {
+                '='
+            });
+        }
+    }
+    s
+}
+
+#[test]
+fn nothing_to_measure_falls_back_to_box_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("flat.gltf");
+    std::fs::write(&input, serde_json::to_vec(&flat_uv_square()).unwrap()).unwrap();
+    let opts = GltfOptions {
+        method: Method::PamTrilinear,
+        codec: Codec::None,
+        ..GltfOptions::default()
+    };
+    let r = process_gltf(&input, &dir.path().join("o.glb"), &opts).unwrap();
+    assert_eq!(r.images[0].method, "box");
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("made with box instead of pam-trilinear")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
+fn the_memory_budget_holds_for_each_texture() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = sample::write_sample(dir.path(), SIZE, true).unwrap();
+    let out = dir.path().join("o.glb");
+    let limits = pamip::limits::Limits {
+        max_memory: Some(1 << 20),
+    };
+    let err = pamip::asset::process_gltf_within(
+        &input,
+        &out,
+        &GltfOptions::default(),
+        &limits,
+        &mut |_, _, _| {},
+    )
+    .unwrap_err();
+    assert!(matches!(err, pamip::Error::Limit(_)), "{err}");
+    assert!(err.to_string().contains("--max-memory"), "{err}");
+    assert!(!out.exists());
+}

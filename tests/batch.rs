@@ -186,3 +186,95 @@ fn manifest_with_outputs_and_options() {
     let dds = pamip::asset::verify::image_bytes(&c, Path::new("."), view as usize).unwrap();
     assert_eq!(u32::from_le_bytes(dds[128..132].try_into().unwrap()), 99);
 }
+
+/// Ctrl-C or SIGTERM in the middle of a batch: every asset has all of its outputs and its
+/// stamp (as an uninterrupted run makes them) or none, and no temporary file is left.
+#[test]
+fn an_interrupted_batch_leaves_each_asset_whole_or_absent() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for k in 0..6 {
+        sample::write_sample(&d.join(format!("lib/{k}")), 64, false).unwrap();
+    }
+    let args = |out: &str| {
+        let out = d.join(out);
+        let mut a: Vec<String> = [
+            "batch",
+            "lib",
+            "--jobs",
+            "1",
+            "-m",
+            "pam-trilinear",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.push(out.to_string_lossy().into_owned());
+        a
+    };
+    let t = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args("full"))
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let full_secs = t.elapsed().as_secs_f64();
+    let full = tree(&d.join("full"));
+    let of_asset = |t: &BTreeMap<PathBuf, Vec<u8>>, k: usize| -> BTreeMap<PathBuf, Vec<u8>> {
+        t.iter()
+            .filter(|(p, _)| p.starts_with(k.to_string()))
+            .map(|(p, b)| (p.clone(), b.clone()))
+            .collect()
+    };
+    let mut interrupted = 0;
+    for (i, frac) in [0.1, 0.3, 0.5, 0.7, 0.9].iter().enumerate() {
+        let out = format!("o{i}");
+        let child = Command::new(env!("CARGO_BIN_EXE_pamip"))
+            .args(args(&out))
+            .current_dir(d)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_secs_f64(full_secs * frac));
+        let signal = if i % 2 == 0 { "-INT" } else { "-TERM" };
+        let _ = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status();
+        let o = child.wait_with_output().unwrap();
+        match o.status.code() {
+            Some(0) => {}
+            Some(130) => interrupted += 1,
+            c => panic!("status {c:?}: {}", String::from_utf8_lossy(&o.stderr)),
+        }
+        let got = if d.join(&out).exists() {
+            tree(&d.join(&out))
+        } else {
+            BTreeMap::new()
+        };
+        for p in got.keys() {
+            assert!(
+                !p.to_string_lossy().contains(".tmp-"),
+                "temporary file {} left at {frac}",
+                p.display()
+            );
+        }
+        for k in 0..6 {
+            let mine = of_asset(&got, k);
+            assert!(
+                mine.is_empty() || mine == of_asset(&full, k),
+                "asset {k} half written at {frac}: {:?}",
+                mine.keys()
+            );
+            if mine.is_empty() {
+                assert!(
+                    !d.join(&out).join(k.to_string()).exists(),
+                    "empty directory left"
+                );
+            }
+        }
+    }
+    assert!(interrupted >= 2, "only {interrupted} runs were interrupted");
+}

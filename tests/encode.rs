@@ -208,3 +208,219 @@ fn uastc_keeps_our_levels_and_transcodes_back() {
     );
     assert_eq!(r.color_model(), Some(ktx2::ColorModel::UASTC));
 }
+
+/// The one codec dispatch: the block format follows how the chain is sampled, the settings
+/// reach the encoder, `encode_chain` (generate's defaults) is `encode_levels`.
+#[test]
+fn one_dispatch_chooses_blocks_by_sampling_and_takes_the_settings() {
+    use pamip::encode::{
+        encode_chain, encode_levels, Codec, CodecSettings, Container, EncodeOptions, Sampling,
+    };
+    use pamip::texture::{BitDepth, StoredFormat};
+    let u8s = |channels| StoredFormat {
+        depth: BitDepth::U8,
+        channels,
+    };
+    let opts = |container, codec, sampling| EncodeOptions {
+        container,
+        codec,
+        settings: CodecSettings::default(),
+        sampling,
+    };
+    let normal = Sampling::Stored { normal_map: true };
+    let stored = Sampling::Stored { normal_map: false };
+    let gltf = |red_only| Sampling::Gltf { red_only };
+    for (channels, color, o, format) in [
+        (
+            3,
+            ColorSpace::Linear,
+            opts(Container::Dds, None, normal),
+            "BC5_UNORM",
+        ),
+        (
+            1,
+            ColorSpace::Linear,
+            opts(Container::Dds, Some(Codec::Bc7), stored),
+            "BC4_UNORM",
+        ),
+        (
+            3,
+            ColorSpace::Srgb,
+            opts(Container::Ktx2, Some(Codec::Bc7), stored),
+            "BC7_SRGB",
+        ),
+        // glTF samples normal maps as RGB, and one-channel images as grey unless only red is read.
+        (
+            3,
+            ColorSpace::Linear,
+            opts(Container::Dds, Some(Codec::Bc7), gltf(false)),
+            "BC7_UNORM",
+        ),
+        (
+            1,
+            ColorSpace::Srgb,
+            opts(Container::Dds, Some(Codec::Bc7), gltf(false)),
+            "BC7_SRGB",
+        ),
+        (
+            1,
+            ColorSpace::Linear,
+            opts(Container::Dds, Some(Codec::Bc7), gltf(true)),
+            "BC4_UNORM",
+        ),
+        (
+            4,
+            ColorSpace::Linear,
+            opts(Container::Dds, Some(Codec::None), gltf(false)),
+            "R8G8B8A8_UNORM",
+        ),
+        (
+            3,
+            ColorSpace::Srgb,
+            opts(Container::Ktx2, None, stored),
+            "R8G8B8A8_SRGB",
+        ),
+        (
+            4,
+            ColorSpace::Srgb,
+            opts(Container::Ktx2, Some(Codec::Uastc), gltf(false)),
+            "UASTC",
+        ),
+    ] {
+        let levels = chain(8, 8, channels);
+        let e = encode_levels(&levels, u8s(channels), color, &o).unwrap();
+        assert_eq!(e.format, format, "{o:?}");
+        if let (Sampling::Stored { normal_map }, false) =
+            (o.sampling, o.codec == Some(Codec::Uastc))
+        {
+            let dds = o.container == Container::Dds;
+            let old =
+                encode_chain(&levels, u8s(channels), color, normal_map, o.codec, dds).unwrap();
+            assert_eq!(old, e.bytes, "{o:?}");
+        }
+    }
+    // DDS holds no UASTC; settings out of range are refused.
+    let levels = chain(64, 64, 4);
+    let uastc = |zstd_level, quality| {
+        let mut o = opts(Container::Ktx2, Some(Codec::Uastc), stored);
+        o.settings.zstd_level = zstd_level;
+        o.settings.uastc.quality = quality;
+        encode_levels(&levels, u8s(4), ColorSpace::Srgb, &o)
+    };
+    assert!(encode_levels(
+        &levels,
+        u8s(4),
+        ColorSpace::Srgb,
+        &opts(Container::Dds, Some(Codec::Uastc), stored)
+    )
+    .is_err());
+    for (z, q) in [(0, 2), (23, 2), (18, 5)] {
+        let e = uastc(z, q).unwrap_err().to_string();
+        assert!(e.contains("out of range"), "{e}");
+    }
+    // The zstd level changes the file, not the blocks.
+    let (a, b) = (uastc(18, 2).unwrap().bytes, uastc(1, 2).unwrap().bytes);
+    assert_ne!(a, b);
+    let da = pamip::asset::verify::decode_uastc_ktx2(&a).unwrap();
+    let db = pamip::asset::verify::decode_uastc_ktx2(&b).unwrap();
+    assert_eq!(
+        da.0.iter().map(|l| &l.rgba).collect::<Vec<_>>(),
+        db.0.iter().map(|l| &l.rgba).collect::<Vec<_>>()
+    );
+    // generate's default is encode_chain's.
+    assert_eq!(
+        a,
+        encode_chain(
+            &levels,
+            u8s(4),
+            ColorSpace::Srgb,
+            false,
+            Some(Codec::Uastc),
+            false
+        )
+        .unwrap()
+    );
+}
+
+fn pamip_cmd(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+/// `--uastc-quality` and `--zstd-level`: one definition, the same in generate, demo, gltf and
+/// batch, and generate's outputs with the defaults are those without the options.
+#[test]
+fn codec_options_are_shared_by_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let help = |cmd: &str| {
+        let o = pamip_cmd(d, &[cmd, "--help"]);
+        let text = String::from_utf8(o.stdout).unwrap();
+        let lines: Vec<String> = text
+            .lines()
+            .filter(|l| l.contains("--uastc-quality") || l.contains("--zstd-level"))
+            .map(|l| l.trim().to_string())
+            .collect();
+        assert_eq!(lines.len(), 2, "{cmd}: {text}");
+        lines
+    };
+    let generate = help("generate");
+    for cmd in ["demo", "gltf", "batch"] {
+        assert_eq!(help(cmd), generate, "{cmd}");
+    }
+    let demo = pamip_cmd(
+        d,
+        &[
+            "demo",
+            "-o",
+            "demo",
+            "--size",
+            "32",
+            "-m",
+            "box",
+            "--zstd-level",
+            "5",
+        ],
+    );
+    assert!(
+        demo.status.success(),
+        "{}",
+        String::from_utf8_lossy(&demo.stderr)
+    );
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "generate",
+            "demo/demo.obj",
+            "-m",
+            "box",
+            "-f",
+            "ktx2",
+            "--codec",
+            "uastc",
+            "-o",
+            out,
+        ];
+        args.extend(extra);
+        let o = pamip_cmd(d, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(d.join(out).join("demo_texture.box.ktx2")).unwrap()
+    };
+    let default = run("a", &[]);
+    assert_eq!(
+        run("b", &["--zstd-level", "18", "--uastc-quality", "2"]),
+        default
+    );
+    assert_ne!(run("c", &["--zstd-level", "3"]), default);
+    assert_ne!(run("e", &["--uastc-quality", "0"]), default);
+    for bad in [["--zstd-level", "0"], ["--uastc-quality", "5"]] {
+        let mut args = vec!["generate", "demo/demo.obj", "-o", "x"];
+        args.extend(bad);
+        let o = pamip_cmd(d, &args);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(bad[0]));
+        assert!(!d.join("x").exists());
+    }
+}

@@ -24,6 +24,16 @@
 //! `<output stem>.bin`, and copies the files the input refers to when the output is in
 //! another directory.
 //!
+//! **Planned, then made, then written.** [`plan_gltf`] reads the asset (a regular file only),
+//! runs the mesh loader's checks on the whole document (so `{}`, `null` or a texture index out
+//! of range are refused even in an asset without textures) and names every file the run reads
+//! and writes; all of them go into one [`OutputPlan`], which refuses an output that would land
+//! on an input or on another output (after symlinks, `..` and hard links) before any chain is
+//! made. [`AssetPlan::make`] makes the chains through the functions of every command
+//! (`pipeline::check_run_memory` before each texture is decoded, `pipeline::measure_surface`,
+//! `pipeline::builder`, `encode::encode_levels`); the files are staged and renamed into place
+//! together, so a failure or an interrupt leaves no output of the run.
+//!
 //! ```no_run
 //! use pamip::asset::{process_gltf, GltfOptions};
 //! use std::path::Path;
