@@ -402,23 +402,23 @@ fn check_plan(
     labels: &[String],
     more_inputs: &[PathBuf],
 ) -> Result<()> {
-    let plans: Vec<Option<asset::AssetPlan>> = jobs
+    // The names only: an asset's plan holds its bytes, which are not kept for the whole list.
+    let files: Vec<(Vec<PathBuf>, Vec<PathBuf>)> = jobs
         .iter()
-        .map(|j| asset::plan_gltf(&j.input, &j.output, &j.options).ok())
+        .map(
+            |j| match asset::plan_gltf(&j.input, &j.output, &j.options) {
+                Ok(p) => (p.inputs().to_vec(), p.outputs()),
+                Err(_) => (vec![j.input.clone()], vec![j.output.clone()]),
+            },
+        )
         .collect();
     let plan = OutputPlan::new();
     plan.inputs(more_inputs);
-    for (j, p) in jobs.iter().zip(&plans) {
-        match p {
-            Some(p) => plan.inputs(p.inputs()),
-            None => plan.input(&j.input),
-        }
+    for (inputs, _) in &files {
+        plan.inputs(inputs);
     }
-    for ((j, p), label) in jobs.iter().zip(&plans).zip(labels) {
-        let mut outputs = match p {
-            Some(p) => p.outputs(),
-            None => vec![j.output.clone()],
-        };
+    for ((j, (_, outputs)), label) in jobs.iter().zip(&files).zip(labels) {
+        let mut outputs = outputs.clone();
         outputs.push(stamp_path(&j.output));
         for o in outputs {
             plan.output(&o)
