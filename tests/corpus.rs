@@ -819,7 +819,7 @@ fn inputs_are_never_overwritten() {
     let o = run(&["generate", "m.obj", "-m", "box", "-o", "."], d, &[]);
     assert_eq!(
         one_line_error(&o),
-        "error: ./t.box.ktx2: output would overwrite the input t.box.ktx2; choose another --out"
+        "error: ./t.box.ktx2: output would overwrite an input (t.box.ktx2); choose another --out"
     );
     assert_eq!(snapshot(d), before);
     // A glTF's external buffer has the name of an output (the embedded image's stem is the
@@ -832,7 +832,7 @@ fn inputs_are_never_overwritten() {
     let o = run(&["generate", "g.gltf", "-m", "box", "-o", "."], d, &[]);
     assert_eq!(
         one_line_error(&o),
-        "error: ./g.box.mip0.png: output would overwrite the input g.box.mip0.png; choose another --out"
+        "error: ./g.box.mip0.png: output would overwrite an input (g.box.mip0.png); choose another --out"
     );
     assert_eq!(snapshot(d), before);
     // An output name that is a symbolic link to an input, or a hard link to it.
@@ -852,7 +852,7 @@ fn inputs_are_never_overwritten() {
         assert_eq!(
             one_line_error(&o),
             format!(
-                "error: {out}/t.box.mip0.png: output would overwrite the input t.png; choose another --out"
+                "error: {out}/t.box.mip0.png: output would overwrite an input (t.png); choose another --out"
             )
         );
         assert_eq!(snapshot(d), before, "{out}");

@@ -261,39 +261,39 @@ fn eval_cases() -> Vec<Case> {
         case(
             "eval -o .: texture named report.json",
             &["eval", "quad.obj", "-t", "report.json", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
-            "error: ./report.json: output would overwrite the input report.json; choose another --out",
+            "error: ./report.json: output would overwrite an input (report.json); choose another --out",
         )
         .files(vec![("report.json", png(8, 8))]),
         case(
             "eval -o .: texture named index.html",
             &["eval", "quad.obj", "-t", "index.html", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
-            "error: ./index.html: output would overwrite the input index.html; choose another --out",
+            "error: ./index.html: output would overwrite an input (index.html); choose another --out",
         )
         .files(vec![("index.html", png(8, 8))]),
         case(
             "eval -o .: texture named like a strip",
             &["eval", "quad.obj", "-t", "images/v0_d1.png", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
-            "error: ./images/v0_d1.png: output would overwrite the input images/v0_d1.png; choose another --out",
+            "error: ./images/v0_d1.png: output would overwrite an input (images/v0_d1.png); choose another --out",
         )
         .dirs(&["images"])
         .files(vec![("images/v0_d1.png", png(8, 8))]),
         case(
             "eval -o .: plane texture named like a plot",
             &["eval", "--scene", "plane", "-t", "plots/rmse_mean.svg", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
-            "error: ./plots/rmse_mean.svg: output would overwrite the input plots/rmse_mean.svg; choose another --out",
+            "error: ./plots/rmse_mean.svg: output would overwrite an input (plots/rmse_mean.svg); choose another --out",
         )
         .dirs(&["plots"])
         .files(vec![("plots/rmse_mean.svg", png(8, 8))]),
         case(
             "eval -o .: material library named report.json",
             &["eval", "m.obj", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
-            "error: ./report.json: output would overwrite the input report.json; choose another --out",
+            "error: ./report.json: output would overwrite an input (report.json); choose another --out",
         )
         .files(vec![("m.obj", obj_with("report.json")), ("report.json", mtl.clone())]),
         case(
             "eval -o .: strip reached through a symlinked directory",
             &["eval", "quad.obj", "-t", "t/v0_d1.png", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
-            "error: ./images/v0_d1.png: output would overwrite the input t/v0_d1.png; choose another --out",
+            "error: ./images/v0_d1.png: output would overwrite an input (t/v0_d1.png); choose another --out",
         )
         .dirs(&["t"])
         .files(vec![("t/v0_d1.png", png(8, 8))])
@@ -364,13 +364,13 @@ fn render_cases() -> Vec<Case> {
         case(
             "render -o a symlink to the texture",
             &["render", "quad.obj", "-t", "tex.png", "-o", "link.png"],
-            "error: link.png: output would overwrite the input tex.png; choose another --out",
+            "error: link.png: output would overwrite an input (tex.png); choose another --out",
         )
         .links(&[("link.png", "tex.png")]),
         case(
             "render -o s/../tex.png",
             &["render", "quad.obj", "-t", "tex.png", "-o", "s/../tex.png"],
-            "error: s/../tex.png: output would overwrite the input tex.png; choose another --out",
+            "error: s/../tex.png: output would overwrite an input (tex.png); choose another --out",
         )
         .dirs(&["s"]),
         case(

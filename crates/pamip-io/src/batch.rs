@@ -412,7 +412,7 @@ fn check_plan(
             },
         )
         .collect();
-    let plan = OutputPlan::new();
+    let plan = OutputPlan::new().with_hint("choose another --out");
     plan.inputs(more_inputs);
     for (inputs, _) in &files {
         plan.inputs(inputs);
@@ -645,7 +645,7 @@ pub fn run_one_within(job: &BatchJob, force: bool, limits: &Limits) -> Outcome {
                 }
             }
             let asset = asset::plan_gltf(&job.input, &job.output, &job.options)?;
-            let plan = OutputPlan::new();
+            let plan = OutputPlan::new().with_hint("choose another --out");
             asset.register(&plan)?;
             let stamp = stamp_path(&job.output);
             plan.output(&stamp)?;

@@ -251,7 +251,7 @@ pub fn process_gltf_within(
 ) -> Result<GltfReport> {
     let start = Instant::now();
     let asset = plan_gltf(input, output, opts)?;
-    let plan = OutputPlan::new();
+    let plan = OutputPlan::new().with_hint("choose another --out");
     asset.register(&plan)?;
     let made = asset.make(limits, progress)?;
     made.stage(&plan)?;

@@ -235,9 +235,9 @@ pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
 /// of BC follows [`EncodeOptions::sampling`].
 ///
 /// ```
-/// use pamip::encode::{encode_levels, CodecSettings, Codec, Container, EncodeOptions, Sampling};
-/// use pamip::texture::{BitDepth, StoredFormat};
-/// use pamip::{ColorSpace, Image};
+/// use pamip_io::encode::{encode_levels, CodecSettings, Codec, Container, EncodeOptions, Sampling};
+/// use pamip_io::texture::{BitDepth, StoredFormat};
+/// use pamip_io::{ColorSpace, Image};
 /// let chain = [Image::filled(4, 4, &[0.5]), Image::filled(2, 2, &[0.5]), Image::filled(1, 1, &[0.5])];
 /// let format = StoredFormat { depth: BitDepth::U8, channels: 1 };
 /// let opts = EncodeOptions {

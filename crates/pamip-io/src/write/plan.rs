@@ -167,7 +167,7 @@ impl OutputPlan {
             let which = if input == path {
                 "an input".to_string()
             } else {
-                format!("the input {}", input.display())
+                format!("an input ({})", input.display())
             };
             return Err(Error::Usage(format!(
                 "{}: output would overwrite {which}; {hint}",
