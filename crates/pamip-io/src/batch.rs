@@ -284,20 +284,7 @@ fn json_kind(v: &Value) -> &'static str {
 /// The canonical form of `p`, or (for a file that does not exist) its absolute form with `.`
 /// and `..` applied: two spellings of one file compare equal.
 fn canonical(p: &Path) -> PathBuf {
-    p.canonicalize().unwrap_or_else(|_| {
-        let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-        let mut out = PathBuf::new();
-        for c in abs.components() {
-            match c {
-                Component::CurDir => {}
-                Component::ParentDir => {
-                    out.pop();
-                }
-                c => out.push(c.as_os_str()),
-            }
-        }
-        out
-    })
+    crate::write::resolve_path(p)
 }
 
 /// Whether `rel`, relative to a directory, names a file inside it: not absolute, and no `..`

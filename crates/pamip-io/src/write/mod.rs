@@ -16,7 +16,7 @@ pub mod png;
 mod staging;
 
 pub use self::ktx2::{encode_ktx2, write_ktx2};
-pub use self::plan::OutputPlan;
+pub use self::plan::{resolve_path, OutputPlan};
 pub use self::png::{encode_png, write_png};
 pub use self::staging::{exit_interrupted, Batch};
 

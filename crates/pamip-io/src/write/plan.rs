@@ -46,6 +46,13 @@ impl Place {
     }
 }
 
+/// Where `path` lands: absolute, with symlinks and `..` resolved as far as it exists and the
+/// rest applied lexically, so that two spellings of one file (existing or not) compare equal.
+pub fn resolve_path(path: &Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    resolve(&absolute)
+}
+
 /// `path` with `.` removed and `..` applied lexically.
 fn normalize(path: &Path) -> PathBuf {
     let mut out = PathBuf::new();
