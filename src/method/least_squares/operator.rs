@@ -111,48 +111,23 @@ impl Block<'_> {
 
 /// `out += a M_ll x` on texel row `ty`.
 fn same_row<const G: usize>(s: &LevelSystem, ty: usize, x: &[f64], a: f64, out: &mut [f64]) {
-    let w = s.width();
     let row = &s.rows[ty];
-    let (py, ky) = (&s.y.part[ty], &s.y.k[ty]);
-    let xr: [&[f64]; 3] = py.map(|r| &x[r as usize * w * G..(r as usize + 1) * w * G]);
-    for jx in 0..w {
-        let px = &s.x.part[jx];
-        let (p0, p1, p2) = (px[0] as usize * G, px[1] as usize * G, px[2] as usize * G);
-        let mut acc = [0.0; G];
-        match row.rec[jx] {
-            UNIFORM => {
-                let r = row.rho[jx];
-                if r == 0.0 {
-                    continue;
-                }
-                let kx = &s.x.k[jx];
-                for sy in 0..3 {
-                    let xr = xr[sy];
-                    let kk = ky[sy];
-                    for (k, acc) in acc.iter_mut().enumerate() {
-                        *acc += kk * (kx[0] * xr[p0 + k] + kx[1] * xr[p1 + k] + kx[2] * xr[p2 + k]);
-                    }
-                }
-                let f = a * r;
-                for (k, acc) in acc.iter().enumerate() {
-                    out[jx * G + k] += f * acc;
-                }
-            }
-            rec => {
-                let e = &row.explicit[rec as usize];
-                for sy in 0..3 {
-                    let xr = xr[sy];
-                    let e = &e[3 * sy..3 * sy + 3];
-                    for (k, acc) in acc.iter_mut().enumerate() {
-                        *acc += e[0] * xr[p0 + k] + e[1] * xr[p1 + k] + e[2] * xr[p2 + k];
-                    }
-                }
-                for (k, acc) in acc.iter().enumerate() {
-                    out[jx * G + k] += a * acc;
-                }
-            }
-        }
-    }
+    let tables = Stencil {
+        rows: s.y.part[ty],
+        ky: &s.y.k[ty],
+        cols: &s.x.part,
+        kx: &s.x.k,
+        width: s.width(),
+    };
+    stencil_row::<G>(
+        s,
+        ty,
+        &tables,
+        |rec, sy| &row.explicit[rec][3 * sy..3 * sy + 3],
+        x,
+        a,
+        out,
+    );
 }
 
 /// `out += a M_l,l+1 x_(l+1)` on texel row `ty` of level `l` (`s`); `u` is level `l + 1`.
@@ -164,12 +139,54 @@ fn up_row<const G: usize>(
     a: f64,
     out: &mut [f64],
 ) {
-    let (w, wu) = (s.width(), u.width());
     let row = &s.rows[ty];
-    let (uy, ky) = (&s.y.up[ty], &s.y.kc[ty]);
-    let xr: [&[f64]; 3] = uy.map(|r| &x[r as usize * wu * G..(r as usize + 1) * wu * G]);
-    for jx in 0..w {
-        let px = &s.x.up[jx];
+    let tables = Stencil {
+        rows: s.y.up[ty],
+        ky: &s.y.kc[ty],
+        cols: &s.x.up,
+        kx: &s.x.kc,
+        width: u.width(),
+    };
+    stencil_row::<G>(
+        s,
+        ty,
+        &tables,
+        |rec, sy| &row.coupling[sy][rec][..],
+        x,
+        a,
+        out,
+    );
+}
+
+/// Where a product's 3 x 3 stencils read: the partner rows of texel row `ty` and their 1-D
+/// integrals, the partner columns of each texel and theirs, and the width of `x`'s level.
+struct Stencil<'a> {
+    rows: [u32; 3],
+    ky: &'a [f64; 3],
+    cols: &'a [[u32; 3]],
+    kx: &'a [[f64; 3]],
+    width: usize,
+}
+
+/// `out += a M x` on texel row `ty` of `s` for the stencils `t` (`M_ll` or `M_l,l+1`): a compact
+/// texel's entries are `rho ky[sy] kx[sx]`, an explicit one's are `explicit(rec, sy)[sx]`.
+#[inline(always)]
+fn stencil_row<'a, const G: usize>(
+    s: &LevelSystem,
+    ty: usize,
+    t: &Stencil<'_>,
+    explicit: impl Fn(usize, usize) -> &'a [f64],
+    x: &[f64],
+    a: f64,
+    out: &mut [f64],
+) {
+    let row = &s.rows[ty];
+    let wx = t.width;
+    let xr: [&[f64]; 3] = t
+        .rows
+        .map(|r| &x[r as usize * wx * G..(r as usize + 1) * wx * G]);
+    for jx in 0..s.width() {
+        let px = &t.cols[jx];
         let (p0, p1, p2) = (px[0] as usize * G, px[1] as usize * G, px[2] as usize * G);
         let mut acc = [0.0; G];
         match row.rec[jx] {
@@ -178,10 +195,10 @@ fn up_row<const G: usize>(
                 if r == 0.0 {
                     continue;
                 }
-                let kx = &s.x.kc[jx];
+                let kx = &t.kx[jx];
                 for sy in 0..3 {
                     let xr = xr[sy];
-                    let kk = ky[sy];
+                    let kk = t.ky[sy];
                     for (k, acc) in acc.iter_mut().enumerate() {
                         *acc += kk * (kx[0] * xr[p0 + k] + kx[1] * xr[p1 + k] + kx[2] * xr[p2 + k]);
                     }
@@ -194,7 +211,7 @@ fn up_row<const G: usize>(
             rec => {
                 for sy in 0..3 {
                     let xr = xr[sy];
-                    let e = &row.coupling[sy][rec as usize];
+                    let e = explicit(rec as usize, sy);
                     for (k, acc) in acc.iter_mut().enumerate() {
                         *acc += e[0] * xr[p0 + k] + e[1] * xr[p1 + k] + e[2] * xr[p2 + k];
                     }

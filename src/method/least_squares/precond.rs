@@ -295,40 +295,13 @@ impl LevelPrecond {
                 rv[k].copy_from_slice(&r[t..t + G]);
             }
         }
-        let mut zv = [[0.0; G]; 4];
-        match self.rec[i][j] {
-            MODEL => {
-                // S (Iy (x) Ix) S r: scale, along x, along y, scale.
-                let (ix, iy) = (&self.ix[j], &self.iy[i]);
-                let sg = c.map(|c| c.map_or(0.0, |(x, y)| self.sigma[y * w + x] as f64));
-                for g in 0..G {
-                    let v = [
-                        sg[0] * rv[0][g],
-                        sg[1] * rv[1][g],
-                        sg[2] * rv[2][g],
-                        sg[3] * rv[3][g],
-                    ];
-                    let t0 = [ix[0] * v[0] + ix[1] * v[1], ix[2] * v[0] + ix[3] * v[1]];
-                    let t1 = [ix[0] * v[2] + ix[1] * v[3], ix[2] * v[2] + ix[3] * v[3]];
-                    zv[0][g] = sg[0] * (iy[0] * t0[0] + iy[1] * t1[0]);
-                    zv[1][g] = sg[1] * (iy[0] * t0[1] + iy[1] * t1[1]);
-                    zv[2][g] = sg[2] * (iy[2] * t0[0] + iy[3] * t1[0]);
-                    zv[3][g] = sg[3] * (iy[2] * t0[1] + iy[3] * t1[1]);
-                }
-            }
-            rec => {
-                let b = &self.inv[i][rec as usize];
-                for (k, zv) in zv.iter_mut().enumerate() {
-                    let row = [b[PACK[k][0]], b[PACK[k][1]], b[PACK[k][2]], b[PACK[k][3]]];
-                    for g in 0..G {
-                        zv[g] = row[0] * rv[0][g]
-                            + row[1] * rv[1][g]
-                            + row[2] * rv[2][g]
-                            + row[3] * rv[3][g];
-                    }
-                }
-            }
-        }
+        let zv = patch_inverse(
+            self.rec[i][j],
+            (&self.ix[j], &self.iy[i]),
+            &self.inv[i],
+            || c.map(|c| c.map_or(0.0, |(x, y)| self.sigma[y * w + x] as f64)),
+            &rv,
+        );
         let mut rz = [0.0; G];
         for k in 0..4 {
             for g in 0..G {
@@ -336,6 +309,39 @@ impl LevelPrecond {
             }
         }
         (c, zv, rz)
+    }
+
+    /// Adds `A_pp^-1 r_p` of patch `j` of patch row `i` into `z` and its `r_p' y_p` to `rz`,
+    /// by [`Self::solve`]: the general path of [`Self::patch_row`], for the patches on a
+    /// one-texel axis (rare: kept out of the main loop).
+    ///
+    /// # Safety
+    /// As for [`Self::patch_row`].
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn general_patch<const G: usize>(
+        &self,
+        w: usize,
+        i: usize,
+        j: usize,
+        r: &[f64],
+        ry0: usize,
+        z: *mut f64,
+        zy0: usize,
+        rz: &mut [f64; G],
+    ) {
+        let (c4, zv, d) = self.solve::<G>(w, i, j, r, ry0);
+        for (k, c4) in c4.iter().enumerate() {
+            if let Some((xx, yy)) = c4 {
+                let t = ((yy - zy0) * w + xx) * G;
+                for g in 0..G {
+                    *z.add(t + g) += zv[k][g];
+                }
+            }
+        }
+        for g in 0..G {
+            rz[g] += d[g];
+        }
     }
 
     /// Adds `A_pp^-1 r_p` of every patch of patch row `i` into `z` and returns the row's share
@@ -357,43 +363,20 @@ impl LevelPrecond {
         let mut rz = [0.0; G];
         let [y0, y1] = self.py[i].map(|y| y as usize);
         if y0 == y1 {
-            // A one-texel axis: the general path.
             for j in 0..self.px.len() {
-                let (c4, zv, d) = self.solve::<G>(w, i, j, r, ry0);
-                for (k, c4) in c4.iter().enumerate() {
-                    if let Some((xx, yy)) = c4 {
-                        let t = ((yy - zy0) * w + xx) * G;
-                        for g in 0..G {
-                            *z.add(t + g) += zv[k][g];
-                        }
-                    }
-                }
-                for g in 0..G {
-                    rz[g] += d[g];
-                }
+                self.general_patch::<G>(w, i, j, r, ry0, z, zy0, &mut rz);
             }
             return rz;
         }
-        let iy = &self.iy[i];
+        let (iy, inv) = (&self.iy[i], &self.inv[i][..]);
         let (ra, rb) = ((y0 - ry0) * w, (y1 - ry0) * w);
         let (za, zb) = ((y0 - zy0) * w, (y1 - zy0) * w);
         let (sa, sb) = (y0 * w, y1 * w);
         let recs = &self.rec[i];
-        for (j, &[x0, x1]) in self.px.iter().enumerate() {
+        for (j, (&[x0, x1], ix)) in self.px.iter().zip(&self.ix).enumerate() {
             let (x0, x1) = (x0 as usize, x1 as usize);
             if x0 == x1 {
-                let (c4, zv, d) = self.solve::<G>(w, i, j, r, ry0);
-                for (k, c4) in c4.iter().enumerate() {
-                    if let Some((xx, yy)) = c4 {
-                        let t = ((yy - zy0) * w + xx) * G;
-                        for g in 0..G {
-                            *z.add(t + g) += zv[k][g];
-                        }
-                    }
-                }
-                for g in 0..G {
-                    rz[g] += d[g];
-                }
+                self.general_patch::<G>(w, i, j, r, ry0, z, zy0, &mut rz);
                 continue;
             }
             if recs[j] == DEAD {
@@ -403,39 +386,13 @@ impl LevelPrecond {
             let rt = [(ra + x0) * G, (ra + x1) * G, (rb + x0) * G, (rb + x1) * G];
             let zt = [(za + x0) * G, (za + x1) * G, (zb + x0) * G, (zb + x1) * G];
             let rv: [[f64; G]; 4] = rt.map(|t| std::array::from_fn(|g| r[t + g]));
-            let mut zv = [[0.0; G]; 4];
-            match recs[j] {
-                MODEL => {
-                    let ix = &self.ix[j];
-                    let sg = [sa + x0, sa + x1, sb + x0, sb + x1].map(|t| self.sigma[t] as f64);
-                    for g in 0..G {
-                        let v = [
-                            sg[0] * rv[0][g],
-                            sg[1] * rv[1][g],
-                            sg[2] * rv[2][g],
-                            sg[3] * rv[3][g],
-                        ];
-                        let t0 = [ix[0] * v[0] + ix[1] * v[1], ix[2] * v[0] + ix[3] * v[1]];
-                        let t1 = [ix[0] * v[2] + ix[1] * v[3], ix[2] * v[2] + ix[3] * v[3]];
-                        zv[0][g] = sg[0] * (iy[0] * t0[0] + iy[1] * t1[0]);
-                        zv[1][g] = sg[1] * (iy[0] * t0[1] + iy[1] * t1[1]);
-                        zv[2][g] = sg[2] * (iy[2] * t0[0] + iy[3] * t1[0]);
-                        zv[3][g] = sg[3] * (iy[2] * t0[1] + iy[3] * t1[1]);
-                    }
-                }
-                rec => {
-                    let b = &self.inv[i][rec as usize];
-                    for (k, zv) in zv.iter_mut().enumerate() {
-                        let row = [b[PACK[k][0]], b[PACK[k][1]], b[PACK[k][2]], b[PACK[k][3]]];
-                        for g in 0..G {
-                            zv[g] = row[0] * rv[0][g]
-                                + row[1] * rv[1][g]
-                                + row[2] * rv[2][g]
-                                + row[3] * rv[3][g];
-                        }
-                    }
-                }
-            }
+            let zv = patch_inverse(
+                recs[j],
+                (ix, iy),
+                inv,
+                || [sa + x0, sa + x1, sb + x0, sb + x1].map(|t| self.sigma[t] as f64),
+                &rv,
+            );
             for k in 0..4 {
                 for g in 0..G {
                     rz[g] += rv[k][g] * zv[k][g];
@@ -582,6 +539,52 @@ impl LevelPrecond {
         }
         rz
     }
+}
+
+/// `A_pp^-1 r_p` for one live patch from its corner residuals `rv`: for a `MODEL` patch
+/// `S (Iy (x) Ix) S r` (scale, along x, along y, scale) with the axis inverses `(ix, iy)` and
+/// the corner scales `sigma()`, else the packed inverse `inv[rec]` of its patch row.
+#[inline(always)]
+fn patch_inverse<const G: usize>(
+    rec: u32,
+    (ix, iy): (&[f64; 4], &[f64; 4]),
+    inv: &[[f64; 10]],
+    sigma: impl FnOnce() -> [f64; 4],
+    rv: &[[f64; G]; 4],
+) -> [[f64; G]; 4] {
+    let mut zv = [[0.0; G]; 4];
+    match rec {
+        MODEL => {
+            let sg = sigma();
+            for g in 0..G {
+                let v = [
+                    sg[0] * rv[0][g],
+                    sg[1] * rv[1][g],
+                    sg[2] * rv[2][g],
+                    sg[3] * rv[3][g],
+                ];
+                let t0 = [ix[0] * v[0] + ix[1] * v[1], ix[2] * v[0] + ix[3] * v[1]];
+                let t1 = [ix[0] * v[2] + ix[1] * v[3], ix[2] * v[2] + ix[3] * v[3]];
+                zv[0][g] = sg[0] * (iy[0] * t0[0] + iy[1] * t1[0]);
+                zv[1][g] = sg[1] * (iy[0] * t0[1] + iy[1] * t1[1]);
+                zv[2][g] = sg[2] * (iy[2] * t0[0] + iy[3] * t1[0]);
+                zv[3][g] = sg[3] * (iy[2] * t0[1] + iy[3] * t1[1]);
+            }
+        }
+        rec => {
+            let b = &inv[rec as usize];
+            for (k, zv) in zv.iter_mut().enumerate() {
+                let row = [b[PACK[k][0]], b[PACK[k][1]], b[PACK[k][2]], b[PACK[k][3]]];
+                for g in 0..G {
+                    zv[g] = row[0] * rv[0][g]
+                        + row[1] * rv[1][g]
+                        + row[2] * rv[2][g]
+                        + row[3] * rv[3][g];
+                }
+            }
+        }
+    }
+    zv
 }
 
 /// The chunks `((x, r), q), p` of one pair of texel rows.
