@@ -88,11 +88,49 @@ pub fn encode_ktx2(levels: &[Image], format: StoredFormat, color: ColorSpace) ->
     check_chain(levels, format)?;
     let ts = type_size(format.depth);
     let texel = 4 * ts;
-    let align = lcm(texel, 4);
-    let n = levels.len();
+    let mut dfd = Vec::with_capacity(DFD_LEN);
+    write_dfd(&mut dfd, format.depth, color);
+    debug_assert_eq!(dfd.len(), DFD_LEN);
+    let header = Header {
+        vk_format: vk_format(format.depth, color),
+        type_size: ts as u32,
+        width: levels[0].width as u32,
+        height: levels[0].height as u32,
+        supercompression: 0,
+    };
+    // No supercompression: uncompressedByteLength = byteLength.
+    let lens: Vec<(usize, usize)> = levels
+        .iter()
+        .map(|l| (l.texels() * texel, l.texels() * texel))
+        .collect();
+    Ok(container(header, &dfd, lcm(texel, 4), &lens, |out, l| {
+        write_texels(out, &levels[l], format.depth)
+    }))
+}
 
+/// The header fields that differ between pamip's KTX2 files.
+pub(crate) struct Header {
+    pub vk_format: u32,
+    pub type_size: u32,
+    pub width: u32,
+    pub height: u32,
+    pub supercompression: u32,
+}
+
+/// A KTX2 file laid out as the module docs say: `header`, the level index, `dfd`, the
+/// key/value data, then the levels from the smallest to level 0, each starting at a multiple
+/// of `align` (mipPadding zeros before it). Level `l` has `lens[l] = (byteLength,
+/// uncompressedByteLength)`; `write(out, l)` appends its `byteLength` bytes.
+pub(crate) fn container(
+    header: Header,
+    dfd: &[u8],
+    align: usize,
+    lens: &[(usize, usize)],
+    mut write: impl FnMut(&mut Vec<u8>, usize),
+) -> Vec<u8> {
+    let n = lens.len();
     let dfd_offset = HEADER_LEN + n * LEVEL_INDEX_ENTRY_LEN;
-    let kvd_offset = dfd_offset + DFD_LEN;
+    let kvd_offset = dfd_offset + dfd.len();
     let kvd = key_value_data();
     let data_start = kvd_offset + kvd.len();
 
@@ -102,25 +140,23 @@ pub fn encode_ktx2(levels: &[Image], format: StoredFormat, color: ColorSpace) ->
     for l in (0..n).rev() {
         let start = end.next_multiple_of(align);
         offsets[l] = start;
-        end = start + levels[l].texels() * texel;
+        end = start + lens[l].0;
     }
 
     let mut out = Vec::with_capacity(end);
     out.extend_from_slice(&IDENTIFIER);
-    let w0 = levels[0].width as u32;
-    let h0 = levels[0].height as u32;
     for v in [
-        vk_format(format.depth, color),
-        ts as u32,
-        w0,
-        h0,
+        header.vk_format,
+        header.type_size,
+        header.width,
+        header.height,
         0, // pixelDepth
         0, // layerCount
         1, // faceCount
         n as u32,
-        0, // supercompressionScheme
+        header.supercompression,
         dfd_offset as u32,
-        DFD_LEN as u32,
+        dfd.len() as u32,
         kvd_offset as u32,
         kvd.len() as u32,
     ] {
@@ -130,24 +166,22 @@ pub fn encode_ktx2(levels: &[Image], format: StoredFormat, color: ColorSpace) ->
     put_u64(&mut out, 0); // sgdByteLength
     debug_assert_eq!(out.len(), HEADER_LEN);
 
-    for (l, level) in levels.iter().enumerate() {
-        let len = (level.texels() * texel) as u64;
-        put_u64(&mut out, offsets[l] as u64);
-        put_u64(&mut out, len);
-        put_u64(&mut out, len); // uncompressedByteLength: no supercompression
+    for (&offset, &(len, uncompressed)) in offsets.iter().zip(lens) {
+        put_u64(&mut out, offset as u64);
+        put_u64(&mut out, len as u64);
+        put_u64(&mut out, uncompressed as u64);
     }
     debug_assert_eq!(out.len(), dfd_offset);
-
-    write_dfd(&mut out, format.depth, color);
+    out.extend_from_slice(dfd);
     debug_assert_eq!(out.len(), kvd_offset);
     out.extend_from_slice(&kvd);
 
     for l in (0..n).rev() {
         out.resize(offsets[l], 0); // mipPadding
-        write_texels(&mut out, &levels[l], format.depth);
+        write(&mut out, l);
     }
     debug_assert_eq!(out.len(), end);
-    Ok(out)
+    out
 }
 
 /// Encodes the chain and writes it to `path` atomically.

@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use super::atomic_write;
-use super::ktx2::IDENTIFIER;
+use super::ktx2::{container, Header};
 use crate::color::ColorSpace;
 use crate::encode::BlockFormat;
 use crate::error::{Error, Result};
@@ -151,54 +151,21 @@ pub fn encode_ktx2_blocks(
         kind.block_bytes()
     };
 
-    let dfd = dfd(kind);
-    let kvd = key_value_data();
-    let dfd_offset = 80 + 24 * n;
-    let kvd_offset = dfd_offset + dfd.len();
-    let data_start = kvd_offset + kvd.len();
-    let mut offsets = vec![0usize; n];
-    let mut end = data_start;
-    for l in (0..n).rev() {
-        let start = end.next_multiple_of(align);
-        offsets[l] = start;
-        end = start + stored[l].len();
-    }
-
-    let mut out = Vec::with_capacity(end);
-    out.extend_from_slice(&IDENTIFIER);
-    for v in [
-        kind.vk_format(),
-        1, // typeSize: 1 for block-compressed formats
-        width as u32,
-        height as u32,
-        0, // pixelDepth
-        0, // layerCount
-        1, // faceCount
-        n as u32,
-        scheme,
-        dfd_offset as u32,
-        dfd.len() as u32,
-        kvd_offset as u32,
-        kvd.len() as u32,
-    ] {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out.extend_from_slice(&0u64.to_le_bytes()); // sgdByteOffset
-    out.extend_from_slice(&0u64.to_le_bytes()); // sgdByteLength
-    for l in 0..n {
-        for v in [offsets[l], stored[l].len(), levels[l].len()] {
-            out.extend_from_slice(&(v as u64).to_le_bytes());
-        }
-    }
-    debug_assert_eq!(out.len(), dfd_offset);
-    out.extend_from_slice(&dfd);
-    out.extend_from_slice(&kvd);
-    for l in (0..n).rev() {
-        out.resize(offsets[l], 0);
-        out.extend_from_slice(&stored[l]);
-    }
-    debug_assert_eq!(out.len(), end);
-    Ok(out)
+    let header = Header {
+        vk_format: kind.vk_format(),
+        type_size: 1, // 1 for block-compressed formats
+        width: width as u32,
+        height: height as u32,
+        supercompression: scheme,
+    };
+    let lens: Vec<(usize, usize)> = stored
+        .iter()
+        .zip(levels)
+        .map(|(s, l)| (s.len(), l.len()))
+        .collect();
+    Ok(container(header, &dfd(kind), align, &lens, |out, l| {
+        out.extend_from_slice(&stored[l])
+    }))
 }
 
 /// Encodes and writes atomically (see [`encode_ktx2_blocks`]).
@@ -236,15 +203,5 @@ fn dfd(kind: BlockKind) -> Vec<u8> {
         out.extend_from_slice(&0u32.to_le_bytes()); // sampleLower
         out.extend_from_slice(&u32::MAX.to_le_bytes()); // sampleUpper
     }
-    out
-}
-
-fn key_value_data() -> Vec<u8> {
-    let mut kv = b"KTXwriter\0".to_vec();
-    kv.extend_from_slice(concat!("pamip ", env!("CARGO_PKG_VERSION")).as_bytes());
-    kv.push(0);
-    let mut out = (kv.len() as u32).to_le_bytes().to_vec();
-    out.extend_from_slice(&kv);
-    out.resize(out.len().next_multiple_of(4), 0);
     out
 }
