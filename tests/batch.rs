@@ -9,6 +9,9 @@ use std::process::Command;
 use pamip::asset::sample;
 use serde_json::Value;
 
+mod common;
+use common::inputs::{interrupt_after, statuses};
+
 /// A library of three assets: `a/sample.gltf` and `b/sample.gltf` (each with its own PNGs and
 /// buffer) and `c/sample.glb`.
 fn library(root: &Path) -> PathBuf {
@@ -33,20 +36,6 @@ fn batch(args: &[&str]) -> (i32, Value, String) {
         v,
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
-}
-
-fn statuses(v: &Value) -> BTreeMap<String, String> {
-    v["outcomes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|o| {
-            (
-                o["name"].as_str().unwrap().to_string(),
-                o["status"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
 }
 
 /// Every file under `dir` with its bytes, by relative path.
@@ -231,19 +220,8 @@ fn an_interrupted_batch_leaves_each_asset_whole_or_absent() {
     let mut interrupted = 0;
     for (i, frac) in [0.1, 0.3, 0.5, 0.7, 0.9].iter().enumerate() {
         let out = format!("o{i}");
-        let child = Command::new(env!("CARGO_BIN_EXE_pamip"))
-            .args(args(&out))
-            .current_dir(d)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(std::time::Duration::from_secs_f64(full_secs * frac));
         let signal = if i % 2 == 0 { "-INT" } else { "-TERM" };
-        let _ = Command::new("kill")
-            .args([signal, &child.id().to_string()])
-            .status();
-        let o = child.wait_with_output().unwrap();
+        let o = interrupt_after(&args(&out), d, full_secs * frac, signal);
         match o.status.code() {
             Some(0) => {}
             Some(130) => interrupted += 1,

@@ -12,6 +12,11 @@ use std::process::{Command, Output};
 
 use serde_json::{json, Value};
 
+mod common;
+use common::inputs::{
+    base64, data_uri_square, encode, interrupt_after, png, square_bin, SQUARE_UV,
+};
+
 fn pamip(args: &[String], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pamip"))
         .args(args)
@@ -22,17 +27,6 @@ fn pamip(args: &[String], dir: &Path) -> Output {
 
 // ---------------------------------------------------------------------------------------------
 // Inputs
-
-fn png(w: u32, h: u32) -> Vec<u8> {
-    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 9) as u8, (y * 5) as u8, 99]));
-    encode(img.into(), image::ImageFormat::Png)
-}
-
-fn encode(img: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, format).unwrap();
-    out.into_inner()
-}
 
 fn jpeg() -> Vec<u8> {
     let img =
@@ -92,64 +86,17 @@ fn png_header(w: u32, h: u32, depth: u8) -> Vec<u8> {
 const OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
                    f 1/1 2/2 3/3 4/4\n";
 
-fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::new();
-    for c in bytes.chunks(3) {
-        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
-        for k in 0..4 {
-            s.push(if k <= c.len() {
-                A[(n >> (18 - 6 * k) & 63) as usize] as char
-            } else {
-                '='
-            });
-        }
-    }
-    s
-}
-
 /// The binary buffer of the glTF square: positions (48 bytes), UVs (32), u16 indices (12).
 fn gltf_bin() -> Vec<u8> {
-    let pos: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
-    let uv: [[f32; 2]; 4] = [[0., 0.], [1., 0.], [1., 1.], [0., 1.]];
-    let mut b: Vec<u8> = pos.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
-    b.extend(uv.iter().flatten().flat_map(|x| x.to_le_bytes()));
-    b.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()));
-    b
+    square_bin(SQUARE_UV)
 }
 
 /// A valid `.gltf`: a textured square, buffer and image as data URIs.
 fn gltf() -> Value {
-    let bin = gltf_bin();
-    json!({
-        "asset": {"version": "2.0"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{
-            "attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0
-        }]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
-        "textures": [{"source": 0, "sampler": 0}],
-        "samplers": [{"wrapS": 33071, "wrapT": 33071}],
-        "images": [{"uri": format!("data:image/png;base64,{}", base64(&png(4, 4)))}],
-        "buffers": [{
-            "byteLength": bin.len(),
-            "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))
-        }],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
-            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [0, 0, 0], "max": [1, 1, 0]},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
-    })
+    let mut d = data_uri_square(&png(4, 4), &gltf_bin());
+    d["textures"][0]["sampler"] = json!(0);
+    d["samplers"] = json!([{"wrapS": 33071, "wrapT": 33071}]);
+    d
 }
 
 fn gltf_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
@@ -1004,19 +951,8 @@ fn interrupts_leave_all_or_nothing() {
         }
         let frac = &frac;
         let out = format!("o{k}");
-        let child = Command::new(env!("CARGO_BIN_EXE_pamip"))
-            .args(args(&out))
-            .current_dir(d)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(std::time::Duration::from_secs_f64(full * frac));
         let signal = if k % 2 == 0 { "-INT" } else { "-TERM" };
-        let _ = Command::new("kill")
-            .args([signal, &child.id().to_string()])
-            .status();
-        let o = child.wait_with_output().unwrap();
+        let o = interrupt_after(&args(&out), d, full * frac, signal);
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
         let names: Vec<String> = if d.join(&out).exists() {
             list(&d.join(&out))

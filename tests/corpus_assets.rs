@@ -11,11 +11,16 @@
 #![cfg(unix)]
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
 
 use serde_json::{json, Value};
+
+mod common;
+use common::inputs::{
+    encode, run_with_deadline, snapshot, square_bin, square_gltf, statuses, Run, SQUARE_UV,
+};
 
 /// A child still running after this is killed (a hang).
 const DEADLINE: Duration = Duration::from_secs(10);
@@ -25,77 +30,8 @@ const QUICK: Duration = Duration::from_secs(5);
 // ---------------------------------------------------------------------------------------------
 // Running pamip
 
-struct Run {
-    /// `None`: killed at the deadline.
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-    elapsed: Duration,
-}
-
 fn pamip(dir: &Path, args: &[&str]) -> Run {
-    // stdout and stderr go to files outside `dir` (a full pipe would block the child).
-    let logs = tempfile::tempdir().unwrap();
-    let (out, err) = (logs.path().join("out"), logs.path().join("err"));
-    let t = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pamip"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(std::fs::File::create(&out).unwrap())
-        .stderr(std::fs::File::create(&err).unwrap())
-        .spawn()
-        .expect("run pamip");
-    let code = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status.code();
-        }
-        if t.elapsed() > DEADLINE {
-            let _ = child.kill();
-            let _ = child.wait();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    let read = |p: &Path| String::from_utf8_lossy(&std::fs::read(p).unwrap()).into_owned();
-    Run {
-        code,
-        stdout: read(&out),
-        stderr: read(&err),
-        elapsed: t.elapsed(),
-    }
-}
-
-/// What is at a path, links not followed (FIFOs are never read).
-#[derive(Debug, PartialEq)]
-enum Entry {
-    File(Vec<u8>),
-    Dir,
-    Link(PathBuf),
-    Other,
-}
-
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Entry> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            let meta = std::fs::symlink_metadata(&p).unwrap();
-            let entry = if meta.file_type().is_symlink() {
-                Entry::Link(std::fs::read_link(&p).unwrap())
-            } else if meta.is_dir() {
-                stack.push(p.clone());
-                Entry::Dir
-            } else if meta.is_file() {
-                Entry::File(std::fs::read(&p).unwrap())
-            } else {
-                Entry::Other
-            };
-            out.insert(p.strip_prefix(dir).unwrap().to_path_buf(), entry);
-        }
-    }
-    out
+    run_with_deadline(dir, args, &[], DEADLINE)
 }
 
 fn mkfifo(p: &Path) -> bool {
@@ -119,28 +55,15 @@ fn png(w: u32, h: u32, seed: u8) -> Vec<u8> {
     let img = image::RgbImage::from_fn(w, h, |x, y| {
         image::Rgb([(x * 29) as u8 ^ seed, (y * 17) as u8, seed.wrapping_mul(7)])
     });
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
-    out.into_inner()
+    encode(img.into(), image::ImageFormat::Png)
 }
 
 fn grey_png(w: u32, h: u32) -> Vec<u8> {
     let img = image::GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 20 + y * 9) as u8]));
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
-    out.into_inner()
+    encode(img.into(), image::ImageFormat::Png)
 }
 
-const UV: [[f32; 2]; 4] = [[0., 0.], [1., 0.], [1., 1.], [0., 1.]];
-
-/// The buffer of a square: positions (48 bytes), UVs (32), u16 indices (12).
-fn square_bin(uv: [[f32; 2]; 4]) -> Vec<u8> {
-    let pos: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
-    let mut b: Vec<u8> = pos.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
-    b.extend(uv.iter().flatten().flat_map(|x| x.to_le_bytes()));
-    b.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()));
-    b
-}
+const UV: [[f32; 2]; 4] = SQUARE_UV;
 
 /// A textured square as `<name>.gltf` in `dir`, with its files beside it: the buffer
 /// `<name>.bin`, the base colour `<name>.png` and the occlusion map `<name>_occ.png` (one
@@ -148,33 +71,15 @@ fn square_bin(uv: [[f32; 2]; 4]) -> Vec<u8> {
 fn write_asset(dir: &Path, name: &str, uv: [[f32; 2]; 4], edit: impl FnOnce(&mut Value)) {
     std::fs::create_dir_all(dir).unwrap();
     let bin = square_bin(uv);
-    let mut doc = json!({
-        "asset": {"version": "2.0"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{
-            "attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0
-        }]}],
-        "materials": [{
+    let mut doc = square_gltf(
+        json!({
             "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}},
             "occlusionTexture": {"index": 1}
-        }],
-        "textures": [{"source": 0}, {"source": 1}],
-        "images": [{"uri": format!("{name}.png")}, {"uri": format!("{name}_occ.png")}],
-        "buffers": [{"byteLength": bin.len(), "uri": format!("{name}.bin")}],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
-            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [0, 0, 0], "max": [1, 1, 0]},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
-    });
+        }),
+        json!([{"source": 0}, {"source": 1}]),
+        json!([{"uri": format!("{name}.png")}, {"uri": format!("{name}_occ.png")}]),
+        json!({"byteLength": bin.len(), "uri": format!("{name}.bin")}),
+    );
     edit(&mut doc);
     std::fs::write(
         dir.join(format!("{name}.gltf")),
@@ -686,17 +591,7 @@ fn batch_refuses_hostile_inputs_cleanly() {
 
 fn outcomes(r: &Run) -> BTreeMap<String, String> {
     let v: Value = serde_json::from_str(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", r.stdout));
-    v["outcomes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|o| {
-            (
-                o["name"].as_str().unwrap().to_string(),
-                o["status"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
+    statuses(&v)
 }
 
 #[test]

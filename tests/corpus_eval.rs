@@ -9,23 +9,18 @@
 //! Every input is generated here. Each child runs with a deadline: a hang fails the case
 //! instead of blocking the suite.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use serde_json::{json, Value};
+mod common;
+use common::inputs::{
+    data_uri_square, png, run_with_deadline, snapshot, square_bin, Entry, Run, SQUARE_UV,
+};
 
 // ---------------------------------------------------------------------------------------------
 // Inputs
-
-fn png(w: u32, h: u32) -> Vec<u8> {
-    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 9) as u8, (y * 5) as u8, 99]));
-    let mut out = std::io::Cursor::new(Vec::new());
-    image::DynamicImage::from(img)
-        .write_to(&mut out, image::ImageFormat::Png)
-        .unwrap();
-    out.into_inner()
-}
 
 const OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
                    f 1/1 2/2 3/3 4/4\n";
@@ -38,122 +33,17 @@ const CELLS: &str =
 /// Every UV `0 0`: no triangle has a UV area.
 const ZERO_UV: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n";
 
-fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::new();
-    for c in bytes.chunks(3) {
-        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
-        for k in 0..4 {
-            s.push(if k <= c.len() {
-                A[(n >> (18 - 6 * k) & 63) as usize] as char
-            } else {
-                '='
-            });
-        }
-    }
-    s
-}
-
 /// A valid `.gltf`: a textured square, buffer and image as data URIs.
 fn gltf() -> Vec<u8> {
-    let pos: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
-    let uv: [[f32; 2]; 4] = [[0., 0.], [1., 0.], [1., 1.], [0., 1.]];
-    let mut bin: Vec<u8> = pos.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
-    bin.extend(uv.iter().flatten().flat_map(|x| x.to_le_bytes()));
-    bin.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()));
-    let doc: Value = json!({
-        "asset": {"version": "2.0"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{
-            "attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0
-        }]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
-        "textures": [{"source": 0}],
-        "images": [{"uri": format!("data:image/png;base64,{}", base64(&png(4, 4)))}],
-        "buffers": [{
-            "byteLength": bin.len(),
-            "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))
-        }],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
-            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [0, 0, 0], "max": [1, 1, 0]},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
-    });
-    serde_json::to_vec(&doc).unwrap()
+    serde_json::to_vec(&data_uri_square(&png(4, 4), &square_bin(SQUARE_UV))).unwrap()
 }
 
 // ---------------------------------------------------------------------------------------------
 // Running
 
-/// What the child did: its status (`None`: killed at the deadline), stderr and how long it ran.
-struct Run {
-    code: Option<i32>,
-    stderr: String,
-    seconds: f64,
-}
-
-/// Runs `pamip args` in `dir` with `env`, killed after 10 s; stdout and stderr go to files
-/// outside `dir` (a full pipe cannot block it, and `dir` holds only the case's files).
+/// Runs `pamip args` in `dir` with `env`, killed after 10 s.
 fn run_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
-    let logs = tempfile::tempdir().unwrap();
-    let err_path = logs.path().join("stderr");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pamip"))
-        .args(args)
-        .envs(env.iter().copied())
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(std::fs::File::create(logs.path().join("stdout")).unwrap())
-        .stderr(std::fs::File::create(&err_path).unwrap())
-        .spawn()
-        .expect("run pamip");
-    let t = Instant::now();
-    let code = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status.code();
-        }
-        if t.elapsed() > Duration::from_secs(10) {
-            let _ = child.kill();
-            let _ = child.wait();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
-    Run {
-        code,
-        stderr: std::fs::read_to_string(&err_path).unwrap_or_default(),
-        seconds: t.elapsed().as_secs_f64(),
-    }
-}
-
-/// Every entry under `dir` (not following links), with the bytes of the regular files.
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Option<Vec<u8>>)> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        let kind = std::fs::symlink_metadata(&p).unwrap().file_type();
-        if kind.is_dir() {
-            out.extend(snapshot(&p));
-            out.push((p, None));
-        } else if kind.is_file() {
-            let b = std::fs::read(&p).unwrap();
-            out.push((p, Some(b)));
-        } else {
-            // A symlink (its target is listed where it lies) or a FIFO (never read).
-            out.push((p, None));
-        }
-    }
-    out.sort();
-    out
+    run_with_deadline(dir, args, env, Duration::from_secs(10))
 }
 
 fn have_mkfifo() -> bool {
@@ -608,13 +498,13 @@ fn check(cases: &[Case]) {
         if !ok {
             problems.push(format!("stderr {:?}", r.stderr));
         }
-        if r.seconds > 5.0 {
-            problems.push(format!("took {:.1} s", r.seconds));
+        if r.elapsed.as_secs_f64() > 5.0 {
+            problems.push(format!("took {:.1} s", r.elapsed.as_secs_f64()));
         }
         let after = snapshot(d);
         if after != before {
-            let names = |s: &[(PathBuf, Option<Vec<u8>>)]| -> Vec<PathBuf> {
-                s.iter().map(|e| e.0.clone()).collect()
+            let names = |s: &BTreeMap<PathBuf, Entry>| -> Vec<PathBuf> {
+                s.keys().map(|p| d.join(p)).collect()
             };
             problems.push(format!(
                 "wrote or changed something: {:?} -> {:?}",
@@ -662,8 +552,8 @@ fn names(dir: &Path) -> Vec<String> {
         return Vec::new();
     }
     snapshot(dir)
-        .iter()
-        .map(|e| e.0.strip_prefix(dir).unwrap().display().to_string())
+        .keys()
+        .map(|p| p.display().to_string())
         .collect()
 }
 

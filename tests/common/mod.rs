@@ -1,6 +1,8 @@
 //! Meshes and textures the tests make themselves.
 #![allow(dead_code)]
 
+pub mod inputs;
+
 use glam::{DVec2, DVec3};
 use pamip::{Mesh, Triangle};
 
