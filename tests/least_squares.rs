@@ -491,29 +491,6 @@ fn constrained_forms_stay_in_range_and_unconstrained_overshoot() {
 }
 
 #[test]
-fn identical_output_for_any_thread_count() {
-    let mesh = common::atlas();
-    let img = common::noise(96, 80, 3, 2);
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let edges = Edges::both(EdgeMode::Repeat);
-            let measure = SurfaceMeasure::new(&mesh, 96, 80, edges);
-            let b = MipBuilder::new(&img, edges).with_measure(&measure);
-            let chains: Vec<Vec<Image>> = LS.iter().map(|&m| b.build(m).unwrap().levels).collect();
-            let e = Objective::new(&measure, &img).trilinear(&b.build(Method::Box).unwrap());
-            (chains, e.to_bits())
-        })
-    };
-    let one = run(1);
-    assert_eq!(one, run(2));
-    assert_eq!(one, run(3));
-}
-
-#[test]
 fn every_size_and_edge_mode_converges() {
     let mesh = common::atlas();
     for (w, h) in [(37, 20), (8, 1), (1, 9), (2, 2), (100, 3)] {

@@ -139,22 +139,26 @@ fn box_lets_the_empty_space_in() {
 
 #[test]
 fn output_is_identical_for_any_thread_count() {
+    // Every method's chain and the objective of one, bit for bit (the solvers' reductions are
+    // fixed chunks summed in order).
     let mesh = common::atlas();
-    let img = common::noise(64, 48, 3, 2);
+    let img = common::noise(96, 80, 3, 2);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
-            chains(&mesh, &img, Edges::both(EdgeMode::Repeat))
-                .into_iter()
-                .map(|(_, c)| c.levels)
-                .collect::<Vec<_>>()
+            let all = chains(&mesh, &img, Edges::both(EdgeMode::Repeat));
+            let measure = SurfaceMeasure::new(&mesh, 96, 80, Edges::both(EdgeMode::Repeat));
+            let e = pamip::method::objective::Objective::new(&measure, &img).trilinear(&all[0].1);
+            let levels: Vec<_> = all.into_iter().map(|(_, c)| c.levels).collect();
+            (levels, e.to_bits())
         })
     };
-    assert_eq!(run(1), run(2));
-    assert_eq!(run(1), run(3));
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
 }
 
 #[test]

@@ -476,34 +476,8 @@ impl LevelPrecond {
             }
         }
         // The first-colour patch rows are exactly the chunks' (see `new`); the others follow.
-        let later: Vec<Vec<usize>> = (1..3u8)
-            .map(|k| {
-                (0..self.py.len())
-                    .filter(|&i| self.colour[i] == k)
-                    .collect()
-            })
-            .collect();
-        let r: &[f64] = r;
-        for rows in later {
-            if rows.is_empty() {
-                continue;
-            }
-            let zp = SyncPtr(q.as_mut_ptr());
-            let body = |&i: &usize| {
-                let zp = &zp;
-                // SAFETY: patch rows of one colour write disjoint texel rows of `z`.
-                unsafe { self.patch_row::<G>(w, i, r, 0, zp.0, 0) }
-            };
-            let parts: Vec<[f64; G]> = if parallel {
-                rows.par_iter().map(body).collect()
-            } else {
-                rows.iter().map(body).collect()
-            };
-            for part in parts {
-                for g in 0..G {
-                    rz[g] += part[g];
-                }
-            }
+        for colour in 1..3u8 {
+            self.colour_pass::<G>(w, colour, r, q, parallel, &mut rz);
         }
         (rw, rz)
     }
@@ -514,30 +488,45 @@ impl LevelPrecond {
         z.fill(0.0);
         let mut rz = [0.0; G];
         for colour in 0..3u8 {
-            let rows: Vec<usize> = (0..self.py.len())
-                .filter(|&i| self.colour[i] == colour)
-                .collect();
-            if rows.is_empty() {
-                continue;
-            }
-            let zp = SyncPtr(z.as_mut_ptr());
-            let body = |&i: &usize| {
-                let zp = &zp;
-                // SAFETY: patch rows of one colour write disjoint texel rows of `z`.
-                unsafe { self.patch_row::<G>(w, i, r, 0, zp.0, 0) }
-            };
-            let parts: Vec<[f64; G]> = if parallel {
-                rows.par_iter().map(body).collect()
-            } else {
-                rows.iter().map(body).collect()
-            };
-            for part in parts {
-                for g in 0..G {
-                    rz[g] += part[g];
-                }
-            }
+            self.colour_pass::<G>(w, colour, r, z, parallel, &mut rz);
         }
         rz
+    }
+
+    /// Adds `A_pp^-1 r_p` of every patch of the patch rows of `colour` into `z` (rows of one
+    /// colour write disjoint texel rows, so they run in parallel), and their shares of `r' z`
+    /// to `rz`, in row order.
+    fn colour_pass<const G: usize>(
+        &self,
+        w: usize,
+        colour: u8,
+        r: &[f64],
+        z: &mut [f64],
+        parallel: bool,
+        rz: &mut [f64; G],
+    ) {
+        let rows: Vec<usize> = (0..self.py.len())
+            .filter(|&i| self.colour[i] == colour)
+            .collect();
+        if rows.is_empty() {
+            return;
+        }
+        let zp = SyncPtr(z.as_mut_ptr());
+        let body = |&i: &usize| {
+            let zp = &zp;
+            // SAFETY: patch rows of one colour write disjoint texel rows of `z`.
+            unsafe { self.patch_row::<G>(w, i, r, 0, zp.0, 0) }
+        };
+        let parts: Vec<[f64; G]> = if parallel {
+            rows.par_iter().map(body).collect()
+        } else {
+            rows.iter().map(body).collect()
+        };
+        for part in parts {
+            for g in 0..G {
+                rz[g] += part[g];
+            }
+        }
     }
 }
 
