@@ -38,7 +38,7 @@ pub fn method_color(i: usize) -> (u8, u8, u8) {
 }
 
 fn plot_err(e: impl std::fmt::Display) -> Error {
-    Error::Usage(format!("plot: {e}"))
+    Error::encode("SVG plot", e.to_string())
 }
 
 /// One series per method: `(log2 distance, rmse)` points.

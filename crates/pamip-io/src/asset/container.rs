@@ -43,8 +43,8 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Container> {
 impl Container {
     /// The asset as GLB bytes (the JSON compact, chunks padded as the format requires).
     pub fn to_glb(&self) -> Result<Vec<u8>> {
-        let json =
-            serde_json::to_vec(&self.json).map_err(|e| Error::Usage(format!("glTF JSON: {e}")))?;
+        let json = serde_json::to_vec(&self.json)
+            .map_err(|e| Error::Internal(format!("glTF JSON: {e}")))?;
         let glb = ::gltf::binary::Glb {
             header: ::gltf::binary::Header {
                 magic: *b"glTF",
@@ -55,13 +55,13 @@ impl Container {
             bin: self.bin.as_deref().map(Into::into),
         };
         glb.to_vec()
-            .map_err(|e| Error::Usage(format!("GLB output: {e}")))
+            .map_err(|e| Error::encode("GLB", e.to_string()))
     }
 
     /// The JSON as `.gltf` text (pretty-printed).
     pub fn to_gltf_text(&self) -> Result<Vec<u8>> {
         let mut out = serde_json::to_vec_pretty(&self.json)
-            .map_err(|e| Error::Usage(format!("glTF JSON: {e}")))?;
+            .map_err(|e| Error::Internal(format!("glTF JSON: {e}")))?;
         out.push(b'\n');
         Ok(out)
     }

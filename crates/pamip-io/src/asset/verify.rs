@@ -33,7 +33,7 @@ pub struct TextureCheck {
 
 /// Decodes every level of a UASTC KTX2 file (zstd-supercompressed or not) to RGBA8.
 pub fn decode_uastc_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
-    let bad = |m: String| Error::Usage(format!("KTX2: {m}"));
+    let bad = |m: String| Error::encode("KTX2", m);
     let r = ktx2::Reader::new(bytes).map_err(|e| bad(format!("{e:?}")))?;
     let h = r.header();
     if h.format.is_some() {

@@ -257,7 +257,7 @@ pub fn encode_levels(
     use crate::write::{dds as wdds, ktx2_block};
     let first = levels
         .first()
-        .ok_or_else(|| crate::Error::Usage("empty mip chain".into()))?;
+        .ok_or_else(|| crate::Error::Internal("empty mip chain given to the encoder".into()))?;
     let (w, h) = (first.width, first.height);
     let srgb = color == ColorSpace::Srgb;
     let block = || opts.sampling.block_format(format.channels, color);
