@@ -167,20 +167,10 @@ fn terms<const G: usize>(asm: &Assembly, levels: &[Image]) -> Terms {
     };
     for li in 0..n {
         let mut y = vec![0.0; c[li].len()];
-        let same = Coefs {
-            same: 1.0,
-            up: 0.0,
-            down: 0.0,
-        };
-        block.apply_level::<G>(li, same, &c, None, None, &mut y, false);
+        block.apply_level::<G>(li, Coefs::SAME, &c, None, None, &mut y, false);
         t.q[li] = dot(&c[li], &y);
         if li + 1 < n {
-            let up = Coefs {
-                same: 0.0,
-                up: 1.0,
-                down: 0.0,
-            };
-            block.apply_level::<G>(li, up, &c, None, None, &mut y, false);
+            block.apply_level::<G>(li, Coefs::UP, &c, None, None, &mut y, false);
             t.x[li] = dot(&c[li], &y);
         }
         let b: Vec<f64> = asm.levels[li]

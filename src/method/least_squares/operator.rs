@@ -24,6 +24,21 @@ pub(crate) struct Coefs {
     pub down: f64,
 }
 
+impl Coefs {
+    /// `M_ll x_l` alone.
+    pub const SAME: Coefs = Coefs {
+        same: 1.0,
+        up: 0.0,
+        down: 0.0,
+    };
+    /// `M_l,l+1 x_(l+1)` alone.
+    pub const UP: Coefs = Coefs {
+        same: 0.0,
+        up: 1.0,
+        down: 0.0,
+    };
+}
+
 /// Where a level's neighbours in the block system are: `x[li - first]` is level index `li`.
 pub(crate) struct Block<'a> {
     pub levels: &'a [LevelSystem],

@@ -61,11 +61,7 @@ impl<'a> Problem<'a> {
         };
         for li in first..first + count {
             let c = match kind {
-                Kind::Bilinear(_) => Coefs {
-                    same: 1.0,
-                    up: 0.0,
-                    down: 0.0,
-                },
+                Kind::Bilinear(_) => Coefs::SAME,
                 Kind::Trilinear => {
                     let coarsest = li + 1 == n;
                     Coefs {
