@@ -47,9 +47,10 @@ use crate::write::OutputPlan;
 /// What `pamip eval` compares when no method is named: every method that knows the surface,
 /// and `box`, the baseline (the image-space `tent` and `lanczos3` only when asked).
 pub fn default_methods() -> Vec<Method> {
+    // The method table says which (`Method::shown_in_eval`).
     Method::ALL
         .into_iter()
-        .filter(|m| !matches!(m, Method::Tent | Method::Lanczos3))
+        .filter(|m| m.shown_in_eval())
         .collect()
 }
 
