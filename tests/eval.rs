@@ -9,7 +9,8 @@ use pamip::method::Method;
 use pamip::texture::{BitDepth, StoredFormat, Texture};
 use pamip::{ColorSpace, EdgeMode, Edges};
 
-fn small_plane_eval(dir: &Path) -> eval::Report {
+/// The small plane scene and options the report tests evaluate.
+fn small_plane() -> (Scene, Options) {
     let scene = Scene::plane(None, 64, Edges::both(EdgeMode::Repeat), 1, 40.0);
     let opts = Options {
         methods: vec![Method::Box, Method::PamBox],
@@ -19,6 +20,11 @@ fn small_plane_eval(dir: &Path) -> eval::Report {
         image_views: 2,
         renderer: Renderer::Software,
     };
+    (scene, opts)
+}
+
+fn small_plane_eval(dir: &Path) -> eval::Report {
+    let (scene, opts) = small_plane();
     eval::evaluate(&scene, &opts, dir, &mut |_| {}).unwrap()
 }
 
@@ -341,15 +347,7 @@ fn cli_eval_and_render_end_to_end() {
 fn output_files_are_exactly_what_evaluate_writes() {
     let dir = tempfile::tempdir().unwrap();
     small_plane_eval(dir.path());
-    let scene = Scene::plane(None, 64, Edges::both(EdgeMode::Repeat), 1, 40.0);
-    let opts = Options {
-        methods: vec![Method::Box, Method::PamBox],
-        distances: 3,
-        size: 48,
-        samples: 2,
-        image_views: 2,
-        renderer: Renderer::Software,
-    };
+    let (scene, opts) = small_plane();
     let mut planned = eval::output_files(&scene, &opts, dir.path());
     planned.sort();
     let mut written = Vec::new();
