@@ -35,7 +35,7 @@ pub struct GltfArgs {
 #[derive(Args, Debug, Clone)]
 pub struct GltfSettings {
     /// Mip method for every texture.
-    #[arg(long, short = 'm', value_name = "NAME", value_parser = super::parse_method, default_value = "pam-box")]
+    #[arg(long, short = 'm', value_name = "NAME", value_parser = super::parse_method, default_value = pamip::method::DEFAULT_METHOD.name())]
     pub method: Method,
     /// uastc: KTX2 with Basis Universal UASTC, zstd-supercompressed (KHR_texture_basisu);
     /// bc7: DDS with BC7 (BC4 for one-channel occlusion) (MSFT_texture_dds); none: DDS with

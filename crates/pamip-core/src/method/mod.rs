@@ -56,6 +56,10 @@ pub enum Method {
     PamTrilinearConstrained,
 }
 
+/// The method every front end uses when none is named: `pamip gltf` and `pamip batch`, the
+/// asset pipeline's `GltfOptions` and the bindings. One constant, so that they cannot disagree.
+pub const DEFAULT_METHOD: Method = Method::PamBox;
+
 impl Method {
     /// Every method, in the table's order.
     pub const ALL: [Method; TABLE.len()] = {

@@ -108,7 +108,7 @@ fn is_default_tolerance(t: &f64) -> bool {
 impl Default for GltfOptions {
     fn default() -> Self {
         GltfOptions {
-            method: Method::PamBox,
+            method: crate::method::DEFAULT_METHOD,
             codec: Codec::Uastc,
             alpha: AlphaMode::Straight,
             alpha_coverage: None,
