@@ -126,7 +126,10 @@ fn json_reports_solver_and_objective() {
             "pam-trilinear {best} > {name} {e}"
         );
         let solver = &m["solver"];
-        if name.starts_with("pam-bilinear") || name.starts_with("pam-trilinear") {
+        if name.starts_with("pam-bilinear")
+            || name.starts_with("pam-trilinear")
+            || name == "pam-render"
+        {
             let r_tight = solver["relative_residual"].as_f64().unwrap();
             let its = |r: &serde_json::Value| -> u64 {
                 let s = methods(r).into_iter().find(|m| m["name"] == name).unwrap();

@@ -16,10 +16,12 @@ mod clip;
 pub(crate) mod grid;
 mod plan;
 mod pyramid;
+pub mod stretch;
 
 pub use plan::{max_cell_visits, MeasurePlan, MAX_UV};
 
 pub(crate) use pyramid::CellGrid;
+pub use stretch::Stretch;
 
 /// Cells of the coarse grid `G_1` (dense per-cell moments of the surface methods that
 /// integrate hats) of a `w x h` texture: what the memory estimate of those methods counts.
@@ -68,6 +70,8 @@ pub struct SurfaceMeasure {
     /// The storage of rows `b * BAND_ROWS..`, as the parallel bands made it (no copy).
     bands: Vec<Band>,
     stats: MeasureStats,
+    /// The footprint shape per block ([`Stretch`]), kept with the moments.
+    stretch: Option<Stretch>,
 }
 
 /// One band of rows: runs of whole cells and cut cells, sorted by row, with row indexes.
@@ -224,7 +228,14 @@ impl SurfaceMeasure {
             moments,
             bands,
             stats,
+            stretch: moments.then(|| Stretch::new(mesh, width, height, edges)),
         })
+    }
+
+    /// The parameterization's stretch (kept by [`SurfaceMeasure::new`], not by
+    /// [`SurfaceMeasure::areas`]).
+    pub fn stretch(&self) -> Option<&Stretch> {
+        self.stretch.as_ref()
     }
 
     pub fn width(&self) -> usize {

@@ -54,6 +54,8 @@ pub enum Method {
     PamTrilinear,
     /// `pam-trilinear-constrained`
     PamTrilinearConstrained,
+    /// `pam-render`
+    PamRender,
 }
 
 /// The method every front end uses when none is named: `pamip gltf` and `pamip batch`, the

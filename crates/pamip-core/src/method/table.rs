@@ -70,7 +70,7 @@ impl<'a> Source<'a> {
 }
 
 /// The table, in the order of [`Method`]'s variants.
-pub static TABLE: [MethodInfo; 10] = [
+pub static TABLE: [MethodInfo; 11] = [
     MethodInfo {
         method: Method::Box,
         name: "box",
@@ -161,6 +161,16 @@ pub static TABLE: [MethodInfo; 10] = [
         shown_in_eval: true,
         memory: least_squares::working_bytes,
         build: least_squares::build_trilinear_constrained,
+    },
+    MethodInfo {
+        method: Method::PamRender,
+        name: "pam-render",
+        description: "per level, the range-bounded fit to what views at its levels of detail \
+            see: the surface-weighted mean over each pixel's footprint",
+        needs: Needs::Moments,
+        shown_in_eval: true,
+        memory: least_squares::render_bytes,
+        build: least_squares::build_render,
     },
 ];
 

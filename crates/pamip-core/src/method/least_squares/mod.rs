@@ -1,5 +1,6 @@
 //! The least-squares methods (DESIGN.md sections 3 and 5): `pam-bilinear`, `pam-trilinear` and
-//! their range-constrained forms.
+//! their range-constrained forms, and `pam-render` (DESIGN.md section 9, [`render`]): the
+//! constrained per-level fit with a footprint-filtered target instead of level 0.
 //!
 //! * **Systems.** [`system::assemble`] builds, exactly, `M_ll`, `M_l,l+1` and `b_l` for every
 //!   level. `pam-bilinear` solves `M_ll c_l = b_l` per level; `pam-trilinear` solves the
@@ -54,6 +55,8 @@
 //! | [`problem`] | one solve's SPD system: levels, regularisation, Jacobi weights, warm start |
 //! | [`pcg`] | preconditioned conjugate gradients (the unconstrained methods) |
 //! | [`mprgp`] | MPRGP (the constrained methods) |
+//! | [`footprint`] | `pam-render`'s footprint target `T_l` (summed-area boxes over the surface) |
+//! | [`render`] | `pam-render`: the targets' right-hand sides, then the constrained solves |
 //! | this file | the methods: which problems, which solver, channel groups, gutter filling |
 //!
 //! The objectives these methods minimise are evaluated in [`super::objective`].
@@ -62,12 +65,16 @@
 // loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod footprint;
 mod mprgp;
 pub(crate) mod operator;
 mod pcg;
 mod precond;
 mod problem;
+mod render;
 pub(crate) mod system;
+
+pub(crate) use render::{build_render, render_bytes};
 
 use rayon::prelude::*;
 
