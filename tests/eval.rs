@@ -19,6 +19,7 @@ fn small_plane() -> (Scene, Options) {
         samples: 2,
         image_views: 2,
         renderer: Renderer::Software,
+        ..Options::default()
     };
     (scene, opts)
 }
@@ -235,6 +236,7 @@ fn surface_methods_beat_box_where_background_lies_between_charts() {
         samples: 3,
         image_views: 0,
         renderer: Renderer::Software,
+        ..Options::default()
     };
     let dir = tempfile::tempdir().unwrap();
     let r = eval::evaluate(&scene, &opts, dir.path(), &mut |_| {}).unwrap();

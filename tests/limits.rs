@@ -59,6 +59,7 @@ fn job(dir: &std::path::Path, methods: Vec<Method>) -> Job {
         channels: Default::default(),
         solve: Default::default(),
         objective: false,
+        gutter: Default::default(),
     }
 }
 

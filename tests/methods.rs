@@ -2,6 +2,7 @@
 
 mod common;
 
+use pamip::gutter::{compact_chain, Gutter};
 use pamip::method::{Method, MipBuilder};
 use pamip::{EdgeMode, Edges, Image, Mesh, SurfaceMeasure};
 
@@ -106,15 +107,27 @@ fn no_empty_space_colour_reaches_the_surface() {
         for (w, h) in [(64, 64), (45, 30)] {
             let mesh = common::atlas();
             let img = magenta_atlas(&mesh, w, h, edges);
+            let areas = SurfaceMeasure::areas(&mesh, w, h, edges);
             for (m, chain) in chains(&mesh, &img, edges) {
                 if !m.uses_surface() {
                     continue;
                 }
-                // Gutter filling spreads the charts' own colour: no magenta at any level >= 1.
-                for (l, level) in chain.levels.iter().enumerate().skip(1) {
-                    for t in level.data.chunks(3) {
-                        let d = (t[0] - 0.2).abs() + (t[1] - 0.9).abs() + (t[2] - 0.4).abs();
-                        assert!(d < 1e-4, "{m} {mode} {w}x{h} level {l}: {t:?}");
+                // Gutter filling spreads the charts' own colour: no magenta at any level >= 1,
+                // with the full fill and with compact gutters (the flat colour of the blocks no
+                // sample reaches is the charts' too).
+                for gutter in [Gutter::Full, Gutter::Band(0), Gutter::default()] {
+                    let mut levels = chain.levels.clone();
+                    let reach = gutter.reach(&areas);
+                    if let (Gutter::Band(0), Some(r)) = (gutter, &reach) {
+                        // The atlas has empty space that the narrowest band flattens.
+                        assert!((1..levels.len()).any(|l| r.kept_fraction(l) < 1.0));
+                    }
+                    compact_chain(reach.as_ref(), m, &mut levels);
+                    for (l, level) in levels.iter().enumerate().skip(1) {
+                        for t in level.data.chunks(3) {
+                            let d = (t[0] - 0.2).abs() + (t[1] - 0.9).abs() + (t[2] - 0.4).abs();
+                            assert!(d < 1e-4, "{m} {gutter} {mode} {w}x{h} level {l}: {t:?}");
+                        }
                     }
                 }
             }

@@ -98,6 +98,12 @@ pub struct EvalArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Render the chains as a GPU reads them after this codec: bc7, uastc (or none):
+    /// encoded with the default settings and decoded back. Default: the stored format alone.
+    #[arg(long, value_name = "CODEC", value_parser = super::gltf::parse_codec)]
+    codec: Option<pamip::encode::Codec>,
+    #[command(flatten)]
+    gutter: super::GutterArg,
 }
 
 #[derive(Args, Debug)]
@@ -149,6 +155,7 @@ pub(super) fn load_job(
         channels: Default::default(),
         solve: Default::default(),
         objective: false,
+        gutter: Default::default(),
     }
 }
 
@@ -268,6 +275,8 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         samples: a.scene.samples,
         image_views: a.images,
         renderer: a.scene.renderer,
+        gutter: a.gutter.gutter,
+        codec: a.codec,
     };
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
     let bar = std::io::stderr().is_terminal().then(|| {

@@ -58,6 +58,8 @@ pub struct GltfSettings {
     pub tolerance: f64,
     #[command(flatten)]
     pub encoder: super::CodecArgs,
+    #[command(flatten)]
+    pub gutter: super::GutterArg,
 }
 
 impl GltfSettings {
@@ -69,6 +71,7 @@ impl GltfSettings {
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
             tolerance: self.tolerance,
+            gutter: self.gutter.gutter,
             ..GltfOptions::default()
         };
         let codec = self.encoder.settings();

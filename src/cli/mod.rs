@@ -91,6 +91,24 @@ struct Common {
     tolerance: f64,
     #[command(flatten)]
     encoder: CodecArgs,
+    #[command(flatten)]
+    gutter: GutterArg,
+}
+
+/// `--gutter`, the same option for generate, demo, gltf and batch.
+#[derive(Args, Debug, Clone)]
+pub struct GutterArg {
+    /// How far the surface methods' gutter filling reaches past the charts at levels 1..L:
+    /// N texels of each level (rounded out to 4x4 blocks; the rest of the empty space is one
+    /// flat colour, which compresses to almost nothing), or full (the whole empty space, as
+    /// before). The default reaches every texel 16x anisotropic filtering can sample from the
+    /// surface; raise it for a negative LOD bias or for other meshes sharing the texture.
+    #[arg(long = "gutter", value_name = "N|full", default_value_t = pamip::gutter::Gutter::default(), value_parser = parse_gutter)]
+    pub gutter: pamip::gutter::Gutter,
+}
+
+pub fn parse_gutter(s: &str) -> Result<pamip::gutter::Gutter, String> {
+    s.parse()
 }
 
 /// The encoders' settings, the same options for generate, demo, gltf and batch.
@@ -239,6 +257,7 @@ fn job(
             ..Default::default()
         },
         objective: c.json,
+        gutter: c.gutter.gutter,
     }
 }
 

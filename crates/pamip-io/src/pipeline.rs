@@ -69,6 +69,8 @@ pub struct Job {
     /// Evaluate every chain's trilinear objective `E` (DESIGN.md section 3) for the report.
     /// Needs the moments; a run of area-only methods then measures them too.
     pub objective: bool,
+    /// How far the surface methods' gutter colours reach at levels `1..L` (`--gutter`).
+    pub gutter: crate::gutter::Gutter,
 }
 
 /// The stages a run reports, in order.
@@ -310,10 +312,15 @@ pub fn run_with_codec(
     } else {
         vec![None; chains.len()]
     };
-    for (_, chain) in chains.iter_mut() {
+    // Last, so that the alpha coverage and the push-pull of un-premultiplying see the full
+    // gutters: the blocks no sample reaches become flat.
+    let reach = job.gutter.reach(&measure);
+    for (m, chain) in chains.iter_mut() {
         job.channels
             .after(chain, level0.as_ref(), tex, loaded.edges);
+        crate::gutter::compact_chain(reach.as_ref(), *m, &mut chain.levels);
     }
+    drop(reach);
 
     progress(Stage::Write);
     let t = Instant::now();

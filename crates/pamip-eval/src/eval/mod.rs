@@ -170,6 +170,11 @@ pub struct Options {
     /// Write the renders and heat maps of the first `image_views` views (all distances).
     pub image_views: usize,
     pub renderer: Renderer,
+    /// How far the surface methods' gutter colours reach (as `pamip generate --gutter`).
+    pub gutter: crate::gutter::Gutter,
+    /// Render the chains as a GPU reads them after this codec (`--codec`): encoded and decoded
+    /// back ([`shipped`]); `None`: the stored format alone.
+    pub codec: Option<crate::encode::Codec>,
 }
 
 impl Default for Options {
@@ -181,6 +186,8 @@ impl Default for Options {
             samples: 8,
             image_views: 4,
             renderer: Renderer::Software,
+            gutter: crate::gutter::Gutter::default(),
+            codec: None,
         }
     }
 }
@@ -270,6 +277,44 @@ pub fn as_stored(texture: &Texture, chain: &MipChain) -> Vec<Image> {
                 BitDepth::F32 => {}
             }
             Texture::from_stored(s, texture.format, texture.color).image
+        })
+        .collect()
+}
+
+/// What a GPU reads of each chain, as `pamip generate` ships it: the surface methods'
+/// gutters compacted per `opts.gutter` (`crate::gutter::Reach`), every level in the texture's
+/// stored format ([`as_stored`]) and, with `opts.codec`, encoded and decoded back
+/// (`crate::encode::round_trip`, the default settings).
+pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<Vec<Vec<Image>>> {
+    let img = &scene.texture.image;
+    let reach = match chains.iter().any(|(m, _, _)| m.uses_surface()) {
+        true => {
+            let name = Path::new(&scene.mesh_name);
+            let areas = crate::pipeline::measure_surface(
+                name, &scene.mesh, img.width, img.height, scene.edges, false,
+            )?;
+            opts.gutter.reach(&areas)
+        }
+        false => None,
+    };
+    chains
+        .iter()
+        .map(|(m, c, _)| {
+            let mut c = c.clone();
+            crate::gutter::compact_chain(reach.as_ref(), *m, &mut c.levels);
+            let stored = as_stored(&scene.texture, &c);
+            let Some(codec) = opts.codec else {
+                return Ok(stored);
+            };
+            let t = &scene.texture;
+            let sampling = crate::encode::Sampling::Stored { normal_map: false };
+            let raw: Vec<Image> = stored.iter().map(|l| t.to_stored(l)).collect();
+            let settings = crate::encode::CodecSettings::default();
+            let back = crate::encode::round_trip(&raw, t.color, codec, &settings, sampling)?;
+            Ok(back
+                .into_iter()
+                .map(|l| Texture::from_stored(l, t.format, t.color).image)
+                .collect())
         })
         .collect()
 }
@@ -450,10 +495,7 @@ pub fn evaluate_into(
     crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
     let (chains, measure_s) = build_chains_with(scene, &opts.methods, solve, progress)?;
-    let stored: Vec<Vec<Image>> = chains
-        .iter()
-        .map(|(_, c, _)| as_stored(&scene.texture, c))
-        .collect();
+    let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];
 
     let mut tr = match opts.renderer {
@@ -577,6 +619,8 @@ pub fn evaluate_into(
         "samples": opts.samples,
         "renderer": opts.renderer,
         "stored_as": format!("{:?}", scene.texture.format.depth).to_lowercase(),
+        "gutter": opts.gutter,
+        "codec": opts.codec,
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
                    channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \

@@ -99,6 +99,9 @@ pub struct GltfOptions {
     /// batch` made before this option existed still match.
     #[serde(skip_serializing_if = "is_default_tolerance")]
     pub tolerance: f64,
+    /// How far the gutter colours reach at levels `1..L` (`--gutter`: texels of each level,
+    /// or `"full"`).
+    pub gutter: crate::gutter::Gutter,
 }
 
 fn is_default_tolerance(t: &f64) -> bool {
@@ -116,6 +119,7 @@ impl Default for GltfOptions {
             uastc: UastcOptions::default(),
             zstd_level: encode::DEFAULT_ZSTD_LEVEL,
             tolerance: SolveOptions::default().tolerance,
+            gutter: crate::gutter::Gutter::default(),
         }
     }
 }
@@ -778,8 +782,11 @@ fn make_chain(
         }
     };
     let mut chain = builder.build(method)?;
+    let reach = measure.as_ref().and_then(|m| opts.gutter.reach(m));
     drop(measure);
     channels.after(&mut chain, level0.as_ref(), &texture, group.edges);
+    crate::gutter::compact_chain(reach.as_ref(), method, &mut chain.levels);
+    drop(reach);
     let stored: Vec<Image> = chain.levels.iter().map(|l| texture.to_stored(l)).collect();
     drop(chain);
     let encode_opts = EncodeOptions {

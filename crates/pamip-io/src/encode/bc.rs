@@ -90,3 +90,46 @@ pub fn compress(level: &Image, format: BlockFormat) -> Vec<u8> {
 pub fn compress_chain(levels: &[Image], format: BlockFormat) -> Vec<Vec<u8>> {
     levels.iter().map(|l| compress(l, format)).collect()
 }
+
+/// Decodes one level of `format`'s blocks (as [`compress`] makes them) back to RGBA8,
+/// `width * height * 4` bytes: BC7 as it is, BC5 into R and G (B 0, A 255), BC4 into R, G and
+/// B alike (A 255). The decoder is `bcdec_rs`, independent of the encoder.
+pub fn decompress(blocks: &[u8], width: usize, height: usize, format: BlockFormat) -> Vec<u8> {
+    let (bw, bh) = (width.div_ceil(4), height.div_ceil(4));
+    let bytes = format.block_bytes();
+    assert_eq!(blocks.len(), bw * bh * bytes, "bc::decompress: whole blocks");
+    let mut out = vec![0u8; width * height * 4];
+    for by in 0..bh {
+        for bx in 0..bw {
+            let b = &blocks[(by * bw + bx) * bytes..][..bytes];
+            let mut rgba = [255u8; 64];
+            match format {
+                BlockFormat::Bc7 { .. } => bcdec_rs::bc7(b, &mut rgba, 16),
+                BlockFormat::Bc5 => {
+                    let mut rg = [0u8; 32];
+                    bcdec_rs::bc5(b, &mut rg, 8, false);
+                    for i in 0..16 {
+                        rgba[4 * i..4 * i + 3].copy_from_slice(&[rg[2 * i], rg[2 * i + 1], 0]);
+                    }
+                }
+                BlockFormat::Bc4 => {
+                    let mut r = [0u8; 16];
+                    bcdec_rs::bc4(b, &mut r, 4, false);
+                    for i in 0..16 {
+                        rgba[4 * i..4 * i + 3].fill(r[i]);
+                    }
+                }
+            }
+            for y in 0..4 {
+                for x in 0..4 {
+                    let (px, py) = (bx * 4 + x, by * 4 + y);
+                    if px < width && py < height {
+                        out[(py * width + px) * 4..][..4]
+                            .copy_from_slice(&rgba[(y * 4 + x) * 4..][..4]);
+                    }
+                }
+            }
+        }
+    }
+    out
+}

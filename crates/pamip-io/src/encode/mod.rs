@@ -357,6 +357,77 @@ pub fn encode_chain(
     encode_levels(levels, format, color, &opts).map(|e| e.bytes)
 }
 
+/// The chain `levels` (stored values, level 0 first) as a GPU reads it once encoded with
+/// `codec`: every level encoded as [`encode_levels`] would (block format by `sampling`,
+/// `settings` for UASTC and ETC1S) and decoded back, with `levels`' channel count (BC5's Z
+/// rebuilt from X and Y). [`Codec::None`] quantises to 8 bits. What `pamip eval --codec`
+/// renders, and how the comparison with the Basis Universal CLI measures each level's error.
+pub fn round_trip(
+    levels: &[Image],
+    color: ColorSpace,
+    codec: Codec,
+    settings: &CodecSettings,
+    sampling: Sampling,
+) -> crate::Result<Vec<Image>> {
+    let Some(first) = levels.first() else {
+        return Ok(Vec::new());
+    };
+    let channels = first.channels;
+    let rgba: Vec<Vec<u8>> = match codec {
+        Codec::None => levels.iter().map(to_rgba8).collect(),
+        Codec::Bc7 => {
+            let f = sampling.block_format(channels, color);
+            let mut out: Vec<Vec<u8>> = bc::compress_chain(levels, f)
+                .iter()
+                .zip(levels)
+                .map(|(b, l)| bc::decompress(b, l.width, l.height, f))
+                .collect();
+            if f == BlockFormat::Bc5 {
+                out.iter_mut().for_each(|l| rebuild_z(l));
+            }
+            out
+        }
+        Codec::Uastc => {
+            settings.check()?;
+            let alpha = has_alpha(levels);
+            uastc::encode(levels, color, &settings.uastc)?
+                .iter()
+                .map(|l| uastc::decode(l, alpha))
+                .collect::<crate::Result<_>>()?
+        }
+    };
+    Ok(rgba
+        .iter()
+        .zip(levels)
+        .map(|(t, l)| from_rgba8(t, l.width, l.height, channels))
+        .collect())
+}
+
+/// BC5's X and Y (R, G as `(n + 1) / 2`) with `z = sqrt(1 - x^2 - y^2)` in B.
+fn rebuild_z(rgba: &mut [u8]) {
+    for t in rgba.chunks_exact_mut(4) {
+        let (x, y) = (t[0] as f32 / 127.5 - 1.0, t[1] as f32 / 127.5 - 1.0);
+        let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+        t[2] = quantize_u8(0.5 * (z + 1.0));
+    }
+}
+
+/// RGBA8 texels as stored values with `channels` channels (the inverse of [`to_rgba8`]: grey
+/// from R, alpha from A).
+pub fn from_rgba8(rgba: &[u8], width: usize, height: usize, channels: usize) -> Image {
+    let mut img = Image::new(width, height, channels);
+    for (o, t) in img.data.chunks_exact_mut(channels).zip(rgba.chunks_exact(4)) {
+        let f = |k: usize| t[k] as f32 / 255.0;
+        match channels {
+            1 => o[0] = f(0),
+            2 => o.copy_from_slice(&[f(0), f(3)]),
+            3 => o.copy_from_slice(&[f(0), f(1), f(2)]),
+            _ => o.copy_from_slice(&[f(0), f(1), f(2), f(3)]),
+        }
+    }
+    img
+}
+
 /// The stored values of a level as RGBA8: grey is replicated to RGB, alpha is 255 where the
 /// level has none.
 pub fn to_rgba8(level: &Image) -> Vec<u8> {
