@@ -38,10 +38,16 @@ pub struct GltfSettings {
     #[arg(long, short = 'm', value_name = "NAME", value_parser = super::parse_method, default_value = pamip::method::DEFAULT_METHOD.name())]
     pub method: Method,
     /// uastc: KTX2 with Basis Universal UASTC, zstd-supercompressed (KHR_texture_basisu);
-    /// bc7: DDS with BC7 (BC4 for one-channel occlusion) (MSFT_texture_dds); none: DDS with
-    /// uncompressed RGBA8 (MSFT_texture_dds). The PNG/JPEG stays as the fallback source.
+    /// etc1s: KTX2 with Basis Universal ETC1S, BasisLZ (KHR_texture_basisu; normal maps stay
+    /// UASTC, see --normal-codec); bc7: DDS with BC7 (BC4 for one-channel occlusion)
+    /// (MSFT_texture_dds); none: DDS with uncompressed RGBA8 (MSFT_texture_dds). The
+    /// PNG/JPEG stays as the fallback source.
     #[arg(long, value_name = "CODEC", value_parser = parse_codec, default_value = "uastc")]
     pub codec: Codec,
+    /// Codec of normal maps when --codec is uastc or etc1s: uastc or etc1s. Default: --codec,
+    /// except uastc with --codec etc1s (ETC1S's shared codebooks bend normals).
+    #[arg(long, value_name = "CODEC", value_parser = parse_codec)]
+    pub normal_codec: Option<Codec>,
     /// Alpha of colour textures: straight, or premultiplied (colour weighted by alpha while
     /// filtering, so transparent texels add no colour; the output stays straight).
     #[arg(long, value_name = "MODE", value_parser = parse_alpha, default_value = "straight")]
@@ -67,6 +73,7 @@ impl GltfSettings {
         let mut o = GltfOptions {
             method: self.method,
             codec: self.codec,
+            normal_codec: self.normal_codec,
             alpha: self.alpha,
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
@@ -76,6 +83,7 @@ impl GltfSettings {
         };
         let codec = self.encoder.settings();
         o.uastc = codec.uastc;
+        o.etc1s = codec.etc1s;
         o.zstd_level = codec.zstd_level;
         o
     }

@@ -67,7 +67,8 @@ struct Common {
     formats: Vec<Format>,
     /// GPU encoding of the ktx2 and dds outputs: none (uncompressed; the KTX2 default), bc7
     /// (BC7 for colour, sRGB or UNORM as the data is, BC5 for --normal-map, BC4 for one
-    /// channel; the DDS default) or uastc (Basis Universal, zstd-supercompressed; KTX2 only).
+    /// channel; the DDS default), uastc (Basis Universal UASTC, zstd-supercompressed; KTX2
+    /// only) or etc1s (Basis Universal ETC1S, BasisLZ; KTX2 only).
     #[arg(long, value_name = "CODEC", value_parser = gltf::parse_codec)]
     codec: Option<pamip::encode::Codec>,
     /// The texture is a tangent-space normal map: filtered as stored (linear) and renormalised
@@ -130,12 +131,44 @@ pub struct CodecArgs {
         value_parser = clap::value_parser!(i32).range(1..=22)
     )]
     pub zstd_level: i32,
+    /// UASTC rate-distortion optimisation (--codec uastc) with this lambda (basisu's
+    /// -uastc_rdo_l: larger is smaller and worse; 0.5 to 4 is the useful range). Off unless given.
+    #[arg(long, value_name = "LAMBDA")]
+    pub uastc_rdo: Option<f32>,
+    /// Dictionary size in bytes of the UASTC RDO (basisu's -uastc_rdo_d), 64 to 65536.
+    #[arg(
+        long,
+        value_name = "BYTES",
+        default_value_t = pamip::encode::uastc::DEFAULT_RDO_DICT_SIZE,
+        value_parser = clap::value_parser!(u32).range(64..=65536)
+    )]
+    pub uastc_rdo_dict: u32,
+    /// ETC1S quality (--codec etc1s), 1 (smallest) to 255 (best) (basisu's -q).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = pamip::encode::etc1s::Etc1sOptions::default().quality,
+        value_parser = clap::value_parser!(u32).range(1..=255)
+    )]
+    pub etc1s_quality: u32,
+    /// ETC1S compression level (--codec etc1s), 0 (fastest) to 6 (basisu's -comp_level).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = pamip::encode::etc1s::Etc1sOptions::default().compression_level,
+        value_parser = clap::value_parser!(u32).range(0..=6)
+    )]
+    pub etc1s_level: u32,
 }
 
 impl CodecArgs {
     pub fn settings(&self) -> pamip::encode::CodecSettings {
         let mut s = pamip::encode::CodecSettings::default();
         s.uastc.quality = self.uastc_quality;
+        s.uastc.rdo = self.uastc_rdo;
+        s.uastc.rdo_dict_size = self.uastc_rdo_dict;
+        s.etc1s.quality = self.etc1s_quality;
+        s.etc1s.compression_level = self.etc1s_level;
         s.zstd_level = self.zstd_level;
         s
     }

@@ -82,7 +82,12 @@ pub const MSFT_TEXTURE_DDS: &str = "MSFT_texture_dds";
 pub struct GltfOptions {
     #[serde(with = "method_name")]
     pub method: Method,
+    /// The codec of every texture but normal maps (`--codec`).
     pub codec: Codec,
+    /// The codec of normal maps (`--normal-codec`): `None` is `codec`, except that ETC1S,
+    /// whose shared endpoint codebooks blur the direction vectors, leaves normal maps in
+    /// UASTC unless named here too. Only the Basis codecs mix (one container, KTX2).
+    pub normal_codec: Option<Codec>,
     /// For colour textures with alpha.
     pub alpha: AlphaMode,
     /// Alpha-coverage reference for base-colour textures with alpha, for every material
@@ -92,6 +97,7 @@ pub struct GltfOptions {
     /// every level, with the material's `alphaCutoff` as the reference.
     pub mask_coverage: bool,
     pub uastc: UastcOptions,
+    pub etc1s: crate::encode::etc1s::Etc1sOptions,
     /// zstd level of the UASTC supercompression (1 to 22).
     pub zstd_level: i32,
     /// Relative residual at which the least-squares methods stop (`--tolerance`; DESIGN.md
@@ -113,10 +119,12 @@ impl Default for GltfOptions {
         GltfOptions {
             method: crate::method::DEFAULT_METHOD,
             codec: Codec::Uastc,
+            normal_codec: None,
             alpha: AlphaMode::Straight,
             alpha_coverage: None,
             mask_coverage: true,
             uastc: UastcOptions::default(),
+            etc1s: Default::default(),
             zstd_level: encode::DEFAULT_ZSTD_LEVEL,
             tolerance: SolveOptions::default().tolerance,
             gutter: crate::gutter::Gutter::default(),
@@ -128,6 +136,14 @@ impl GltfOptions {
     /// Refuses settings out of range ([`Error::Usage`] naming the option).
     pub fn check(&self) -> Result<()> {
         self.codec_settings().check()?;
+        if let Some(n) = self.normal_codec {
+            if !(n.is_basis() && self.codec.is_basis()) {
+                return Err(Error::Usage(format!(
+                    "--normal-codec {n} with --codec {}: only the Basis codecs (uastc, etc1s) mix in one asset",
+                    self.codec
+                )));
+            }
+        }
         if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
             return Err(Error::Usage(format!(
                 "--tolerance {} is not between 0 and 1 (such as 1e-6)",
@@ -141,15 +157,27 @@ impl GltfOptions {
     pub fn codec_settings(&self) -> CodecSettings {
         CodecSettings {
             uastc: self.uastc,
+            etc1s: self.etc1s,
             zstd_level: self.zstd_level,
         }
     }
 
-    /// The file each chain is encoded into: KTX2 for UASTC, else DDS.
+    /// The codec of a texture processed as `class`: [`GltfOptions::normal_codec`] for normal
+    /// maps (UASTC when unset and `codec` is ETC1S), `codec` otherwise.
+    pub fn codec_for(&self, class: Class) -> Codec {
+        match (class, self.normal_codec, self.codec) {
+            (Class::Normal, Some(n), _) => n,
+            (Class::Normal, None, Codec::Etc1s) => Codec::Uastc,
+            (_, _, c) => c,
+        }
+    }
+
+    /// The file each chain is encoded into: KTX2 for the Basis codecs, else DDS.
     pub fn container(&self) -> encode::Container {
-        match self.codec {
-            Codec::Uastc => encode::Container::Ktx2,
-            Codec::Bc7 | Codec::None => encode::Container::Dds,
+        if self.codec.is_basis() {
+            encode::Container::Ktx2
+        } else {
+            encode::Container::Dds
         }
     }
 }
@@ -320,9 +348,10 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     let in_dir = parent(input);
     let out_dir = parent(output);
     let glb_out = container::is_glb(output);
-    let extension = match opts.codec {
-        Codec::Uastc => KHR_TEXTURE_BASISU,
-        Codec::Bc7 | Codec::None => MSFT_TEXTURE_DDS,
+    let extension = if opts.codec.is_basis() {
+        KHR_TEXTURE_BASISU
+    } else {
+        MSFT_TEXTURE_DDS
     };
     let external = container::external_files(&c.json);
     let mut inputs: Vec<PathBuf> = vec![input.to_path_buf()];
@@ -485,8 +514,8 @@ impl AssetPlan {
             let t0 = Instant::now();
             let made = make_chain(&input, &bytes, group, &opts, limits, &mut warnings)?;
             let image = array(&mut c.json, "images").len();
-            let mime = match opts.codec {
-                Codec::Uastc => "image/ktx2",
+            let mime = match opts.container() {
+                encode::Container::Ktx2 => "image/ktx2",
                 _ => "image/vnd-ms.dds",
             };
             let size = made.bytes.len();
@@ -791,7 +820,7 @@ fn make_chain(
     drop(chain);
     let encode_opts = EncodeOptions {
         container,
-        codec: Some(opts.codec),
+        codec: Some(opts.codec_for(class)),
         settings: opts.codec_settings(),
         sampling: Sampling::Gltf {
             red_only: group.role == Role::Occlusion,

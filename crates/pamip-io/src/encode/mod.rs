@@ -16,7 +16,9 @@
 //! assert_eq!(blocks.len(), 2 * 2 * 16);
 //! ```
 
+pub mod basis;
 pub mod bc;
+pub mod etc1s;
 pub mod uastc;
 
 use std::fmt;
@@ -39,17 +41,25 @@ pub enum Codec {
     /// Basis Universal UASTC 4x4, zstd-supercompressed (KTX2 only).
     #[default]
     Uastc,
+    /// Basis Universal ETC1S, BasisLZ-supercompressed (KTX2 only).
+    Etc1s,
 }
 
 impl Codec {
-    pub const NAMES: [&'static str; 3] = ["uastc", "bc7", "none"];
+    pub const NAMES: [&'static str; 4] = ["uastc", "etc1s", "bc7", "none"];
 
     pub fn name(self) -> &'static str {
         match self {
             Codec::None => "none",
             Codec::Bc7 => "bc7",
             Codec::Uastc => "uastc",
+            Codec::Etc1s => "etc1s",
         }
+    }
+
+    /// Whether the codec is one of Basis Universal's (KTX2 only, `KHR_texture_basisu`).
+    pub fn is_basis(self) -> bool {
+        matches!(self, Codec::Uastc | Codec::Etc1s)
     }
 }
 
@@ -66,6 +76,7 @@ impl FromStr for Codec {
             "none" => Ok(Codec::None),
             "bc7" => Ok(Codec::Bc7),
             "uastc" => Ok(Codec::Uastc),
+            "etc1s" => Ok(Codec::Etc1s),
             _ => Err(format!(
                 "unknown codec '{s}' (expected one of: {})",
                 Codec::NAMES.join(", ")
@@ -160,10 +171,12 @@ impl Sampling {
     }
 }
 
-/// The encoders' settings every command shares (`--uastc-quality`, `--zstd-level`).
+/// The encoders' settings every command shares (`--uastc-quality`, `--uastc-rdo`,
+/// `--uastc-rdo-dict`, `--zstd-level`, `--etc1s-quality`, `--etc1s-level`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CodecSettings {
     pub uastc: uastc::UastcOptions,
+    pub etc1s: etc1s::Etc1sOptions,
     /// zstd level of the UASTC supercompression, 1 to 22.
     pub zstd_level: i32,
 }
@@ -172,6 +185,7 @@ impl Default for CodecSettings {
     fn default() -> Self {
         CodecSettings {
             uastc: uastc::UastcOptions::default(),
+            etc1s: etc1s::Etc1sOptions::default(),
             zstd_level: DEFAULT_ZSTD_LEVEL,
         }
     }
@@ -186,12 +200,8 @@ impl CodecSettings {
                 self.zstd_level
             )));
         }
-        if self.uastc.quality > 4 {
-            return Err(crate::Error::Usage(format!(
-                "--uastc-quality {} is out of range (0 to 4)",
-                self.uastc.quality
-            )));
-        }
+        self.uastc.check()?;
+        self.etc1s.check()?;
         Ok(())
     }
 }
@@ -214,20 +224,19 @@ pub struct Encoded {
     pub format: &'static str,
 }
 
-fn uastc_needs_ktx2() -> crate::Error {
-    crate::Error::Usage(
-        "--codec uastc needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
-            .into(),
-    )
+fn basis_needs_ktx2(codec: Codec) -> crate::Error {
+    crate::Error::Usage(format!(
+        "--codec {codec} needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
+    ))
 }
 
 /// Checks that `codec` can be written in the containers of a run (`dds`: a DDS output is
 /// asked for).
 pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
-    if dds && codec == Some(Codec::Uastc) {
-        return Err(uastc_needs_ktx2());
+    match codec {
+        Some(c) if dds && c.is_basis() => Err(basis_needs_ktx2(c)),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// Encodes a chain (stored values in `format` and `color`, level 0 first) as one file, as
@@ -318,7 +327,12 @@ pub fn encode_levels(
                 name,
             )
         }
-        (Container::Dds, Codec::Uastc) => return Err(uastc_needs_ktx2()),
+        (Container::Ktx2, Codec::Etc1s) => {
+            opts.settings.check()?;
+            let chain = etc1s::encode(levels, color, &opts.settings.etc1s)?;
+            (ktx2_block::encode_ktx2_etc1s(&chain, color)?, "ETC1S")
+        }
+        (Container::Dds, c @ (Codec::Uastc | Codec::Etc1s)) => return Err(basis_needs_ktx2(c)),
     };
     Ok(Encoded {
         bytes,
@@ -394,6 +408,10 @@ pub fn round_trip(
                 .iter()
                 .map(|l| uastc::decode(l, alpha))
                 .collect::<crate::Result<_>>()?
+        }
+        Codec::Etc1s => {
+            settings.check()?;
+            etc1s::decode(&etc1s::encode(levels, color, &settings.etc1s)?)?
         }
     };
     Ok(rgba

@@ -1,33 +1,66 @@
-//! Basis Universal UASTC 4x4 through the `basis-universal` crate, with pamip's levels as the
-//! encoder's user-supplied mip levels (`set_generate_mipmaps(false)`: nothing is regenerated).
+//! Basis Universal UASTC 4x4 ([`super::basis`]: pamip's levels as the encoder's user-supplied
+//! mip levels, nothing regenerated), with optional rate-distortion optimisation.
 //!
-//! The crate writes a `.basis` file; for UASTC its slices are the raw 16-byte blocks of each
-//! level, which are read out of it here (the layout of `basisu_file_headers.h`) and go into a
-//! KTX2 container ([`crate::write::ktx2_block`]). [`decode`] transcodes blocks back to RGBA8 with
+//! The encoder writes a `.basis` file; for UASTC its slices are the raw 16-byte blocks of each
+//! level, which are read out of it and go into a KTX2 container
+//! ([`crate::write::ktx2_block`]). [`decode`] transcodes blocks back to RGBA8 with
 //! Basis Universal's own transcoder.
 
 use basis_universal as basis;
 
-use super::to_rgba8;
 use crate::color::ColorSpace;
 use crate::error::{Error, Result};
 use crate::image::Image;
 
-/// How hard the UASTC encoder works.
+/// How hard the UASTC encoder works, and its rate-distortion optimisation.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct UastcOptions {
     /// 0 (fastest) to 4 (very slow); the `basisu` tool's `-uastc_level`. Default 2.
     pub quality: u32,
-    /// Rate-distortion optimisation scalar (smaller zstd output for some error); `None`: off.
+    /// Rate-distortion optimisation: `basisu -uastc_rdo_l`'s lambda (smaller zstd output for
+    /// some error; 0.25 to 10 is the useful range); `None`: off.
     pub rdo: Option<f32>,
+    /// The RDO's dictionary in bytes (`basisu -uastc_rdo_d`), 64 to 65536. Default 4096.
+    pub rdo_dict_size: u32,
 }
+
+/// The RDO dictionary size unless one is given (`--uastc-rdo-dict`; basisu's default).
+pub const DEFAULT_RDO_DICT_SIZE: u32 = 4096;
 
 impl Default for UastcOptions {
     fn default() -> Self {
         UastcOptions {
             quality: 2,
             rdo: None,
+            rdo_dict_size: DEFAULT_RDO_DICT_SIZE,
         }
+    }
+}
+
+impl UastcOptions {
+    /// Refuses settings out of range ([`Error::Usage`] naming the option).
+    pub fn check(&self) -> Result<()> {
+        if self.quality > 4 {
+            return Err(Error::Usage(format!(
+                "--uastc-quality {} is out of range (0 to 4)",
+                self.quality
+            )));
+        }
+        if let Some(l) = self.rdo {
+            if !(l.is_finite() && (0.001..=50.0).contains(&l)) {
+                return Err(Error::Usage(format!(
+                    "--uastc-rdo {l} is out of range (0.001 to 50; 1 is a common choice)"
+                )));
+            }
+        }
+        if !(64..=65536).contains(&self.rdo_dict_size) {
+            return Err(Error::Usage(format!(
+                "--uastc-rdo-dict {} is out of range (64 to 65536)",
+                self.rdo_dict_size
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -59,74 +92,13 @@ pub struct UastcLevel {
 /// assert_eq!(&rgba[..4], &[0, 255, 0, 255]);
 /// ```
 pub fn encode(levels: &[Image], color: ColorSpace, opts: &UastcOptions) -> Result<Vec<UastcLevel>> {
-    let first = levels
-        .first()
-        .ok_or_else(|| Error::Internal("UASTC: empty mip chain".into()))?;
-    if opts.quality > 4 {
-        return Err(Error::Usage(format!(
-            "UASTC quality {} out of range (0 to 4)",
-            opts.quality
-        )));
-    }
-    let max = basis::TEXTURE_DIMENSION_MAX as usize;
-    if first.width > max || first.height > max {
-        return Err(Error::encode(
-            "UASTC",
-            format!(
-                "{}x{} is larger than Basis Universal's {max}",
-                first.width, first.height
-            ),
-        ));
-    }
-    let mut params = basis::CompressorParams::new();
-    params.set_basis_format(basis::BasisTextureFormat::UASTC4x4);
-    // The crate's `set_uastc_quality_level` ORs the level into the flags, which already hold
-    // the default level: replace the level bits instead.
-    // SAFETY: `params.0` is the live parameter object the crate created.
-    unsafe {
-        let flags = basis::sys::compressor_params_get_pack_uastc_flags(params.0);
-        let mask = basis::sys::UastcPackFlags_PackUASTCLevelMask;
-        let level = (basis::UASTC_QUALITY_MIN + opts.quality) as i32;
-        basis::sys::compressor_params_set_pack_uastc_flags(params.0, (flags & !mask) | level);
-    }
-    params.set_color_space(match color {
-        ColorSpace::Srgb => basis::ColorSpace::Srgb,
-        ColorSpace::Linear => basis::ColorSpace::Linear,
-    });
-    params.set_generate_mipmaps(false);
-    params.set_rdo_uastc(opts.rdo);
-    params.set_print_status_to_stdout(false);
-    for (l, level) in levels.iter().enumerate() {
-        let rgba = to_rgba8(level);
-        let mut img = if l == 0 {
-            params.source_image_mut(0)
-        } else {
-            params.source_mipmap_image_mut(0, (l - 1) as u32)
-        };
-        img.init(&rgba, level.width as u32, level.height as u32, 4);
-    }
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .min(8) as u32;
-    let mut compressor = basis::Compressor::new(threads);
-    // SAFETY: the parameters are the crate's defaults plus values checked above (UASTC, a
-    // quality in range, image sizes within the library's limits, no generated mipmaps).
-    let ok = unsafe { compressor.init(&params) };
-    if !ok {
-        return Err(Error::encode(
-            "UASTC",
-            "the Basis Universal encoder refused its parameters",
-        ));
-    }
-    // SAFETY: as above.
-    unsafe { compressor.process() }.map_err(|e| {
-        Error::encode(
-            "UASTC",
-            format!("the Basis Universal encoder failed: {e:?}"),
-        )
-    })?;
-    let out = slices(compressor.basis_file())
+    opts.check()?;
+    let mode = super::basis::Mode::Uastc {
+        quality: opts.quality,
+        rdo: opts.rdo.map(|l| (l, opts.rdo_dict_size)),
+    };
+    let file = super::basis::compress(levels, color, mode)?;
+    let out = slices(&file)
         .map_err(|m| Error::encode("UASTC", format!("unexpected .basis output: {m}")))?;
     if out.len() != levels.len() {
         return Err(Error::encode(
@@ -208,58 +180,21 @@ pub fn decode(level: &UastcLevel, has_alpha: bool) -> Result<Vec<u8>> {
     Ok(rgba)
 }
 
-/// The UASTC levels of a `.basis` file of one image: `basis_file_header` (77 bytes), then
-/// `basis_slice_desc` records (23 bytes each), all fields little-endian.
+/// The UASTC levels of a `.basis` file of one image.
 fn slices(file: &[u8]) -> std::result::Result<Vec<UastcLevel>, String> {
-    let u = |at: usize, n: usize| -> std::result::Result<usize, String> {
-        let b = file
-            .get(at..at + n)
-            .ok_or_else(|| format!("truncated at byte {at}"))?;
-        Ok(b.iter()
-            .rev()
-            .fold(0usize, |acc, &x| (acc << 8) | x as usize))
-    };
-    if u(0, 2)? != (usize::from(b'B') << 8 | usize::from(b's')) {
-        return Err("no .basis signature".into());
+    let f = super::basis::parse(file)?;
+    if f.tex_format != super::basis::TEX_FORMAT_UASTC {
+        return Err(format!("texture format {} is not UASTC 4x4", f.tex_format));
     }
-    const TEX_FORMAT_UASTC: usize = 1;
-    if u(20, 1)? != TEX_FORMAT_UASTC {
-        return Err(format!("texture format {} is not UASTC 4x4", u(20, 1)?));
-    }
-    let total = u(14, 3)?;
-    let desc = u(65, 4)?;
-    let mut out: Vec<(usize, UastcLevel)> = Vec::with_capacity(total);
-    for s in 0..total {
-        let d = desc + 23 * s;
-        let image = u(d, 3)?;
-        let level = u(d + 3, 1)?;
-        let (w, h) = (u(d + 5, 2)?, u(d + 7, 2)?);
-        let (bx, by) = (u(d + 9, 2)?, u(d + 11, 2)?);
-        let (ofs, size) = (u(d + 13, 4)?, u(d + 17, 4)?);
-        if image != 0 {
-            return Err(format!("slice {s} is of image {image}"));
-        }
-        if size != bx * by * 16 || bx != w.div_ceil(4) || by != h.div_ceil(4) {
-            return Err(format!(
-                "slice {s}: {size} bytes for {w}x{h} ({bx}x{by} blocks)"
-            ));
-        }
-        let blocks = file
-            .get(ofs..ofs + size)
-            .ok_or_else(|| format!("slice {s} reaches past the end of the file"))?
-            .to_vec();
-        out.push((
-            level,
-            UastcLevel {
-                width: w,
-                height: h,
-                blocks,
-            },
-        ));
-    }
-    out.sort_by_key(|(l, _)| *l);
-    if out.iter().enumerate().any(|(i, (l, _))| *l != i) {
+    if f.slices.iter().enumerate().any(|(i, s)| s.level != i || s.alpha) {
         return Err("levels are not 0..n".into());
     }
-    Ok(out.into_iter().map(|(_, l)| l).collect())
+    Ok(f.slices
+        .into_iter()
+        .map(|s| UastcLevel {
+            width: s.width,
+            height: s.height,
+            blocks: s.data,
+        })
+        .collect())
 }

@@ -126,13 +126,35 @@ pub(crate) fn container(
     dfd: &[u8],
     align: usize,
     lens: &[(usize, usize)],
+    write: impl FnMut(&mut Vec<u8>, usize),
+) -> Vec<u8> {
+    container_with_sgd(header, dfd, &[], align, lens, write)
+}
+
+/// [`container`] with supercompression global data `sgd` (BasisLZ's codebooks and tables)
+/// after the key/value data, 8-byte aligned (KTX 2.0 section 3.10).
+pub(crate) fn container_with_sgd(
+    header: Header,
+    dfd: &[u8],
+    sgd: &[u8],
+    align: usize,
+    lens: &[(usize, usize)],
     mut write: impl FnMut(&mut Vec<u8>, usize),
 ) -> Vec<u8> {
     let n = lens.len();
     let dfd_offset = HEADER_LEN + n * LEVEL_INDEX_ENTRY_LEN;
     let kvd_offset = dfd_offset + dfd.len();
     let kvd = key_value_data();
-    let data_start = kvd_offset + kvd.len();
+    let sgd_offset = if sgd.is_empty() {
+        0
+    } else {
+        (kvd_offset + kvd.len()).next_multiple_of(8)
+    };
+    let data_start = if sgd.is_empty() {
+        kvd_offset + kvd.len()
+    } else {
+        sgd_offset + sgd.len()
+    };
 
     // Level data from the smallest level (n - 1) to level 0.
     let mut offsets = vec![0usize; n];
@@ -162,8 +184,8 @@ pub(crate) fn container(
     ] {
         put_u32(&mut out, v);
     }
-    put_u64(&mut out, 0); // sgdByteOffset
-    put_u64(&mut out, 0); // sgdByteLength
+    put_u64(&mut out, sgd_offset as u64);
+    put_u64(&mut out, sgd.len() as u64);
     debug_assert_eq!(out.len(), HEADER_LEN);
 
     for (&offset, &(len, uncompressed)) in offsets.iter().zip(lens) {
@@ -175,6 +197,10 @@ pub(crate) fn container(
     out.extend_from_slice(dfd);
     debug_assert_eq!(out.len(), kvd_offset);
     out.extend_from_slice(&kvd);
+    if !sgd.is_empty() {
+        out.resize(sgd_offset, 0);
+        out.extend_from_slice(sgd);
+    }
 
     for l in (0..n).rev() {
         out.resize(offsets[l], 0); // mipPadding

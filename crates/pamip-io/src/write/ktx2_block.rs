@@ -168,6 +168,50 @@ pub fn encode_ktx2_blocks(
     }))
 }
 
+/// `supercompressionScheme` BasisLZ (ETC1S; KTX 2.0 section 3.1.6).
+pub const SUPERCOMPRESSION_BASISLZ: u32 = 1;
+const KHR_DF_MODEL_ETC1S: u8 = 163;
+/// ETC1S channel ids (Khronos Data Format 1.3, section 5.6.15): RGB, and alpha in AAA.
+const ETC1S_RGB: u8 = 0;
+const ETC1S_AAA: u8 = 15;
+
+/// Encodes an ETC1S chain as KTX2 (the form `KHR_texture_basisu` requires): `VK_FORMAT_UNDEFINED`,
+/// BasisLZ supercompression with the chain's global data, colour model `KHR_DF_MODEL_ETC1S`
+/// with an RGB sample and, with alpha, an AAA one; sRGB transfer when `color` is sRGB. Level data
+/// is not aligned (supercompressed).
+pub fn encode_ktx2_etc1s(chain: &crate::encode::etc1s::Etc1sChain, color: ColorSpace) -> Result<Vec<u8>> {
+    let n = chain.levels();
+    if n == 0 || n > level_count(chain.width, chain.height) {
+        return Err(Error::Internal(format!(
+            "KTX2 output: {n} ETC1S levels for a {}x{} chain",
+            chain.width, chain.height
+        )));
+    }
+    let data: Vec<Vec<u8>> = (0..n).map(|l| chain.level_data(l)).collect();
+    let header = Header {
+        vk_format: VK_FORMAT_UNDEFINED,
+        type_size: 1,
+        width: chain.width as u32,
+        height: chain.height as u32,
+        supercompression: SUPERCOMPRESSION_BASISLZ,
+    };
+    let mut samples = vec![(0u16, 63u8, ETC1S_RGB)];
+    if chain.alpha {
+        samples.push((64, 63, ETC1S_AAA));
+    }
+    let dfd = dfd_of(KHR_DF_MODEL_ETC1S, 0, color == ColorSpace::Srgb, &samples);
+    // BasisLZ levels record no uncompressed length (KTX 2.0 section 3.9.7).
+    let lens: Vec<(usize, usize)> = data.iter().map(|d| (d.len(), 0)).collect();
+    Ok(super::ktx2::container_with_sgd(
+        header,
+        &dfd,
+        &chain.global_data(),
+        1,
+        &lens,
+        |out, l| out.extend_from_slice(&data[l]),
+    ))
+}
+
 /// Encodes and writes atomically (see [`encode_ktx2_blocks`]).
 pub fn write_ktx2_blocks(
     path: &Path,
@@ -185,17 +229,23 @@ pub fn write_ktx2_blocks(
 /// 4x4 texel blocks, BT.709 primaries, sRGB or linear transfer, straight alpha.
 fn dfd(kind: BlockKind) -> Vec<u8> {
     let (model, samples) = kind.model();
+    dfd_of(model, kind.block_bytes() as u8, kind.srgb(), &samples)
+}
+
+/// The Basic DFD of a 4x4 block colour model with `bytes_plane0` bytes per block (0 for
+/// BasisLZ) and `samples` as `(bitOffset, bitLength - 1, channelType)`.
+fn dfd_of(model: u8, bytes_plane0: u8, srgb: bool, samples: &[(u16, u8, u8)]) -> Vec<u8> {
     let block_len = 24 + 16 * samples.len();
     let mut out = Vec::with_capacity(4 + block_len);
     out.extend_from_slice(&((4 + block_len) as u32).to_le_bytes()); // dfdTotalSize
     out.extend_from_slice(&0u32.to_le_bytes()); // vendorId 0, descriptorType 0
     out.extend_from_slice(&2u16.to_le_bytes()); // versionNumber
     out.extend_from_slice(&(block_len as u16).to_le_bytes());
-    let transfer = if kind.srgb() { 2 } else { 1 };
+    let transfer = if srgb { 2 } else { 1 };
     out.extend_from_slice(&[model, 1, transfer, 0]);
     out.extend_from_slice(&[3, 3, 0, 0]); // texelBlockDimension: 4x4x1x1, stored minus one
-    out.extend_from_slice(&[kind.block_bytes() as u8, 0, 0, 0, 0, 0, 0, 0]);
-    for (offset, len, channel) in samples {
+    out.extend_from_slice(&[bytes_plane0, 0, 0, 0, 0, 0, 0, 0]);
+    for &(offset, len, channel) in samples {
         out.extend_from_slice(&offset.to_le_bytes());
         out.push(len);
         out.push(channel);
