@@ -8,11 +8,14 @@
 //!
 //! Prints one line per texture and "N passed, M failed"; exits 1 when a texture fails (a
 //! level does not transcode, or level 0 differs from the fallback by an RMSE above 10 steps of
-//! 255).
+//! 255 for UASTC, 40 for ETC1S).
 
 use std::path::PathBuf;
 
 const MAX_RMSE: f64 = 10.0;
+/// ETC1S at quality 128 on the sample scene's noisy procedural textures: about 28 steps
+/// (ETC1S shares one colour line per block half across the chain's codebook).
+const MAX_RMSE_ETC1S: f64 = 40.0;
 
 fn main() {
     let mut files: Vec<PathBuf> = Vec::new();
@@ -38,7 +41,7 @@ fn main() {
             }
             Ok(checks) => {
                 for c in checks {
-                    let ok = c.level0_rmse <= MAX_RMSE;
+                    let ok = c.level0_rmse <= if c.etc1s { MAX_RMSE_ETC1S } else { MAX_RMSE };
                     if ok {
                         passed += 1;
                     } else {

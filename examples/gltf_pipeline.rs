@@ -8,6 +8,7 @@
 //!
 //! Writes `OUT_DIR/in/sample.gltf` (+ .bin, PNGs) and `OUT_DIR/in/sample.glb`, and in
 //! `OUT_DIR/out/`: `sample.uastc.gltf` (+ KTX2 files), `sample.uastc.glb`, `sample.bc7.glb`,
+//! `sample.etc1s.glb` (normal map in UASTC),
 //! `sample.none.gltf` (+ DDS files).
 
 use std::path::PathBuf;
@@ -30,6 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (&gltf, Codec::Uastc, "sample.uastc.gltf"),
         (&glb, Codec::Uastc, "sample.uastc.glb"),
         (&glb, Codec::Bc7, "sample.bc7.glb"),
+        (&glb, Codec::Etc1s, "sample.etc1s.glb"),
         (&gltf, Codec::None, "sample.none.gltf"),
     ] {
         let opts = GltfOptions {

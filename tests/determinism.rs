@@ -98,6 +98,17 @@ fn run(
     threads: usize,
     edge: &str,
 ) -> BTreeMap<String, Vec<u8>> {
+    run_with(mesh, tex, out, threads, edge, &["-f", "ktx2", "-f", "png"])
+}
+
+fn run_with(
+    mesh: &Path,
+    tex: &Path,
+    out: &Path,
+    threads: usize,
+    edge: &str,
+    extra: &[&str],
+) -> BTreeMap<String, Vec<u8>> {
     let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
         .args([
             "generate",
@@ -105,16 +116,8 @@ fn run(
             "-t",
             tex.to_str().unwrap(),
         ])
-        .args([
-            "--edge",
-            edge,
-            "-f",
-            "ktx2",
-            "-f",
-            "png",
-            "-o",
-            out.to_str().unwrap(),
-        ])
+        .args(["--edge", edge, "-o", out.to_str().unwrap()])
+        .args(extra)
         .env("RAYON_NUM_THREADS", threads.to_string())
         .output()
         .unwrap();
@@ -157,6 +160,45 @@ fn outputs_are_byte_identical_for_1_2_and_8_threads_and_every_run() {
                     "{edge}: {name} differs between 1 and {threads} threads"
                 );
             }
+        }
+    }
+}
+
+/// Basis Universal's multithreaded stages (UASTC RDO splits levels by thread count; ETC1S
+/// builds its codebooks on every thread): the KTX2 bytes are the same for 1, 2 and 8 threads.
+#[test]
+fn basis_encodings_are_byte_identical_for_1_2_and_8_threads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("m.obj"), obj(&triangles(0))).unwrap();
+    // 8-bit, large enough for RDO to split level 0 into parts.
+    let img = image::RgbImage::from_fn(256, 192, |x, y| {
+        let f = |k: u32| (((x / 3) * 7 + (y / 5) * 13 + k * 5) % 17 * 15) as u8;
+        image::Rgb([f(0), f(1), f(2)])
+    });
+    img.save(d.join("t.png")).unwrap();
+    let (mesh, tex, out) = (d.join("m.obj"), d.join("t.png"), d.join("out"));
+    for codec in [
+        &[
+            "--codec",
+            "uastc",
+            "--uastc-rdo",
+            "1",
+            "--uastc-rdo-dict",
+            "1024",
+        ][..],
+        &["--codec", "etc1s", "--etc1s-quality", "128"][..],
+    ] {
+        let mut args = vec!["-f", "ktx2", "-m", "pam-box", "-m", "box"];
+        args.extend_from_slice(codec);
+        let reference = run_with(&mesh, &tex, &out, 1, "repeat", &args);
+        assert_eq!(reference.len(), 2, "{codec:?}");
+        for threads in [2, 8] {
+            let got = run_with(&mesh, &tex, &out, threads, "repeat", &args);
+            assert!(
+                got == reference,
+                "{codec:?}: 1 and {threads} threads differ"
+            );
         }
     }
 }

@@ -7,7 +7,8 @@
 // so it flags their images as unused and of unknown MIME type). Then every texture with
 // KHR_texture_basisu must name a KTX2 image that ktx-parse reads with a full mip chain of
 // UASTC levels (VK_FORMAT_UNDEFINED, colour model UASTC, 4x4 blocks, zstd supercompression),
-// each level zstd-decoding (zstddec) to exactly its blocks, the transfer function sRGB for
+// each level zstd-decoding (zstddec) to exactly its blocks, or of ETC1S levels (colour model
+// ETC1S, BasisLZ global data whose image descriptors locate every level's slices), the transfer function sRGB for
 // colour roles and linear for data, the PNG/JPEG fallback `source` kept. Every texture with
 // MSFT_texture_dds must name a DDS image with a DX10 header and a full chain.
 //
@@ -65,9 +66,34 @@ function colorTextures(json) {
 	return color;
 }
 
+// ETC1S (KHR_DF_MODEL_ETC1S, BasisLZ): the global data's header and one image descriptor per
+// level, each level's RGB (and alpha) slice inside its data, codebooks and tables whose lengths
+// add up to the global data's.
+function checkEtc1s(c, bytes, srgb, problems, what) {
+	const expect = (x, m) => x || problems.push(`${what}: ${m}`);
+	expect(c.vkFormat === 0, `vkFormat ${c.vkFormat}, expected 0 (ETC1S)`);
+	expect(c.supercompressionScheme === 1, `supercompressionScheme ${c.supercompressionScheme}, expected 1 (BasisLZ)`);
+	const d = c.dataFormatDescriptor[0];
+	expect(d.texelBlockDimension.join() === '3,3,0,0', `texelBlockDimension ${d.texelBlockDimension}`);
+	expect(d.transferFunction === (srgb ? 2 : 1), `transferFunction ${d.transferFunction}, expected ${srgb ? 'sRGB' : 'linear'}`);
+	const g = c.globalData;
+	expect(g && g.endpointCount > 0 && g.selectorCount > 0, 'no BasisLZ global data');
+	const full = Math.floor(Math.log2(Math.max(c.pixelWidth, c.pixelHeight))) + 1;
+	expect(c.levelCount === full && c.levels.length === full, `${c.levels.length} levels, expected ${full}`);
+	expect(g.imageDescs.length === c.levelCount, `${g.imageDescs.length} image descriptors for ${c.levelCount} levels`);
+	c.levels.forEach((level, l) => {
+		const im = g.imageDescs[l];
+		const end = Math.max(im.rgbSliceByteOffset + im.rgbSliceByteLength, im.alphaSliceByteOffset + im.alphaSliceByteLength);
+		expect(im.rgbSliceByteLength > 0 && end === level.levelData.byteLength, `level ${l}: slices end at ${end} of ${level.levelData.byteLength} bytes`);
+	});
+	expect(typeof c.keyValue.KTXwriter === 'string' && c.keyValue.KTXwriter.startsWith('pamip '), 'no pamip KTXwriter');
+	return `ETC1S ${c.pixelWidth}x${c.pixelHeight} ${c.levelCount} levels ${srgb ? 'sRGB' : 'linear'} ${g.endpointCount} endpoints ${g.selectorCount} selectors ${bytes.byteLength} B`;
+}
+
 function checkKtx(bytes, srgb, problems, what) {
 	const expect = (c, m) => c || problems.push(`${what}: ${m}`);
 	const c = read(bytes);
+	if (c.dataFormatDescriptor[0].colorModel === 163) return checkEtc1s(c, bytes, srgb, problems, what);
 	expect(c.vkFormat === 0, `vkFormat ${c.vkFormat}, expected 0 (UASTC)`);
 	expect(c.typeSize === 1, `typeSize ${c.typeSize}`);
 	expect(c.supercompressionScheme === 2, `supercompressionScheme ${c.supercompressionScheme}, expected 2 (zstd)`);

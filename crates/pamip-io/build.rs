@@ -49,7 +49,10 @@ fn main() {
 }
 
 fn basisu_sys_dir() -> Option<PathBuf> {
-    let ok = |p: &Path| p.join("vendor/basis_universal/encoder/basisu_comp.h").is_file();
+    let ok = |p: &Path| {
+        p.join("vendor/basis_universal/encoder/basisu_comp.h")
+            .is_file()
+    };
     if let Some(d) = std::env::var_os("PAMIP_BASISU_SYS_DIR").map(PathBuf::from) {
         return ok(&d).then_some(d);
     }

@@ -98,10 +98,13 @@ pub struct EvalArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
-    /// Render the chains as a GPU reads them after this codec: bc7, uastc (or none):
-    /// encoded with the default settings and decoded back. Default: the stored format alone.
+    /// Render the chains as a GPU reads them after this codec: bc7, uastc, etc1s (or none):
+    /// encoded (with the encoder options below) and decoded back. Default: the stored format
+    /// alone.
     #[arg(long, value_name = "CODEC", value_parser = super::gltf::parse_codec)]
     codec: Option<pamip::encode::Codec>,
+    #[command(flatten)]
+    encoder: super::CodecArgs,
     #[command(flatten)]
     gutter: super::GutterArg,
 }
@@ -277,6 +280,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         renderer: a.scene.renderer,
         gutter: a.gutter.gutter,
         codec: a.codec,
+        codec_settings: a.encoder.settings(),
     };
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
     let bar = std::io::stderr().is_terminal().then(|| {

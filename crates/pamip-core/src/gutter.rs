@@ -26,8 +26,8 @@ use std::str::FromStr;
 use crate::edge::{EdgeMode, Edges};
 use crate::image::{level_count, level_size, Image};
 use crate::measure::SurfaceMeasure;
-use crate::method::Method;
 use crate::method::image_space::{box_reduce, for_each_row};
+use crate::method::Method;
 
 /// Fills every texel with `used[k] == false` from the used ones by push-pull. Used texels are left
 /// bit-for-bit unchanged. If no texel is used the image is left as it is.
@@ -210,7 +210,11 @@ impl Reach {
             }
             if l == 0 {
                 // Level 0 is never changed: every block kept.
-                levels.push((w.div_ceil(4), h.div_ceil(4), vec![true; w.div_ceil(4) * h.div_ceil(4)]));
+                levels.push((
+                    w.div_ceil(4),
+                    h.div_ceil(4),
+                    vec![true; w.div_ceil(4) * h.div_ceil(4)],
+                ));
                 continue;
             }
             let near = dilate(&touched, w, h, edges, band as usize);
@@ -237,7 +241,11 @@ impl Reach {
     /// charts' own colours, never the background). Level 0 and the kept blocks are left bit
     /// for bit as they are.
     pub fn compact(&self, levels: &mut [Image]) {
-        assert_eq!(levels.len(), self.levels.len(), "Reach::compact: one mask per level");
+        assert_eq!(
+            levels.len(),
+            self.levels.len(),
+            "Reach::compact: one mask per level"
+        );
         for (level, (bw, bh, keep)) in levels.iter_mut().zip(&self.levels).skip(1) {
             let (bw, bh) = (*bw, *bh);
             let Some(flat) = border_mean(level, bw, bh, keep) else {
@@ -314,7 +322,12 @@ fn coarsen(fine: &[bool], w: usize, h: usize, nw: usize, nh: usize) -> Vec<bool>
 fn dilate(set: &[bool], w: usize, h: usize, edges: Edges, band: usize) -> Vec<bool> {
     let mut rows = vec![false; w * h];
     for y in 0..h {
-        dilate_line(&set[y * w..(y + 1) * w], &mut rows[y * w..(y + 1) * w], edges.u, band);
+        dilate_line(
+            &set[y * w..(y + 1) * w],
+            &mut rows[y * w..(y + 1) * w],
+            edges.u,
+            band,
+        );
     }
     let mut out = vec![false; w * h];
     let (mut col, mut dst) = (vec![false; h], vec![false; h]);
@@ -509,7 +522,10 @@ mod tests {
                                     })
                                 });
                                 let kept = reach.keeps(l, i / 4, j / 4);
-                                assert!(!near || kept, "{w}x{h} {mode} band {band} level {l} ({i},{j})");
+                                assert!(
+                                    !near || kept,
+                                    "{w}x{h} {mode} band {band} level {l} ({i},{j})"
+                                );
                                 if kept {
                                     assert_eq!(levels[l].texel(i, j), orig[l].texel(i, j));
                                 } else {

@@ -175,6 +175,8 @@ pub struct Options {
     /// Render the chains as a GPU reads them after this codec (`--codec`): encoded and decoded
     /// back ([`shipped`]); `None`: the stored format alone.
     pub codec: Option<crate::encode::Codec>,
+    /// The encoder settings of `codec` (UASTC level and RDO, ETC1S quality and level).
+    pub codec_settings: crate::encode::CodecSettings,
 }
 
 impl Default for Options {
@@ -188,6 +190,7 @@ impl Default for Options {
             renderer: Renderer::Software,
             gutter: crate::gutter::Gutter::default(),
             codec: None,
+            codec_settings: Default::default(),
         }
     }
 }
@@ -284,14 +287,19 @@ pub fn as_stored(texture: &Texture, chain: &MipChain) -> Vec<Image> {
 /// What a GPU reads of each chain, as `pamip generate` ships it: the surface methods'
 /// gutters compacted per `opts.gutter` (`crate::gutter::Reach`), every level in the texture's
 /// stored format ([`as_stored`]) and, with `opts.codec`, encoded and decoded back
-/// (`crate::encode::round_trip`, the default settings).
+/// (`crate::encode::round_trip`, with `opts.codec_settings`).
 pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<Vec<Vec<Image>>> {
     let img = &scene.texture.image;
     let reach = match chains.iter().any(|(m, _, _)| m.uses_surface()) {
         true => {
             let name = Path::new(&scene.mesh_name);
             let areas = crate::pipeline::measure_surface(
-                name, &scene.mesh, img.width, img.height, scene.edges, false,
+                name,
+                &scene.mesh,
+                img.width,
+                img.height,
+                scene.edges,
+                false,
             )?;
             opts.gutter.reach(&areas)
         }
@@ -309,8 +317,8 @@ pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<V
             let t = &scene.texture;
             let sampling = crate::encode::Sampling::Stored { normal_map: false };
             let raw: Vec<Image> = stored.iter().map(|l| t.to_stored(l)).collect();
-            let settings = crate::encode::CodecSettings::default();
-            let back = crate::encode::round_trip(&raw, t.color, codec, &settings, sampling)?;
+            let settings = &opts.codec_settings;
+            let back = crate::encode::round_trip(&raw, t.color, codec, settings, sampling)?;
             Ok(back
                 .into_iter()
                 .map(|l| Texture::from_stored(l, t.format, t.color).image)
@@ -621,6 +629,7 @@ pub fn evaluate_into(
         "stored_as": format!("{:?}", scene.texture.format.depth).to_lowercase(),
         "gutter": opts.gutter,
         "codec": opts.codec,
+        "codec_settings": opts.codec.map(|_| format!("{:?}", opts.codec_settings)),
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
                    channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \

@@ -1,5 +1,6 @@
 //! Reading back what [`super::process_gltf`] wrote: every `KHR_texture_basisu` image of an
-//! asset, zstd-decoded and transcoded to RGBA8 by Basis Universal's transcoder, level by level,
+//! asset (UASTC zstd-decoded, ETC1S from its BasisLZ global data and slices), transcoded to
+//! RGBA8 by Basis Universal's transcoder, level by level,
 //! with level 0 compared to the PNG/JPEG fallback it replaces.
 
 use std::path::Path;
@@ -24,11 +25,58 @@ pub struct TextureCheck {
     /// `[width, height]` of every level.
     pub levels: Vec<[usize; 2]>,
     pub srgb: bool,
+    /// ETC1S (else UASTC).
+    pub etc1s: bool,
     pub bytes: usize,
     /// Level 0 against the fallback image: RMSE and largest difference, in 8-bit steps, over
     /// the colour of the texels the fallback shows (alpha above 0) and every texel's alpha.
     pub level0_rmse: f64,
     pub level0_max: u8,
+}
+
+/// Decodes every level of a Basis Universal KTX2 file to RGBA8: UASTC (zstd-supercompressed
+/// or not, [`decode_uastc_ktx2`]) or ETC1S (BasisLZ: the global data's codebooks and each
+/// level's slices, transcoded by Basis Universal's transcoder). Returns the levels and whether
+/// the transfer function is sRGB.
+pub fn decode_basis_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
+    let bad = |m: String| Error::encode("KTX2", m);
+    let r = ktx2::Reader::new(bytes).map_err(|e| bad(format!("{e:?}")))?;
+    if r.color_model() != Some(ktx2::ColorModel::ETC1S) {
+        return decode_uastc_ktx2(bytes);
+    }
+    let h = r.header();
+    if h.supercompression_scheme != Some(ktx2::SupercompressionScheme::BasisLZ) {
+        return Err(bad(format!(
+            "ETC1S with supercompression {:?}, expected BasisLZ",
+            h.supercompression_scheme
+        )));
+    }
+    let srgb = r.transfer_function() == Some(ktx2::TransferFunction::SRGB);
+    let (w, hh) = (h.pixel_width as usize, h.pixel_height as usize);
+    let data: Vec<&[u8]> = r.levels().map(|l| l.data).collect();
+    let chain = crate::encode::etc1s::Etc1sChain::from_parts(
+        w,
+        hh,
+        srgb,
+        &data,
+        r.supercompression_global_data(),
+    )?;
+    let levels = crate::encode::etc1s::decode(&chain)?;
+    Ok((
+        levels
+            .into_iter()
+            .enumerate()
+            .map(|(l, rgba)| {
+                let (width, height) = crate::image::level_size(w, hh, l);
+                Rgba8Level {
+                    width,
+                    height,
+                    rgba,
+                }
+            })
+            .collect(),
+        srgb,
+    ))
 }
 
 /// Decodes every level of a UASTC KTX2 file (zstd-supercompressed or not) to RGBA8.
@@ -105,7 +153,7 @@ pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
         };
         let ktx = image_bytes(&c, dir, src as usize).map_err(|m| Error::input(path, m))?;
         let (levels, srgb) =
-            decode_uastc_ktx2(&ktx).map_err(|e| Error::input(path, format!("texture {t}: {e}")))?;
+            decode_basis_ktx2(&ktx).map_err(|e| Error::input(path, format!("texture {t}: {e}")))?;
         let fallback = tex["source"]
             .as_u64()
             .ok_or_else(|| Error::input(path, format!("texture {t} has no fallback source")))?;
@@ -136,6 +184,8 @@ pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
             texture: t,
             levels: levels.iter().map(|l| [l.width, l.height]).collect(),
             srgb,
+            etc1s: ktx2::Reader::new(&ktx[..])
+                .is_ok_and(|r| r.color_model() == Some(ktx2::ColorModel::ETC1S)),
             bytes: ktx.len(),
             level0_rmse: (sq / n.max(1) as f64).sqrt(),
             level0_max: max,

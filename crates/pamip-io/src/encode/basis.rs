@@ -39,7 +39,10 @@ pub(crate) enum Mode {
         rdo: Option<(f32, u32)>,
     },
     /// ETC1S at `quality` 1-255 and `compression_level` 0-6.
-    Etc1s { quality: u32, compression_level: u32 },
+    Etc1s {
+        quality: u32,
+        compression_level: u32,
+    },
 }
 
 /// Encodes a chain (stored values, level 0 first) and returns the `.basis` file.
@@ -128,9 +131,8 @@ pub(crate) fn compress(levels: &[Image], color: ColorSpace, mode: Mode) -> Resul
         ));
     }
     // SAFETY: as above.
-    unsafe { compressor.process() }.map_err(|e| {
-        Error::encode(what, format!("the Basis Universal encoder failed: {e:?}"))
-    })?;
+    unsafe { compressor.process() }
+        .map_err(|e| Error::encode(what, format!("the Basis Universal encoder failed: {e:?}")))?;
     Ok(compressor.basis_file().to_vec())
 }
 
@@ -176,6 +178,15 @@ pub(crate) const FLAG_HAS_ALPHA_SLICES: usize = 4;
 pub(crate) const FLAG_SRGB: usize = 16;
 
 pub(crate) fn parse(file: &[u8]) -> std::result::Result<BasisFile, String> {
+    parse_with(file, false)
+}
+
+/// [`parse`]; `images_as_levels`: image `i` of the file (`basisu -tex_array` of one file per
+/// level, each level 0 of its image) is read as level `i`.
+pub(crate) fn parse_with(
+    file: &[u8],
+    images_as_levels: bool,
+) -> std::result::Result<BasisFile, String> {
     let u = |at: usize, n: usize| -> std::result::Result<usize, String> {
         let b = file
             .get(at..at + n)
@@ -198,9 +209,12 @@ pub(crate) fn parse(file: &[u8]) -> std::result::Result<BasisFile, String> {
     let mut slices = Vec::with_capacity(total);
     for s in 0..total {
         let d = desc + 23 * s;
-        if u(d, 3)? != 0 {
-            return Err(format!("slice {s} is not of image 0"));
-        }
+        let image = u(d, 3)?;
+        let level = match (images_as_levels, image, u(d + 3, 1)?) {
+            (_, 0, l) => l,
+            (true, i, 0) => i,
+            _ => return Err(format!("slice {s} is not of image 0")),
+        };
         let (w, h) = (u(d + 5, 2)?, u(d + 7, 2)?);
         let (bx, by) = (u(d + 9, 2)?, u(d + 11, 2)?);
         if bx != w.div_ceil(4) || by != h.div_ceil(4) {
@@ -211,7 +225,7 @@ pub(crate) fn parse(file: &[u8]) -> std::result::Result<BasisFile, String> {
             return Err(format!("slice {s}: {size} bytes for {w}x{h} UASTC"));
         }
         slices.push(Slice {
-            level: u(d + 3, 1)?,
+            level,
             alpha: u(d + 4, 1)? & SLICE_HAS_ALPHA != 0,
             width: w,
             height: h,
@@ -220,7 +234,13 @@ pub(crate) fn parse(file: &[u8]) -> std::result::Result<BasisFile, String> {
     }
     slices.sort_by_key(|s| (s.level, s.alpha));
     let etc1s = tex_format == TEX_FORMAT_ETC1S;
-    let part = |ofs: usize, len: usize| if etc1s { bytes(ofs, len) } else { Ok(Vec::new()) };
+    let part = |ofs: usize, len: usize| {
+        if etc1s {
+            bytes(ofs, len)
+        } else {
+            Ok(Vec::new())
+        }
+    };
     Ok(BasisFile {
         tex_format,
         flags: u(21, 2)?,
@@ -284,7 +304,7 @@ pub(crate) fn assemble_etc1s(f: &BasisFile) -> Vec<u8> {
     let mut data = descs;
     data.extend_from_slice(&body);
     let mut h = Vec::with_capacity(HEADER);
-    put(&mut h, usize::from(b's') << 8 | usize::from(b'B'), 2);
+    put(&mut h, usize::from(b'B') << 8 | usize::from(b's'), 2); // "sB"
     put(&mut h, 0x13, 2); // version
     put(&mut h, HEADER, 2);
     put(&mut h, 0, 2); // header CRC, below
@@ -383,7 +403,10 @@ mod tests {
             // Rebuilt from its parts, the file transcodes to the same texels.
             let again = assemble_etc1s(&parsed);
             assert_eq!(parse(&again).unwrap(), parsed);
-            assert_eq!(transcode_rgba(&again).unwrap(), transcode_rgba(&file).unwrap());
+            assert_eq!(
+                transcode_rgba(&again).unwrap(),
+                transcode_rgba(&file).unwrap()
+            );
         }
     }
 }

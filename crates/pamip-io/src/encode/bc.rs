@@ -97,7 +97,11 @@ pub fn compress_chain(levels: &[Image], format: BlockFormat) -> Vec<Vec<u8>> {
 pub fn decompress(blocks: &[u8], width: usize, height: usize, format: BlockFormat) -> Vec<u8> {
     let (bw, bh) = (width.div_ceil(4), height.div_ceil(4));
     let bytes = format.block_bytes();
-    assert_eq!(blocks.len(), bw * bh * bytes, "bc::decompress: whole blocks");
+    assert_eq!(
+        blocks.len(),
+        bw * bh * bytes,
+        "bc::decompress: whole blocks"
+    );
     let mut out = vec![0u8; width * height * 4];
     for by in 0..bh {
         for bx in 0..bw {

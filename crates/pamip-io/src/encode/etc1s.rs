@@ -119,13 +119,22 @@ impl Etc1sChain {
         global: &[u8],
     ) -> Result<Etc1sChain> {
         let bad = |m: String| Error::encode("ETC1S", m);
-        let u16_at = |i: usize| global.get(i..i + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+        let u16_at = |i: usize| {
+            global
+                .get(i..i + 2)
+                .map(|b| u16::from_le_bytes([b[0], b[1]]))
+        };
         let u32_at = |i: usize| {
             global
                 .get(i..i + 4)
                 .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
         };
-        let short = || bad(format!("global data of {} bytes is too short", global.len()));
+        let short = || {
+            bad(format!(
+                "global data of {} bytes is too short",
+                global.len()
+            ))
+        };
         let (ec, sc) = (u16_at(0).ok_or_else(short)?, u16_at(2).ok_or_else(short)?);
         let lens: Vec<usize> = (0..4)
             .map(|k| u32_at(4 + 4 * k).ok_or_else(short))
@@ -137,8 +146,12 @@ impl Etc1sChain {
             at += len;
             Ok(v)
         };
-        let (endpoints, selectors, tables, extended) =
-            (take(lens[0])?, take(lens[1])?, take(lens[2])?, take(lens[3])?);
+        let (endpoints, selectors, tables, extended) = (
+            take(lens[0])?,
+            take(lens[1])?,
+            take(lens[2])?,
+            take(lens[3])?,
+        );
         let mut slices = Vec::new();
         let mut alpha = false;
         for (l, data) in levels.iter().enumerate() {
@@ -171,7 +184,11 @@ impl Etc1sChain {
             }
         }
         let flags = basis::FLAG_ETC1S
-            | if alpha { basis::FLAG_HAS_ALPHA_SLICES } else { 0 }
+            | if alpha {
+                basis::FLAG_HAS_ALPHA_SLICES
+            } else {
+                0
+            }
             | if srgb { basis::FLAG_SRGB } else { 0 };
         Ok(Etc1sChain {
             width,
@@ -236,7 +253,10 @@ pub fn encode(levels: &[Image], color: ColorSpace, opts: &Etc1sOptions) -> Resul
         if rgb.map(|s| (s.width, s.height)) != Some((level.width, level.height)) {
             return Err(Error::encode(
                 "ETC1S",
-                format!("level {l} did not come back {}x{}", level.width, level.height),
+                format!(
+                    "level {l} did not come back {}x{}",
+                    level.width, level.height
+                ),
             ));
         }
     }
@@ -263,9 +283,40 @@ pub fn decode(chain: &Etc1sChain) -> Result<Vec<Vec<u8>>> {
         if (*w, *h) != want || rgba.len() != w * h * 4 {
             return Err(Error::encode(
                 "ETC1S",
-                format!("level {l} transcoded to {w}x{h}, expected {}x{}", want.0, want.1),
+                format!(
+                    "level {l} transcoded to {w}x{h}, expected {}x{}",
+                    want.0, want.1
+                ),
             ));
         }
     }
     Ok(levels.into_iter().map(|(_, _, rgba)| rgba).collect())
+}
+
+/// The KTX2 file (as [`crate::write::ktx2_block::encode_ktx2_etc1s`] writes it) of an ETC1S
+/// `.basis` file that holds a chain: its levels as one image's mip levels, or (`basisu
+/// -tex_array` of one file per level) as images `0..n`. What the comparison with the Basis
+/// Universal CLI measures basisu's ETC1S output with.
+pub fn ktx2_of_basis_file(basis_file: &[u8], srgb: bool) -> Result<Vec<u8>> {
+    let f = basis::parse_with(basis_file, true)
+        .map_err(|m| Error::encode("ETC1S", format!("unreadable .basis file: {m}")))?;
+    if f.tex_format != basis::TEX_FORMAT_ETC1S {
+        return Err(Error::encode("ETC1S", "the .basis file is not ETC1S"));
+    }
+    let first = f
+        .slices
+        .first()
+        .ok_or_else(|| Error::encode("ETC1S", "the .basis file has no slice"))?;
+    let chain = Etc1sChain {
+        width: first.width,
+        height: first.height,
+        alpha: f.flags & basis::FLAG_HAS_ALPHA_SLICES != 0,
+        file: f,
+    };
+    let color = if srgb {
+        ColorSpace::Srgb
+    } else {
+        ColorSpace::Linear
+    };
+    crate::write::ktx2_block::encode_ktx2_etc1s(&chain, color)
 }

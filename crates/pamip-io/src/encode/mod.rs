@@ -434,7 +434,11 @@ fn rebuild_z(rgba: &mut [u8]) {
 /// from R, alpha from A).
 pub fn from_rgba8(rgba: &[u8], width: usize, height: usize, channels: usize) -> Image {
     let mut img = Image::new(width, height, channels);
-    for (o, t) in img.data.chunks_exact_mut(channels).zip(rgba.chunks_exact(4)) {
+    for (o, t) in img
+        .data
+        .chunks_exact_mut(channels)
+        .zip(rgba.chunks_exact(4))
+    {
         let f = |k: usize| t[k] as f32 / 255.0;
         match channels {
             1 => o[0] = f(0),

@@ -186,7 +186,7 @@ fn slices(file: &[u8]) -> std::result::Result<Vec<UastcLevel>, String> {
     if f.tex_format != super::basis::TEX_FORMAT_UASTC {
         return Err(format!("texture format {} is not UASTC 4x4", f.tex_format));
     }
-    if f.slices.iter().enumerate().any(|(i, s)| s.level != i || s.alpha) {
+    if f.slices.iter().enumerate().any(|(i, s)| s.level != i) {
         return Err("levels are not 0..n".into());
     }
     Ok(f.slices

@@ -179,7 +179,10 @@ const ETC1S_AAA: u8 = 15;
 /// BasisLZ supercompression with the chain's global data, colour model `KHR_DF_MODEL_ETC1S`
 /// with an RGB sample and, with alpha, an AAA one; sRGB transfer when `color` is sRGB. Level data
 /// is not aligned (supercompressed).
-pub fn encode_ktx2_etc1s(chain: &crate::encode::etc1s::Etc1sChain, color: ColorSpace) -> Result<Vec<u8>> {
+pub fn encode_ktx2_etc1s(
+    chain: &crate::encode::etc1s::Etc1sChain,
+    color: ColorSpace,
+) -> Result<Vec<u8>> {
     let n = chain.levels();
     if n == 0 || n > level_count(chain.width, chain.height) {
         return Err(Error::Internal(format!(
