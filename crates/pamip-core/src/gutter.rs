@@ -98,12 +98,14 @@ pub enum Gutter {
     Band(u32),
 }
 
-/// The default band, in texels of each level: the farthest texel that 16x anisotropic
-/// filtering can read from a sample on the surface (its probes lie within `N (N - 1) / (N + 1)`
-/// = 14.1 texels of the finer level of their trilinear pair, plus one for the bilinear taps),
-/// rounded up. `pamip eval --aniso 16` on chains decoded back from BC7 and UASTC gives the same
-/// error in every row as [`Gutter::Full`] with it (README, "Compact gutters").
-pub const DEFAULT_BAND: u32 = 16;
+/// The default band, in texels of each level, chosen by measurement: `pamip eval --aniso 16`
+/// on chains decoded back from BC7 and UASTC, every default method, against
+/// [`Gutter::Full`]: on Spot every row is unchanged from band 4 on (band 2: 0.024% at most),
+/// on the demo atlas (tiny cube charts beside large ones) the largest change of a row is 0.21%
+/// at band 4 (0.58% at band 2, 0.66% at band 1). 16x anisotropic probes can reach 14.1 texels
+/// in the worst case (`N (N - 1) / (N + 1)` of the finer level of their trilinear pair) but
+/// carry `1/N` of the sample each; `--gutter 16` keeps that worst case.
+pub const DEFAULT_BAND: u32 = 4;
 
 impl Default for Gutter {
     fn default() -> Self {
