@@ -37,6 +37,9 @@ pub struct Stretch {
     block: (f64, f64),
     /// `[u factor, v factor]` per block, row-major.
     factors: Vec<[f32; 2]>,
+    /// Whether some triangle crosses a texture border along `u` (`[0]`) or `v` (`[1]`): only
+    /// then does the surface continue across it, through the edge mode.
+    pub crosses: [bool; 2],
 }
 
 /// `(|grad u| / sigma_1, |grad v| / sigma_1)` of one triangle with UVs in level-0 texels, or
@@ -77,6 +80,7 @@ impl Stretch {
         let bh = height.div_ceil(BLOCK);
         let block = (width as f64 / bw as f64, height as f64 / bh as f64);
         let mut acc = vec![[0.0f64; 3]; bw * bh];
+        let mut crosses = [false, false];
         let scale = glam::DVec2::new(width as f64, height as f64);
         for t in &mesh.triangles {
             let area = t.area();
@@ -93,6 +97,10 @@ impl Stretch {
             }
             let lo = uv[0].min(uv[1]).min(uv[2]);
             let hi = uv[0].max(uv[1]).max(uv[2]);
+            // A border strictly inside the triangle's range (touching one is not crossing).
+            let across = |lo: f64, hi: f64, n: f64| ((lo / n).floor() + 1.0) * n < hi;
+            crosses[0] |= across(lo.x, hi.x, width as f64);
+            crosses[1] |= across(lo.y, hi.y, height as f64);
             let range = |lo: f64, hi: f64, b: f64, n: usize| {
                 let (a, z) = ((lo / b).floor(), (hi / b).floor());
                 // Beyond a few tiles the blocks are all covered anyway.
@@ -137,6 +145,7 @@ impl Stretch {
             bh,
             block,
             factors: img.data.chunks(2).map(|t| [t[0], t[1]]).collect(),
+            crosses,
         }
     }
 

@@ -100,6 +100,13 @@ impl<'a> Footprint<'a> {
             }
         }
         let total = sat[sat.len() - n];
+        // Periodic only along an axis the surface crosses.
+        let crosses = stretch.map_or([true, true], |s| s.crosses);
+        let clip = |mode: EdgeMode, c: bool| if c { mode } else { EdgeMode::Clamp };
+        let edges = Edges {
+            u: clip(edges.u, crosses[0]),
+            v: clip(edges.v, crosses[1]),
+        };
         Footprint {
             min_mass: 1e-6 * total / (w * h) as f64,
             w,
