@@ -180,7 +180,10 @@ fn the_method_table_answers_every_question_about_a_method() {
         // The image-space baselines ignore the mesh; every `pam-*` method reads it.
         assert_eq!(
             m.uses_surface(),
-            !matches!(m, Method::Box | Method::Tent | Method::Lanczos3)
+            !matches!(
+                m,
+                Method::Box | Method::Tent | Method::Lanczos3 | Method::Kaiser
+            )
         );
         assert_eq!(
             m.needs_moments(),
@@ -227,6 +230,48 @@ fn a_method_without_the_measure_it_needs_is_an_internal_error() {
             assert_eq!(want.len(), pamip::image::level_count(16, 8));
             assert_eq!(thin.unwrap().levels, want, "{m}");
             assert_eq!(wrong.unwrap().levels, want, "{m}");
+        }
+    }
+}
+
+#[test]
+fn kaiser_makes_each_level_from_the_previous_one_within_the_bounds() {
+    use pamip::image::{level_count, level_size};
+    use pamip::method::image_space::kaiser_level;
+    // Hard edges (a step, in x, beside rows alternating in y): the windowed sinc overshoots
+    // them, and the bounds clip every level before the next is made from it (as basisu's
+    // resampler does).
+    for (w, h) in [(32, 32), (37, 20), (8, 1), (451, 3)] {
+        let mut img = Image::new(w, h, 2);
+        for y in 0..h {
+            for x in 0..w {
+                let v = if x < w / 2 || y % 2 == 0 { 1.0 } else { 0.0 };
+                img.texel_mut(x, y).copy_from_slice(&[v, 1.0 - v]);
+            }
+        }
+        for mode in MODES {
+            let edges = Edges::both(mode);
+            let chain = MipBuilder::new(&img, edges)
+                .with_bounds(0.0, 1.0)
+                .build(Method::Kaiser)
+                .unwrap();
+            assert_eq!(chain.levels.len(), level_count(w, h));
+            assert_eq!(chain.levels[0], img);
+            let mut overshoot = false;
+            for l in 1..chain.levels.len() {
+                let (lw, lh) = level_size(w, h, l);
+                let mut want = kaiser_level(&chain.levels[l - 1], lw, lh, edges);
+                overshoot |= want.data.iter().any(|&x| !(0.0..=1.0).contains(&x));
+                want.data.iter_mut().for_each(|x| *x = x.clamp(0.0, 1.0));
+                assert_eq!(chain.levels[l], want, "{w}x{h} {mode} level {l}");
+            }
+            if w >= 32 {
+                assert!(overshoot, "{w}x{h} {mode}: the pattern should ring");
+            }
+            // Without bounds (float data) nothing is clipped.
+            let free = MipBuilder::new(&img, edges).build(Method::Kaiser).unwrap();
+            let l1 = kaiser_level(&img, level_size(w, h, 1).0, level_size(w, h, 1).1, edges);
+            assert_eq!(free.levels[1], l1);
         }
     }
 }

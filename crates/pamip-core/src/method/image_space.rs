@@ -1,4 +1,4 @@
-//! Image-space filters: the `box`, `tent` and `lanczos3` baselines and the weighted box reduction
+//! Image-space filters: the `box`, `tent`, `lanczos3` and `kaiser` baselines and the weighted box reduction
 //! behind `box-ignore` and `pam-box` (DESIGN.md section 3).
 //!
 //! Working values are `f32` interleaved [`Image`]s; every sum is accumulated in `f64`. Outputs with
@@ -241,6 +241,50 @@ fn lanczos3_kernel(d: f64) -> f64 {
     }
 }
 
+/// Radius of `kaiser` in destination texels: basisu's `KAISER_SUPPORT`.
+pub const KAISER_SUPPORT: f64 = 3.0;
+
+/// The Kaiser window's `alpha` as basisu's `kaiser_filter` computes it, from a stopband
+/// attenuation of 40 dB: `(0.58417 (A - 20.96))^0.4 + 0.07886 (A - 20.96)` with `A = 40`,
+/// `A - 20.96` taken in `f32` and the result rounded to `f32` as there (about 4.1226).
+pub fn kaiser_alpha() -> f64 {
+    let d = f64::from(40.0f32 - 20.96f32);
+    let alpha = ((0.58417 * d).ln() * 0.4).exp() + 0.07886 * d;
+    f64::from(alpha as f32)
+}
+
+/// The modified Bessel function of the first kind, order 0: its power series, summed until a
+/// term falls below `1e-16` of the sum (basisu's `bessel0`).
+fn bessel0(x: f64) -> f64 {
+    let (xh, mut sum, mut pow, mut k) = (0.5 * x, 1.0f64, 1.0f64, 0u32);
+    loop {
+        k += 1;
+        pow *= xh / f64::from(k);
+        let ds = pow * pow;
+        sum += ds;
+        if ds <= sum * 1e-16 {
+            return sum;
+        }
+    }
+}
+
+/// basisu's `kaiser_filter`: `sinc(d) I0(alpha sqrt(1 - (d/3)^2)) / I0(alpha)` for `|d| < 3`,
+/// values below `1.25e-5` in magnitude set to 0 (its `clean`).
+fn kaiser_kernel(d: f64) -> f64 {
+    let t = d.abs();
+    if t >= KAISER_SUPPORT {
+        return 0.0;
+    }
+    let alpha = kaiser_alpha();
+    let ratio = t / KAISER_SUPPORT;
+    let w = sinc(t) * bessel0(alpha * (1.0 - ratio * ratio).sqrt()) / bessel0(alpha);
+    if w.abs() < 1.25e-5 {
+        0.0
+    } else {
+        w
+    }
+}
+
 /// Taps of a separable kernel from `n` source texels to `m` destination texels along one axis:
 /// destination `i` is centred at `x_c = (i + 1/2) s` with `s = n/m`; source `j` (centre `j + 1/2`)
 /// gets `kernel((j + 1/2 - x_c)/s)`, `radius` in destination texels. Weights are normalised to sum
@@ -342,6 +386,14 @@ pub fn lanczos3_level(level0: &Image, w: usize, h: usize, edges: Edges) -> Image
     kernel_level(level0, w, h, edges, lanczos3_kernel, 3.0)
 }
 
+/// The next level of `kaiser` (DESIGN.md section 3): `prev` resampled to `w x h` by basisu's
+/// Kaiser kernel, [`KAISER_SUPPORT`] destination texels wide, weights normalised to sum to 1,
+/// taps outside the image by `edges`. basisu's resampler places the taps exactly as
+/// [`kernel_table`] does (destination centre `(i + 1/2) n/m` in source texels).
+pub fn kaiser_level(prev: &Image, w: usize, h: usize, edges: Edges) -> Image {
+    kernel_level(prev, w, h, edges, kaiser_kernel, KAISER_SUPPORT)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -419,6 +471,7 @@ mod tests {
                     let (dw, dh) = level_size(w, h, l);
                     assert_const(&tent_level(&im, dw, dh, e), &value, 1e-6);
                     assert_const(&lanczos3_level(&im, dw, dh, e), &value, 1e-6);
+                    assert_const(&kaiser_level(&im, dw, dh, e), &value, 1e-6);
                 }
             }
         }
@@ -528,6 +581,7 @@ mod tests {
             let e = Edges::both(mode);
             assert_eq!(tent_level(&im, 9, 6, e), im);
             assert_eq!(lanczos3_level(&im, 9, 6, e), im);
+            assert_eq!(kaiser_level(&im, 9, 6, e), im);
             // One dimension copied: a column of a 1 x 6 image keeps its values in x.
             let col = noise(1, 6, 1);
             let out = tent_level(&col, 1, 3, e);
@@ -542,7 +596,7 @@ mod tests {
             let im = noise(w, h, 2);
             for l in 1..3 {
                 let (dw, dh) = level_size(w, h, l);
-                for f in [tent_level, lanczos3_level] {
+                for f in [tent_level, lanczos3_level, kaiser_level] {
                     let a = f(&im, dw, dh, e);
                     let bx = f(&mirror_x(&im), dw, dh, e);
                     let by = f(&mirror_y(&im), dw, dh, e);
@@ -586,6 +640,99 @@ mod tests {
         assert_eq!(bw[y2 * 128 + x2], ws);
         for (c, a) in acc.iter().enumerate() {
             assert_eq!(b.texel(x2, y2)[c], (a / ws) as f32);
+        }
+    }
+
+    #[test]
+    fn kaiser_is_basisus_kernel() {
+        // I0 against its tabulated values (Abramowitz & Stegun table 9.8).
+        assert!((bessel0(1.0) - 1.266_065_877_752_008_4).abs() < 1e-14);
+        assert!((bessel0(4.0) - 11.301_921_952_136_33).abs() < 1e-11);
+        // basisu's alpha for 40 dB: (0.58417 x 19.04)^0.4 + 0.07886 x 19.04.
+        assert!((kaiser_alpha() - 4.1226).abs() < 1e-4, "{}", kaiser_alpha());
+        assert_eq!(kaiser_kernel(0.0), 1.0);
+        // A windowed sinc: zero at the integers, symmetric, nothing at or past the support.
+        for k in [1.0, 2.0, -1.0, -2.0, 3.0, 3.5, -7.0] {
+            assert_eq!(kaiser_kernel(k), 0.0, "{k}");
+        }
+        for d in [0.25, 0.5, 1.3, 2.9] {
+            assert_eq!(kaiser_kernel(d), kaiser_kernel(-d));
+        }
+        assert!(kaiser_kernel(0.5) > 0.5 && kaiser_kernel(1.5) < 0.0);
+        // Its value at d = 0.5 from the definition: sinc(1/2) I0(a sqrt(1 - 1/36)) / I0(a).
+        let a = kaiser_alpha();
+        let want = (2.0 / std::f64::consts::PI) * bessel0(a * (35.0f64 / 36.0).sqrt()) / bessel0(a);
+        assert!((kaiser_kernel(0.5) - want).abs() < 1e-15);
+    }
+
+    #[test]
+    fn kaiser_weights_sum_to_one_for_every_size_and_edge_mode() {
+        for mode in MODES {
+            for (n, m) in [
+                (16, 8),
+                (451, 225),
+                (7, 3),
+                (3, 1),
+                (2, 1),
+                (300, 150),
+                (5, 2),
+            ] {
+                let t = kernel_table(n, m, mode, kaiser_kernel, KAISER_SUPPORT);
+                assert_eq!(t.len(), m);
+                for (i, taps) in t.iter().enumerate() {
+                    let sum: f64 = taps.iter().map(|t| t.weight).sum();
+                    assert!((sum - 1.0).abs() < 1e-12, "{n}->{m} {mode} #{i}: {sum}");
+                    assert!(taps.iter().all(|t| t.index < n));
+                }
+            }
+            // Halving: 12 taps per texel (3 destination texels = 6 source texels each side,
+            // the two at exactly 3 destination texels weigh 0 and are dropped).
+            let t = kernel_table(64, 32, mode, kaiser_kernel, KAISER_SUPPORT);
+            assert!(t.iter().all(|taps| taps.len() == 12), "{mode}");
+        }
+    }
+
+    #[test]
+    fn kaiser_edges_follow_the_mode() {
+        // A 1-D ramp along x: repeat wraps the far end into the first texel, clamp does not,
+        // and mirror reflects the first texels back.
+        let (w, h) = (16, 2);
+        let mut im = Image::new(w, h, 1);
+        for y in 0..h {
+            for x in 0..w {
+                im.texel_mut(x, y)[0] = x as f32;
+            }
+        }
+        // Texel 0 of the next level from the definition: taps at source centres j + 1/2 for
+        // j in -6..=6 around 1, each index mapped by the mode, weights normalised.
+        for mode in MODES {
+            let (mut num, mut den) = (0.0f64, 0.0f64);
+            for j in -6i64..=6 {
+                let wt = kaiser_kernel((j as f64 + 0.5 - 1.0) / 2.0);
+                num += wt * mode.index(j, w) as f64;
+                den += wt;
+            }
+            let got = kaiser_level(&im, 8, 1, Edges::both(mode)).data[0] as f64;
+            assert!(
+                (got - num / den).abs() < 1e-5,
+                "{mode}: {got} vs {}",
+                num / den
+            );
+        }
+        let at0 = |mode| kaiser_level(&im, 8, 1, Edges::both(mode)).data[0];
+        // Repeat pulls the far end (values near 15) into the first texel; clamp and mirror
+        // stay near the near end, and differ (mirror repeats texels 0, 1, 2 backwards).
+        let (r, c, m) = (
+            at0(EdgeMode::Repeat),
+            at0(EdgeMode::Clamp),
+            at0(EdgeMode::Mirror),
+        );
+        assert!(r > c + 0.5 && r > m + 0.5 && c != m, "{r} {c} {m}");
+        // Interior texels, whose taps all lie inside, agree in every mode.
+        let a = kaiser_level(&im, 8, 1, Edges::both(EdgeMode::Repeat));
+        let b = kaiser_level(&im, 8, 1, Edges::both(EdgeMode::Clamp));
+        for x in 3..5 {
+            assert!((a.data[x] - b.data[x]).abs() < 1e-5);
         }
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! [`Method`] names them; its [`table`] says, per method, the name, what it needs, its memory
 //! and how it is built. Each family is built in its own file: [`boxes`] (`box`, `box-ignore`,
-//! `pam-box`), [`kernels`] (`tent`, `lanczos3`), [`pam`] (`pam-tent`) and [`least_squares`]
+//! `pam-box`), [`kernels`] (`tent`, `lanczos3`, `kaiser`), [`pam`] (`pam-tent`) and [`least_squares`]
 //! (`pam-bilinear`, `pam-trilinear` and their constrained forms); [`image_space`] holds the
 //! image-space filters the first two use.
 //!
@@ -40,6 +40,8 @@ pub enum Method {
     Tent,
     /// `lanczos3`
     Lanczos3,
+    /// `kaiser`
+    Kaiser,
     /// `box-ignore`
     BoxIgnore,
     /// `pam-box`
@@ -104,7 +106,7 @@ impl Method {
     }
 
     /// Whether `pamip eval` compares the method when none is named (all but `tent` and
-    /// `lanczos3`, image-space kernels that `box` already represents).
+    /// `lanczos3`, image-space kernels that `box` and `kaiser` already represent).
     pub fn shown_in_eval(self) -> bool {
         self.info().shown_in_eval
     }

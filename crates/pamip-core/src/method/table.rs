@@ -70,7 +70,7 @@ impl<'a> Source<'a> {
 }
 
 /// The table, in the order of [`Method`]'s variants.
-pub static TABLE: [MethodInfo; 10] = [
+pub static TABLE: [MethodInfo; 11] = [
     MethodInfo {
         method: Method::Box,
         name: "box",
@@ -97,6 +97,16 @@ pub static TABLE: [MethodInfo; 10] = [
         shown_in_eval: false,
         memory: kernels::kernel_bytes,
         build: kernels::build_lanczos3,
+    },
+    MethodInfo {
+        method: Method::Kaiser,
+        name: "kaiser",
+        description:
+            "Basis Universal's default: Kaiser-windowed sinc, 3 texels, level by level (image space)",
+        needs: Needs::Nothing,
+        shown_in_eval: true,
+        memory: kernels::kernel_bytes,
+        build: kernels::build_kaiser,
     },
     MethodInfo {
         method: Method::BoxIgnore,

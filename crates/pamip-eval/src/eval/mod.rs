@@ -45,7 +45,8 @@ use crate::texture::{BitDepth, StoredFormat, Texture};
 use crate::write::OutputPlan;
 
 /// What `pamip eval` compares when no method is named: every method that knows the surface,
-/// and `box`, the baseline (the image-space `tent` and `lanczos3` only when asked).
+/// `box`, the baseline, and `kaiser`, Basis Universal's default (the image-space `tent` and
+/// `lanczos3` only when asked).
 pub fn default_methods() -> Vec<Method> {
     // The method table says which (`Method::shown_in_eval`).
     Method::ALL
