@@ -24,6 +24,7 @@
 //! inputs in an [`OutputPlan`], staged as it is made and renamed into place together at the
 //! end: a failed or interrupted evaluation leaves nothing.
 
+pub mod corpus;
 pub mod html;
 pub mod images;
 pub mod plot;
@@ -406,6 +407,9 @@ pub fn plan_outputs(scene: &Scene, opts: &Options, out: &Path, plan: &OutputPlan
         .try_for_each(|f| plan.output(f))
 }
 
+/// A truth render and its display values, shared by the views with the same camera.
+type SharedTruth = std::rc::Rc<(Render, Vec<f32>)>;
+
 /// The test renderer of one evaluation.
 enum TestRenderer {
     Software,
@@ -484,13 +488,35 @@ pub fn evaluate_into(
     let mut results = Vec::new();
     let mut strips: Vec<images::Strip> = Vec::new();
     let (mut truth_s, mut render_s, mut images_s) = (0.0, 0.0, 0.0);
+    // Views that differ only in their anisotropy share the camera, hence the truth: it is made
+    // once and kept until the last of them (keyed by the first such view and the distance).
+    let views = &scene.views;
+    let first: Vec<usize> = (0..views.len())
+        .map(|i| {
+            (0..i)
+                .find(|&j| views[j].direction == views[i].direction && views[j].up == views[i].up)
+                .unwrap_or(i)
+        })
+        .collect();
+    let mut truths: std::collections::HashMap<(usize, usize), SharedTruth> = Default::default();
     for (vi, view) in scene.views.iter().enumerate() {
-        for &factor in &factors {
+        let reused_later = first[vi + 1..].contains(&first[vi]);
+        for (fi, &factor) in factors.iter().enumerate() {
             let camera = scene.orbit.camera(view, factor, opts.size);
             let t = Instant::now();
             let frame = Frame::new(&scene.mesh, &camera);
-            let truth = render::truth(&frame, level0, scene.edges, opts.samples);
-            let dtruth = truth.display(color);
+            let shared = match truths.remove(&(first[vi], fi)) {
+                Some(t) => t,
+                None => {
+                    let truth = render::truth(&frame, level0, scene.edges, opts.samples);
+                    let dtruth = truth.display(color);
+                    std::rc::Rc::new((truth, dtruth))
+                }
+            };
+            if reused_later {
+                truths.insert((first[vi], fi), shared.clone());
+            }
+            let (truth, dtruth) = (&shared.0, &shared.1);
             truth_s += t.elapsed().as_secs_f64();
             progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
             let mut renders = Vec::new();
@@ -510,7 +536,7 @@ pub fn evaluate_into(
                     }
                 };
                 let dtest = test.display(color);
-                let e = errors(&test, &truth, &dtest, &dtruth);
+                let e = errors(&test, truth, &dtest, dtruth);
                 render_s += t.elapsed().as_secs_f64();
                 progress(Progress::Render(format!("{} x{factor}: {m}", view.name)));
                 if e.pixels == 0 {
@@ -532,7 +558,7 @@ pub fn evaluate_into(
             }
             if vi < opts.image_views && truth.pixels() > 0 {
                 let t = Instant::now();
-                let (strip, png) = images::strip(&view.name, factor, &truth, &dtruth, &renders)?;
+                let (strip, png) = images::strip(&view.name, factor, truth, dtruth, &renders)?;
                 // Staged now (a temporary file beside its place), renamed with the rest.
                 plan.stage(&out.join(&strip.file), &png)?;
                 strips.push(strip);
