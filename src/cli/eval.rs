@@ -1,5 +1,7 @@
-//! `pamip eval` (render-space error of every method, with a report) and `pamip render` (one
-//! image of a mesh with a method's chain, or the truth).
+//! `pamip eval` (render-space error of every method, with a report; `--corpus`: the frozen
+//! content corpus) and `pamip render` (one image of a mesh with a method's chain, or the truth).
+
+mod corpus;
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -98,6 +100,22 @@ pub struct EvalArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Run the frozen content corpus (Spot and the plane with many textures, generated worst
+    /// cases; fixed views, distances and sizes) and write corpus.json, corpus.md and
+    /// index.html, with each scene's report under scenes/.
+    #[arg(long, conflicts_with_all = [
+        "mesh", "texture", "texture_index", "scene", "views", "size", "samples", "aniso", "edge",
+        "color", "fov", "plane_texture_size", "renderer", "distances", "images",
+    ])]
+    corpus: bool,
+    /// With --corpus: the shared assets (spot/ and textures/; default ../shared/assets);
+    /// scenes whose files are missing are skipped with a warning.
+    #[arg(long, value_name = "DIR")]
+    assets: Option<PathBuf>,
+    /// With --corpus: only these scenes, comma-separated (a trailing * matches a prefix:
+    /// plane-*); a missing asset is then an error.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    scenes: Vec<String>,
 }
 
 #[derive(Args, Debug)]
@@ -249,6 +267,12 @@ fn solve_options(a: &SceneArgs) -> SolveOptions {
 }
 
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
+    if a.corpus {
+        return corpus::run(&a);
+    }
+    if a.assets.is_some() || !a.scenes.is_empty() {
+        anyhow::bail!("--assets and --scenes go with --corpus");
+    }
     check(&a.scene)?;
     if a.distances == 0 || a.distances > 24 {
         anyhow::bail!("--distances must be between 1 and 24 (got {})", a.distances);
