@@ -105,7 +105,7 @@ pub struct EvalArgs {
     /// index.html, with each scene's report under scenes/.
     #[arg(long, conflicts_with_all = [
         "mesh", "texture", "texture_index", "scene", "views", "size", "samples", "aniso", "edge",
-        "color", "fov", "plane_texture_size", "renderer", "distances", "images",
+        "color", "fov", "plane_texture_size", "renderer", "distances", "images", "codec", "gutter",
     ])]
     corpus: bool,
     /// With --corpus: the shared assets (spot/ and textures/; default ../shared/assets);
@@ -116,6 +116,15 @@ pub struct EvalArgs {
     /// plane-*); a missing asset is then an error.
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     scenes: Vec<String>,
+    /// Render the chains as a GPU reads them after this codec: bc7, uastc, etc1s (or none):
+    /// encoded (with the encoder options below) and decoded back. Default: the stored format
+    /// alone.
+    #[arg(long, value_name = "CODEC", value_parser = super::gltf::parse_codec)]
+    codec: Option<pamip::encode::Codec>,
+    #[command(flatten)]
+    encoder: super::CodecArgs,
+    #[command(flatten)]
+    gutter: super::GutterArg,
 }
 
 #[derive(Args, Debug)]
@@ -167,6 +176,7 @@ pub(super) fn load_job(
         channels: Default::default(),
         solve: Default::default(),
         objective: false,
+        gutter: Default::default(),
     }
 }
 
@@ -292,6 +302,9 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         samples: a.scene.samples,
         image_views: a.images,
         renderer: a.scene.renderer,
+        gutter: a.gutter.gutter,
+        codec: a.codec,
+        codec_settings: a.encoder.settings(),
     };
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
     let bar = std::io::stderr().is_terminal().then(|| {

@@ -172,6 +172,16 @@ pub static TABLE: [MethodInfo; 11] = [
         memory: least_squares::working_bytes,
         build: least_squares::build_trilinear_constrained,
     },
+    MethodInfo {
+        method: Method::PamRender,
+        name: "pam-render",
+        description: "per level, the range-bounded fit to what views at its levels of detail \
+            see: the surface-weighted mean over each pixel's footprint",
+        needs: Needs::Moments,
+        shown_in_eval: true,
+        memory: least_squares::render_bytes,
+        build: least_squares::build_render,
+    },
 ];
 
 // Row `i` is the variant with discriminant `i` (what `Method::info` relies on), and the names
