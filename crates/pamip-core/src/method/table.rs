@@ -70,7 +70,7 @@ impl<'a> Source<'a> {
 }
 
 /// The table, in the order of [`Method`]'s variants.
-pub static TABLE: [MethodInfo; 11] = [
+pub static TABLE: [MethodInfo; 12] = [
     MethodInfo {
         method: Method::Box,
         name: "box",
