@@ -50,6 +50,9 @@ pub(crate) struct Footprint<'a> {
     h: usize,
     ch: usize,
     edges: Edges,
+    /// The edge modes of the texture itself: the couplings of the solve wrap by these, so a
+    /// grid texel's hat is measured with them (`edges` is clipped where no chart crosses).
+    hat_edges: Edges,
     stretch: Option<&'a Stretch>,
     /// `(w + 1) x (h + 1)` entries of `ch + 1` values: `[sum a, sum a f_0, ...]` over
     /// `[0, x) x [0, y)`.
@@ -103,11 +106,13 @@ impl<'a> Footprint<'a> {
         // Periodic only along an axis the surface crosses.
         let crosses = stretch.map_or([true, true], |s| s.crosses);
         let clip = |mode: EdgeMode, c: bool| if c { mode } else { EdgeMode::Clamp };
+        let hat_edges = edges;
         let edges = Edges {
             u: clip(edges.u, crosses[0]),
             v: clip(edges.v, crosses[1]),
         };
         Footprint {
+            hat_edges,
             min_mass: 1e-6 * total / (w * h) as f64,
             w,
             h,
@@ -149,9 +154,9 @@ impl<'a> Footprint<'a> {
 
     /// The extended table at `(x, y)` (any real coordinates): the edge mode's extension as a
     /// combination of at most two points per axis.
-    fn extended(&self, x: f64, y: f64, c: f64, out: &mut [f64]) {
-        let px = terms(x, self.w as f64, self.edges.u);
-        let py = terms(y, self.h as f64, self.edges.v);
+    fn extended(&self, edges: Edges, x: f64, y: f64, c: f64, out: &mut [f64]) {
+        let px = terms(x, self.w as f64, edges.u);
+        let py = terms(y, self.h as f64, edges.v);
         for &(cx, tx) in px.iter().flatten() {
             for &(cy, ty) in py.iter().flatten() {
                 self.corner(tx, ty, c * cx * cy, out);
@@ -159,8 +164,14 @@ impl<'a> Footprint<'a> {
         }
     }
 
-    /// Sums `[a, a f_0, ...]` over the box `[x0, x1] x [y0, y1]` into `out`.
+    /// Sums `[a, a f_0, ...]` over the box `[x0, x1] x [y0, y1]` into `out`, extended
+    /// beyond the texture by the footprints' edge modes.
     fn box_sum(&self, x0: f64, x1: f64, y0: f64, y1: f64, out: &mut [f64]) {
+        self.box_sum_with(self.edges, x0, x1, y0, y1, out);
+    }
+
+    /// [`Footprint::box_sum`] with the given edge modes.
+    fn box_sum_with(&self, edges: Edges, x0: f64, x1: f64, y0: f64, y1: f64, out: &mut [f64]) {
         let (w, h) = (self.w as f64, self.h as f64);
         let inside = x0 >= 0.0 && y0 >= 0.0 && x1 <= w && y1 <= h;
         if inside {
@@ -181,10 +192,10 @@ impl<'a> Footprint<'a> {
             }
         } else {
             out.fill(0.0);
-            self.extended(x1, y1, 1.0, out);
-            self.extended(x0, y1, -1.0, out);
-            self.extended(x1, y0, -1.0, out);
-            self.extended(x0, y0, 1.0, out);
+            self.extended(edges, x1, y1, 1.0, out);
+            self.extended(edges, x0, y1, -1.0, out);
+            self.extended(edges, x1, y0, -1.0, out);
+            self.extended(edges, x0, y0, 1.0, out);
         }
     }
 
@@ -285,8 +296,10 @@ impl<'a> Footprint<'a> {
                         }
                     } else if widen && {
                         // No surface under any box: the grid texel's hat (twice its width)
-                        // may still meet some, and the coupling reads the target there.
-                        self.box_sum(cx - sx, cx + sx, cy - sy, cy + sy, &mut sum);
+                        // may still meet some, and the coupling reads the target there (with
+                        // the texture's own edge modes, as the coupling does).
+                        let e = self.hat_edges;
+                        self.box_sum_with(e, cx - sx, cx + sx, cy - sy, cy + sy, &mut sum);
                         sum[0] > self.min_mass
                     } {
                         for k in 0..ch {
