@@ -14,8 +14,8 @@
 //!
 //! | crate | modules | depends on |
 //! | --- | --- | --- |
-//! | `pamip-core` | [`measure`], [`method`], [`gutter`], [`chain`], [`channels`], [`image`], [`mesh`] and [`texture`] types, [`color`], [`edge`], [`error`] | rayon, glam, serde, thiserror |
-//! | `pamip-io` | [`mesh`] and [`texture`] loaders, [`limits`], [`write`], [`encode`], [`asset`], [`batch`], [`pipeline`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
+//! | `pamip-core` | [`measure`], [`method`], [`gutter`], [`cancel`], [`chain`], [`channels`], [`image`], [`mesh`] and [`texture`] types, [`color`], [`edge`], [`error`] | rayon, glam, serde, thiserror |
+//! | `pamip-io` | [`mesh`] and [`texture`] loaders, [`limits`], [`write`], [`encode`], [`asset`], [`batch`], [`pipeline`], [`arrays`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
 //! | `pamip-eval` | [`render`], [`eval`] | pamip-io, plotters, wgpu |
 //!
 //! The `pamip` binary (`src/main.rs`, `src/cli/`) only parses, reports progress and calls
@@ -23,8 +23,8 @@
 
 pub use pamip_eval::{eval, render};
 pub use pamip_io::{
-    asset, batch, chain, channels, color, demo, edge, encode, error, gutter, image, limits,
-    measure, mesh, method, pipeline, texture, write,
+    arrays, asset, batch, cancel, chain, channels, color, demo, edge, encode, error, gutter, image,
+    limits, measure, mesh, method, pipeline, texture, write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

@@ -22,18 +22,13 @@ fn main() -> ExitCode {
     // A panic is a bug. The hook only records it: the library catches some (a method that
     // panics loses its own outputs only), and one that reaches here is reported on one line.
     std::panic::set_hook(Box::new(|info| {
-        let what = info
-            .payload()
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| info.payload().downcast_ref::<String>().cloned())
-            .unwrap_or_default();
+        let what = pamip::error::panic_message(info.payload());
         let at = info
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))
             .unwrap_or_default();
         let mut last = LAST_PANIC.lock().unwrap_or_else(|p| p.into_inner());
-        *last = format!("internal error{at}: {}", what.replace('\n', " "));
+        *last = format!("internal error{at}: {what}");
     }));
     let result = std::panic::catch_unwind(|| cli::run(args));
     let Ok(result) = result else {
@@ -76,6 +71,8 @@ fn exit_status(e: &anyhow::Error) -> u8 {
         // A broken precondition is a bug like a panic, and reported as one: one status for
         // "pamip is wrong, report it", whether it was caught as an error or as a panic.
         Error::Internal(_) => BUG,
+        // Only a binding cancels a run (the CLI's Ctrl-C exits at once, with status 130).
+        Error::Cancelled => 130,
     }
 }
 

@@ -256,18 +256,8 @@ fn generate(
     } else {
         print_summary(&report);
     }
-    if !report.failed.is_empty() {
-        let failed: Vec<String> = report
-            .failed
-            .iter()
-            .map(|f| format!("method {} failed: {}", f.name, f.error))
-            .collect();
-        let rest = if report.methods.is_empty() {
-            "nothing was written"
-        } else {
-            "the other methods' outputs were written"
-        };
-        anyhow::bail!("{}; {rest}", failed.join("; "));
+    if let Some(failure) = report.failure() {
+        anyhow::bail!("{failure}");
     }
     Ok(report)
 }

@@ -33,6 +33,10 @@ pub enum Error {
     /// surface measure it needs). Input, however hostile, should never lead here.
     #[error("internal error: {}", one_line(.0))]
     Internal(String),
+    /// The run was cancelled through its [`crate::cancel::Cancel`] token (a binding's Ctrl-C);
+    /// nothing was written.
+    #[error("interrupted; no partial output was left")]
+    Cancelled,
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -53,6 +57,16 @@ fn one_line(s: &str) -> std::borrow::Cow<'_, str> {
         })
         .collect::<String>()
         .into()
+}
+
+/// The message of a panic's payload, on one line ("unknown cause" when it is not a string).
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown cause".to_string())
+        .replace('\n', " ")
 }
 
 impl Error {

@@ -18,6 +18,7 @@
 // read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod cancel;
 pub mod chain;
 pub mod channels;
 pub mod color;

@@ -10,12 +10,13 @@
 
 #![allow(clippy::needless_range_loop)]
 
-pub use pamip_core::{chain, channels, color, edge, error, gutter, image, measure, method};
+pub use pamip_core::{cancel, chain, channels, color, edge, error, gutter, image, measure, method};
 pub use pamip_core::{
     ColorSpace, EdgeMode, Edges, Error, Image, Method, MipChain, Result, SurfaceMeasure, Texture,
 };
 pub use pamip_core::{Mesh, Triangle};
 
+pub mod arrays;
 pub mod asset;
 pub mod batch;
 pub mod demo;

@@ -121,6 +121,27 @@ pub struct Report {
     pub timings: serde_json::Map<String, serde_json::Value>,
 }
 
+impl Report {
+    /// The one line that says which methods failed and what was written, when some did
+    /// (`generate` exits with it, the bindings raise it).
+    pub fn failure(&self) -> Option<String> {
+        if self.failed.is_empty() {
+            return None;
+        }
+        let failed: Vec<String> = self
+            .failed
+            .iter()
+            .map(|f| format!("method {} failed: {}", f.name, f.error))
+            .collect();
+        let rest = if self.methods.is_empty() {
+            "nothing was written"
+        } else {
+            "the other methods' outputs were written"
+        };
+        Some(format!("{}; {rest}", failed.join("; ")))
+    }
+}
+
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MethodFailure {
     pub name: &'static str,
@@ -258,68 +279,36 @@ pub fn run_with_codec(
         return Err(Error::Usage("no method given".into()));
     }
     let mut timings = serde_json::Map::new();
-    let mut time = |name: &str, t: Instant| {
-        timings.insert(name.into(), serde_json::json!(t.elapsed().as_secs_f64()));
-    };
 
     progress(Stage::Load);
     let t = Instant::now();
     crate::encode::check_codec(job.codec, job.formats.contains(&Format::Dds))?;
     let (mut loaded, memory) = load_within(job, limits)?;
     let plan = plan_outputs(job, &loaded)?;
-    let level0 = job.channels.before(&mut loaded.texture)?;
-    time("load", t);
+    record(&mut timings, "load", t);
+    let built = build_chains(
+        &ChainSpec {
+            file: &job.mesh,
+            mesh: &loaded.mesh,
+            edges: loaded.edges,
+            methods: &job.methods,
+            channels: job.channels,
+            solve: job.solve,
+            objective: job.objective,
+        },
+        &mut loaded.texture,
+        &mut timings,
+        progress,
+    )?;
     let tex = &loaded.texture;
     let (w, h) = (tex.image.width, tex.image.height);
-
-    progress(Stage::Measure);
-    let t = Instant::now();
-    // Per-texel areas are all box-ignore and pam-box need; the others need the moments.
-    let moments = job.objective || job.methods.iter().any(|m| m.needs_moments());
-    let measure = measure_surface(&job.mesh, &loaded.mesh, w, h, loaded.edges, moments)?;
-    time("measure", t);
-
-    let builder = builder(tex, loaded.edges, &measure, job.solve);
-    let mut chains: Vec<(Method, MipChain)> = Vec::new();
-    let mut failed: Vec<MethodFailure> = Vec::new();
-    for &m in &job.methods {
-        if chains.iter().any(|c| c.0 == m) || failed.iter().any(|f| f.name == m.name()) {
-            continue;
-        }
-        progress(Stage::Method(m));
-        let t = Instant::now();
-        // A method that fails (or panics) loses its own chain only: the others are written.
-        match build_guarded(&builder, m) {
-            Ok(chain) => chains.push((m, chain)),
-            Err(error) => failed.push(MethodFailure {
-                name: m.name(),
-                error,
-            }),
-        }
-        time(m.name(), t);
-    }
-
-    // After the solves (so that its assembly is not held beside theirs): every chain as its
-    // method made it, on one scale.
-    let objectives: Vec<Option<f64>> = if job.objective {
-        let t = Instant::now();
-        let o = Objective::new(&measure, &tex.image);
-        let e = chains.iter().map(|(_, c)| Some(o.trilinear(c))).collect();
-        time("objective", t);
-        e
-    } else {
-        vec![None; chains.len()]
-    };
-    for (_, chain) in chains.iter_mut() {
-        job.channels
-            .after(chain, level0.as_ref(), tex, loaded.edges);
-    }
+    let chains = built.chains;
 
     progress(Stage::Write);
     let t = Instant::now();
     let mut methods = write_chains(job, &loaded, &chains, plan, codec)?;
-    time("write", t);
-    for (r, ((_, chain), e)) in methods.iter_mut().zip(chains.iter().zip(objectives)) {
+    record(&mut timings, "write", t);
+    for (r, ((_, chain), e)) in methods.iter_mut().zip(chains.iter().zip(built.objectives)) {
         r.solver = chain.solver.clone();
         r.objective = e;
     }
@@ -334,12 +323,118 @@ pub fn run_with_codec(
             color: tex.color,
             edges: loaded.edges,
             edges_from: loaded.edges_from,
-            measure: measure.stats(),
+            measure: built.measure,
         },
         methods,
-        failed,
+        failed: built
+            .failed
+            .iter()
+            .map(|(m, e)| MethodFailure {
+                name: m.name(),
+                error: e.to_string(),
+            })
+            .collect(),
         memory,
         timings,
+    })
+}
+
+/// Seconds since `t`, as `timings[name]`.
+fn record(timings: &mut serde_json::Map<String, serde_json::Value>, name: &str, t: Instant) {
+    timings.insert(name.into(), serde_json::json!(t.elapsed().as_secs_f64()));
+}
+
+/// What [`build_chains`] makes chains of, besides the texture: a mesh loaded from a file or
+/// given as arrays ([`crate::arrays`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ChainSpec<'a> {
+    /// What errors about the mesh name: its file (or the arrays it came from).
+    pub file: &'a Path,
+    pub mesh: &'a crate::mesh::Mesh,
+    pub edges: Edges,
+    pub methods: &'a [Method],
+    pub channels: crate::channels::Channels,
+    pub solve: SolveOptions,
+    /// Evaluate every chain's trilinear objective (see [`Job::objective`]).
+    pub objective: bool,
+}
+
+/// The chains [`build_chains`] made.
+pub struct Built {
+    /// Working values, finished by [`crate::channels::Channels::after`]; the texture's
+    /// `to_stored` gives the stored values of each level.
+    pub chains: Vec<(Method, MipChain)>,
+    /// Methods that failed or panicked, with the error (the others' chains are kept).
+    pub failed: Vec<(Method, Error)>,
+    /// Per chain, its objective `E` when [`ChainSpec::objective`].
+    pub objectives: Vec<Option<f64>>,
+    pub measure: MeasureStats,
+}
+
+/// The one stage between loading and writing, for files ([`run_with_codec`]) and arrays
+/// ([`crate::arrays::mip_chain`]) alike: the channels prepared ([`crate::channels::Channels::before`],
+/// which may change `texture`: a two-channel normal map gets Z), the surface measured once,
+/// each method built (a failure or panic loses that method only), the objectives evaluated,
+/// the chains finished. A cancelled [`SolveOptions::cancel`] stops it with
+/// [`Error::Cancelled`]. `timings` gets `measure`, each method's name and `objective`.
+pub fn build_chains(
+    spec: &ChainSpec,
+    texture: &mut Texture,
+    timings: &mut serde_json::Map<String, serde_json::Value>,
+    progress: &mut dyn FnMut(Stage),
+) -> Result<Built> {
+    let cancel = spec.solve.cancel;
+    let level0 = spec.channels.before(texture)?;
+    let tex = &*texture;
+    let (w, h) = (tex.image.width, tex.image.height);
+
+    progress(Stage::Measure);
+    let t = Instant::now();
+    // Per-texel areas are all box-ignore and pam-box need; the others need the moments.
+    let moments = spec.objective || spec.methods.iter().any(|m| m.needs_moments());
+    let measure = measure_surface(spec.file, spec.mesh, w, h, spec.edges, moments)?;
+    record(timings, "measure", t);
+
+    let builder = builder(tex, spec.edges, &measure, spec.solve);
+    let mut chains: Vec<(Method, MipChain)> = Vec::new();
+    let mut failed: Vec<(Method, Error)> = Vec::new();
+    for &m in spec.methods {
+        if chains.iter().any(|c| c.0 == m) || failed.iter().any(|f| f.0 == m) {
+            continue;
+        }
+        cancel.check()?;
+        progress(Stage::Method(m));
+        let t = Instant::now();
+        // A method that fails (or panics) loses its own chain only: the others are written.
+        let built = build_guarded(&builder, m);
+        cancel.check()?;
+        match built {
+            Ok(chain) => chains.push((m, chain)),
+            Err(e) => failed.push((m, e)),
+        }
+        record(timings, m.name(), t);
+    }
+
+    // After the solves (so that its assembly is not held beside theirs): every chain as its
+    // method made it, on one scale.
+    let objectives: Vec<Option<f64>> = if spec.objective {
+        let t = Instant::now();
+        let o = Objective::new(&measure, &tex.image);
+        let e = chains.iter().map(|(_, c)| Some(o.trilinear(c))).collect();
+        record(timings, "objective", t);
+        e
+    } else {
+        vec![None; chains.len()]
+    };
+    for (_, chain) in chains.iter_mut() {
+        spec.channels.after(chain, level0.as_ref(), tex, spec.edges);
+    }
+    cancel.check()?;
+    Ok(Built {
+        chains,
+        failed,
+        objectives,
+        measure: measure.stats(),
     })
 }
 
@@ -390,27 +485,16 @@ fn in_file(file: &Path, e: Error) -> Error {
     }
 }
 
-/// Builds one chain; an error or a panic becomes the failure's one-line message.
+/// Builds one chain; a panic becomes [`Error::Internal`] with its message (one line).
 /// `PAMIP_TEST_FAIL_METHOD=<name>` makes that method panic (to test the failure policy).
-pub fn build_guarded(builder: &MipBuilder, m: Method) -> std::result::Result<MipChain, String> {
+pub fn build_guarded(builder: &MipBuilder, m: Method) -> Result<MipChain> {
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         if std::env::var("PAMIP_TEST_FAIL_METHOD").as_deref() == Ok(m.name()) {
             panic!("failure injected by PAMIP_TEST_FAIL_METHOD");
         }
         builder.build(m)
     }));
-    match result {
-        Ok(Ok(chain)) => Ok(chain),
-        Ok(Err(e)) => Err(e.to_string().replace('\n', " ")),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown cause".to_string());
-            Err(format!("internal error: {}", what.replace('\n', " ")))
-        }
-    }
+    result.unwrap_or_else(|panic| Err(Error::Internal(crate::error::panic_message(&*panic))))
 }
 
 /// The memory a run needs, checked against the budget once the mesh has loaded and the
@@ -608,6 +692,7 @@ fn write_chains(
         plan.stage(path, &bytes)
     })?;
     drop(stored);
+    job.solve.cancel.check()?;
     plan.commit()?;
     Ok(reports)
 }

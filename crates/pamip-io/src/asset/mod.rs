@@ -56,6 +56,7 @@ use std::time::Instant;
 
 use serde_json::Value;
 
+use crate::cancel::Cancel;
 use crate::channels::{AlphaMode, Channels};
 use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
@@ -99,6 +100,9 @@ pub struct GltfOptions {
     /// batch` made before this option existed still match.
     #[serde(skip_serializing_if = "is_default_tolerance")]
     pub tolerance: f64,
+    /// Cancels the run (a binding's Ctrl-C): the solves stop and nothing is written.
+    #[serde(skip)]
+    pub cancel: Cancel,
 }
 
 fn is_default_tolerance(t: &f64) -> bool {
@@ -116,6 +120,7 @@ impl Default for GltfOptions {
             uastc: UastcOptions::default(),
             zstd_level: encode::DEFAULT_ZSTD_LEVEL,
             tolerance: SolveOptions::default().tolerance,
+            cancel: Cancel::NEVER,
         }
     }
 }
@@ -255,6 +260,7 @@ pub fn process_gltf_within(
     asset.register(&plan)?;
     let made = asset.make(limits, progress)?;
     made.stage(&plan)?;
+    opts.cancel.check()?;
     plan.commit()?;
     let mut report = made.report;
     report.seconds = start.elapsed().as_secs_f64();
@@ -747,6 +753,7 @@ fn make_chain(
     let (w, h) = (texture.image.width, texture.image.height);
     let solve = SolveOptions {
         tolerance: opts.tolerance,
+        cancel: opts.cancel,
         ..SolveOptions::default()
     };
     let mut method = opts.method;

@@ -153,13 +153,24 @@ fn stored_format(c: image::ColorType) -> StoredFormat {
     StoredFormat { depth, channels }
 }
 
+/// A stored 8-bit sample as the working code reads it (`x / 255`): for images read and arrays
+/// given ([`crate::arrays`]) alike.
+pub(crate) fn unorm8(x: u8) -> f32 {
+    x as f32 / 255.0
+}
+
+/// A stored 16-bit sample as the working code reads it (`x / 65535`).
+pub(crate) fn unorm16(x: u16) -> f32 {
+    x as f32 / 65535.0
+}
+
 /// The stored samples as `f32` (u8 / 255, u16 / 65535, float as is), channels as stored.
 fn stored_values(img: DynamicImage) -> (Vec<f32>, BitDepth, usize) {
     fn norm8(v: Vec<u8>) -> Vec<f32> {
-        v.into_iter().map(|x| x as f32 / 255.0).collect()
+        v.into_iter().map(unorm8).collect()
     }
     fn norm16(v: Vec<u16>) -> Vec<f32> {
-        v.into_iter().map(|x| x as f32 / 65535.0).collect()
+        v.into_iter().map(unorm16).collect()
     }
     match img {
         DynamicImage::ImageLuma8(b) => (norm8(b.into_raw()), BitDepth::U8, 1),

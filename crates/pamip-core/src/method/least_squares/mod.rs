@@ -72,6 +72,7 @@ pub(crate) mod system;
 use rayon::prelude::*;
 
 use super::table::{moment_grid_bytes, Source, F32};
+use crate::cancel::Cancel;
 use crate::chain::{MipChain, SolverReport};
 use crate::edge::Edges;
 use crate::error::Result;
@@ -93,6 +94,9 @@ pub struct SolveOptions {
     pub bounds: Option<(f64, f64)>,
     /// The Tikhonov constant `eps` (see the module docs). Default `1e-6`.
     pub regularization: f64,
+    /// Checked at every iteration and between solves: a cancelled build stops with
+    /// [`crate::Error::Cancelled`]. Default: never cancelled.
+    pub cancel: Cancel,
 }
 
 impl Default for SolveOptions {
@@ -102,6 +106,7 @@ impl Default for SolveOptions {
             max_iterations: 2000,
             bounds: None,
             regularization: 1e-6,
+            cancel: Cancel::NEVER,
         }
     }
 }
@@ -131,7 +136,7 @@ fn solve_all(
     let g = group_size(ch, sys.texels().iter().sum(), vectors);
     let mut outcomes = Vec::new();
     let mut c0 = 0;
-    while c0 < ch {
+    while c0 < ch && !opts.cancel.is_cancelled() {
         let gs = g.min(ch - c0);
         let o = match gs {
             1 => solve_group::<1>(sys, c0, opts, bounds, out),
@@ -154,8 +159,23 @@ fn solve_group<const G: usize>(
 ) -> Outcome {
     let mut x = warm_start::<G>(sys, c0, bounds);
     let o = match bounds {
-        None => pcg::pcg::<G>(sys, c0, &mut x, opts.tolerance, opts.max_iterations),
-        Some(b) => mprgp::mprgp::<G>(sys, c0, &mut x, b, opts.tolerance, opts.max_iterations),
+        None => pcg::pcg::<G>(
+            sys,
+            c0,
+            &mut x,
+            opts.tolerance,
+            opts.max_iterations,
+            opts.cancel,
+        ),
+        Some(b) => mprgp::mprgp::<G>(
+            sys,
+            c0,
+            &mut x,
+            b,
+            opts.tolerance,
+            opts.max_iterations,
+            opts.cancel,
+        ),
     };
     for (pos, (img, x)) in out.iter_mut().zip(&x).enumerate() {
         let ch = img.channels;
@@ -206,6 +226,8 @@ fn build(src: &Source<'_>, trilinear: bool, constrained: bool) -> Result<MipChai
     };
     // The solver's peak is the chain's: hold no copy of level 0 meanwhile.
     let (levels, report) = levels(src.level0, measure, src.edges, method, src.options);
+    // A cancelled solve stopped early: its levels are not a result.
+    src.options.cancel.check()?;
     let mut out = vec![src.level0.clone()];
     out.extend(levels);
     Ok(MipChain {

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use super::operator::{self, chunks, reduce, split_mut, split_ref};
 use super::problem::{relative, residual, zeros, Outcome, Problem};
+use crate::cancel::Cancel;
 
 /// What an MPRGP iteration does in one channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,6 +50,7 @@ pub(super) fn mprgp<const G: usize>(
     (lo, hi): (f64, f64),
     tol: f64,
     max_it: usize,
+    cancel: Cancel,
 ) -> Outcome {
     const GAMMA: f64 = 1.0;
     let tex = sys.texels();
@@ -200,7 +202,7 @@ pub(super) fn mprgp<const G: usize>(
                 step[k] = Step::Cg { fresh: true };
             }
         }
-        if step.iter().all(|s| *s == Step::Done) {
+        if step.iter().all(|s| *s == Step::Done) || cancel.is_cancelled() {
             break;
         }
         // Directions that restart: R_F P^-1 R_F phi, D^-1 beta, or 0.

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use super::operator::{split_mut, split_ref};
 use super::problem::{relative, residual, zeros, Outcome, Problem};
+use crate::cancel::Cancel;
 
 /// Preconditioned conjugate gradients on the channels `c0..c0 + G`.
 pub(super) fn pcg<const G: usize>(
@@ -19,6 +20,7 @@ pub(super) fn pcg<const G: usize>(
     x: &mut [Vec<f64>],
     tol: f64,
     max_it: usize,
+    cancel: Cancel,
 ) -> Outcome {
     let mut r = zeros::<G>(sys);
     sys.apply::<G>(x, &mut r, false);
@@ -36,7 +38,7 @@ pub(super) fn pcg<const G: usize>(
     }
     let mut q = zeros::<G>(sys);
     let mut it = 0;
-    while active.iter().any(|&a| a) && it < max_it {
+    while active.iter().any(|&a| a) && it < max_it && !cancel.is_cancelled() {
         let pq = sys.apply::<G>(&p, &mut q, false);
         let alpha: [f64; G] = std::array::from_fn(|k| {
             if active[k] && pq[k] > 0.0 {
