@@ -76,7 +76,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Some(path) => {
             // Loaded as every command loads (the source is only resampled: the memory of the
             // chains is checked per size below).
-            let job = super::eval::load_job(path, a.texture.as_deref(), None, None, None, &[]);
+            let job =
+                pamip::eval::load::load_job(path, a.texture.as_deref(), None, None, None, &[]);
             let (l, _) = pipeline::load_within(&job, &limits)?;
             let what = format!("{} ({})", path.display(), l.texture_name);
             (path.clone(), l.mesh, l.texture, what)

@@ -2,20 +2,19 @@
 //! image of a mesh with a method's chain, or the truth).
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use pamip::eval::load::SceneOptions;
 use pamip::eval::{self, Options, Progress, Renderer, Scene};
-use pamip::limits::{self, Limits};
+use pamip::limits::Limits;
 use pamip::method::SolveOptions;
-use pamip::pipeline::{self, Job};
 use pamip::render::{self, Frame};
-use pamip::texture::load::TextureInfo;
 use pamip::texture::{BitDepth, StoredFormat};
 use pamip::write::OutputPlan;
-use pamip::{ColorSpace, EdgeMode, Edges, Method};
+use pamip::{ColorSpace, EdgeMode, Method};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum SceneKind {
@@ -126,119 +125,26 @@ fn parse_renderer(s: &str) -> Result<Renderer, String> {
     s.parse()
 }
 
-/// The job of a command that loads a mesh and its texture but writes no chains (`eval`,
-/// `render`, `bench`): `methods` are what the memory check counts.
-pub(super) fn load_job(
-    mesh: &Path,
-    texture: Option<&Path>,
-    texture_index: Option<usize>,
-    edge: Option<EdgeMode>,
-    color: Option<ColorSpace>,
-    methods: &[Method],
-) -> Job {
-    Job {
-        mesh: mesh.to_path_buf(),
-        texture: texture.map(Path::to_path_buf),
-        texture_index,
-        methods: methods.to_vec(),
-        edge,
-        color,
-        formats: vec![],
-        out: PathBuf::new(),
-        codec: None,
-        channels: Default::default(),
-        solve: Default::default(),
-        objective: false,
+/// The library's scene options of the command line's.
+fn scene_options(a: &SceneArgs) -> SceneOptions {
+    SceneOptions {
+        kind: match a.scene {
+            SceneKind::Orbit => eval::load::SceneKind::Orbit,
+            SceneKind::Plane => eval::load::SceneKind::Plane,
+        },
+        mesh: a.mesh.clone(),
+        texture: a.texture.clone(),
+        texture_index: a.texture_index,
+        views: a.views,
+        aniso: a.aniso,
+        edge: a.edge,
+        color: a.color,
+        fov: a.fov,
+        plane_texture_size: a.plane_texture_size,
+        limits: Limits {
+            max_memory: a.max_memory,
+        },
     }
-}
-
-/// The scene, loaded within the size and memory limits for `methods` (checked before the
-/// texture is decoded or made); every file read is recorded in `plan`.
-fn load_scene(
-    a: &SceneArgs,
-    views: usize,
-    methods: &[Method],
-    plan: &OutputPlan,
-) -> anyhow::Result<Scene> {
-    let limits = Limits {
-        max_memory: a.max_memory,
-    };
-    match a.scene {
-        SceneKind::Plane => {
-            if a.plane_texture_size < 2 {
-                anyhow::bail!("--plane-texture-size must be at least 2");
-            }
-            let n = a.plane_texture_size;
-            limits::check_texture_size("--plane-texture-size", n, n)?;
-            let edges = Edges::both(a.edge.unwrap_or_default());
-            let mesh = render::scene::nonuniform_plane();
-            let mut check = |info: &TextureInfo| {
-                let file = Path::new(eval::PLANE_MESH);
-                pipeline::check_run_memory(&limits, file, &mesh, edges, info, methods, &[], false)
-                    .map(|_| ())
-            };
-            let texture = match &a.texture {
-                Some(p) => {
-                    plan.input(p);
-                    let source = pamip::mesh::TextureRef::File(p.clone());
-                    let t =
-                        pamip::texture::load::load_texture_checked(&source, a.color, &mut check)?;
-                    Some(t)
-                }
-                None => {
-                    // The built-in texture: 8-bit sRGB RGB, made only once it fits.
-                    check(&TextureInfo {
-                        width: n,
-                        height: n,
-                        format: StoredFormat {
-                            depth: BitDepth::U8,
-                            channels: 3,
-                        },
-                        encoded_bytes: 0,
-                    })?;
-                    None
-                }
-            };
-            let mut s = Scene::plane(texture, n, edges, a.aniso, a.fov);
-            if let Some(p) = &a.texture {
-                s.texture_name = p.display().to_string();
-            }
-            Ok(s)
-        }
-        SceneKind::Orbit => {
-            let Some(mesh) = &a.mesh else {
-                anyhow::bail!("give a mesh file, or --scene plane");
-            };
-            let job = load_job(
-                mesh,
-                a.texture.as_deref(),
-                a.texture_index,
-                a.edge,
-                a.color,
-                methods,
-            );
-            let (l, _) = pipeline::load_within(&job, &limits)?;
-            plan.inputs(&l.inputs);
-            let mut s = Scene::orbit(l.mesh, l.texture, l.edges, views, a.aniso, a.fov);
-            s.mesh_name = mesh.display().to_string();
-            s.texture_name = l.texture_name;
-            Ok(s)
-        }
-    }
-}
-
-fn check(a: &SceneArgs) -> anyhow::Result<()> {
-    limits::check_render_size("--size", a.size, a.size)?;
-    if a.samples == 0 || a.samples > 64 {
-        anyhow::bail!("--samples must be between 1 and 64 (got {})", a.samples);
-    }
-    if a.views == 0 {
-        anyhow::bail!("--views must be at least 1");
-    }
-    if !(a.fov > 1.0 && a.fov < 170.0) {
-        anyhow::bail!("--fov must be between 1 and 170 degrees (got {})", a.fov);
-    }
-    Ok(())
 }
 
 fn solve_options(a: &SceneArgs) -> SolveOptions {
@@ -249,18 +155,14 @@ fn solve_options(a: &SceneArgs) -> SolveOptions {
 }
 
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
-    check(&a.scene)?;
-    if a.distances == 0 || a.distances > 24 {
-        anyhow::bail!("--distances must be between 1 and 24 (got {})", a.distances);
-    }
+    let scene_opts = scene_options(&a.scene);
+    scene_opts.check(a.scene.size, a.scene.samples)?;
     let methods = if a.methods.is_empty() {
         eval::default_methods()
     } else {
         a.methods.clone()
     };
     // Every file read, then every file written, checked before anything is built.
-    let plan = OutputPlan::new().with_hint("choose another --out");
-    let scene = load_scene(&a.scene, a.scene.views, &methods, &plan)?;
     let opts = Options {
         methods,
         distances: a.distances,
@@ -269,6 +171,9 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         image_views: a.images,
         renderer: a.scene.renderer,
     };
+    eval::load::check_distances(&opts)?;
+    let plan = OutputPlan::new().with_hint("choose another --out");
+    let scene = scene_opts.load(a.scene.views, &opts.methods, &plan)?;
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = ProgressBar::new(0);
@@ -359,7 +264,8 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
 }
 
 pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
-    check(&a.scene)?;
+    let scene_opts = scene_options(&a.scene);
+    scene_opts.check(a.scene.size, a.scene.samples)?;
     if !(a.distance > 0.0 && a.distance.is_finite()) {
         anyhow::bail!("--distance must be positive (got {})", a.distance);
     }
@@ -367,7 +273,7 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     let method = a.method.unwrap_or(Method::Box);
     let methods = [method];
     let plan = OutputPlan::new().with_hint("choose another --out");
-    let scene = load_scene(&a.scene, views, &methods, &plan)?;
+    let scene = scene_opts.load(views, &methods, &plan)?;
     let Some(view) = scene.views.get(a.view) else {
         anyhow::bail!(
             "--view {} out of range: the scene has {} views",

@@ -26,6 +26,7 @@
 
 pub mod html;
 pub mod images;
+pub mod load;
 pub mod plot;
 
 use std::path::{Path, PathBuf};
