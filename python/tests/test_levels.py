@@ -1,0 +1,139 @@
+"""mip_chain gives exactly the levels the file pipeline writes: the CLI's PNG levels byte for
+byte (8- and 16-bit) and its float KTX2 levels bit for bit, for every method."""
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import pamip
+from conftest import atlas, noise, read_ktx2, read_obj, read_png, write_exr, write_obj, write_png
+
+METHODS = list(pamip.methods())
+
+
+def assert_levels(levels, files, what):
+    assert len(levels) == len(files), what
+    for l, (got, f) in enumerate(zip(levels, files)):
+        want = read_png(f)
+        got = got if got.ndim == 3 else got[:, :, None]
+        assert got.dtype == want.dtype, f"{what} level {l}"
+        assert np.array_equal(got, want), f"{what} level {l}: {np.count_nonzero(got != want)} samples differ"
+
+
+def cli_levels(cli, out, mesh, method, *args):
+    """The CLI's levels of `method` run alone: `pamip generate MESH -m METHOD ...`. (Alone,
+    because pam-box and box-ignore read per-texel areas, which a run that also has a moment
+    method takes from the moments: equal to about 1e-7, not bit for bit.)"""
+    d = out / method
+    cli("generate", mesh, "--method", method, *args, "--out", d)
+    return d
+
+
+def png_levels(d, stem, method):
+    files = sorted(d.glob(f"{stem}.{method}.mip*.png"), key=lambda p: int(p.stem.rsplit("mip", 1)[1]))
+    assert files, f"no levels of {method} in {d}"
+    return files
+
+
+def test_demo_8bit_every_method(demo, cli, tmp_path):
+    positions, uvs = read_obj(demo / "demo.obj")
+    texture = read_png(demo / "demo_texture.png")
+    for m in METHODS:
+        levels = pamip.mip_chain(positions, uvs, texture, method=m, v_up=True)
+        d = cli_levels(cli, tmp_path, demo / "demo.obj", m, "--format", "png")
+        assert_levels(levels, png_levels(d, "demo_texture", m), f"demo {m}")
+    # `pamip demo` itself (every method in one run) agrees for the methods that measure the
+    # moments, which every run of them does.
+    for m in METHODS[5:]:
+        levels = pamip.mip_chain(positions, uvs, texture, method=m, v_up=True)
+        assert_levels(levels, png_levels(demo, "demo_texture", m), f"pamip demo {m}")
+
+
+def test_demo_16bit_every_method(demo, cli, tmp_path):
+    positions, uvs = read_obj(demo / "demo.obj")
+    # 16-bit content whose low bytes matter: the demo texture plus noise.
+    t8 = read_png(demo / "demo_texture.png").astype(np.uint32)
+    t16 = np.clip(t8 * 257 + noise(t8.shape, np.uint16) % 200, 0, 65535).astype(np.uint16)
+    write_png(tmp_path / "t16.png", t16)
+    for m in METHODS:
+        levels = pamip.mip_chain(positions, uvs, t16, method=m, v_up=True)
+        assert levels[0].dtype == np.uint16
+        d = cli_levels(cli, tmp_path, demo / "demo.obj", m, "--texture", tmp_path / "t16.png",
+                       "--format", "png")
+        assert_levels(levels, png_levels(d, "t16", m), f"16-bit {m}")
+
+
+@pytest.mark.parametrize("channels", [3, 4])
+def test_demo_float32_every_method(demo, cli, tmp_path, channels):
+    """Float textures against the library's float levels: the CLI reads an OpenEXR and writes
+    its chain as R32G32B32A32_SFLOAT KTX2 (HDR values above 1 kept)."""
+    positions, uvs = read_obj(demo / "demo.obj")
+    t = read_png(demo / "demo_texture.png")[:, :, :1].astype(np.float32) / 64.0
+    tex = np.concatenate([t, noise(t.shape[:2] + (channels - 1,), np.float32)], axis=2)
+    write_exr(tmp_path / "f.exr", tex)
+    for m in METHODS:
+        levels = pamip.mip_chain(positions, uvs, tex, method=m, v_up=True)
+        d = cli_levels(cli, tmp_path, demo / "demo.obj", m, "--texture", tmp_path / "f.exr",
+                       "--format", "ktx2")
+        vk, want = read_ktx2(d / f"f.{m}.ktx2")
+        assert vk == 109  # R32G32B32A32_SFLOAT
+        assert len(levels) == len(want) == 7
+        assert levels[0].max() > 1.0
+        for l, (g, w) in enumerate(zip(levels, want)):
+            assert g.dtype == np.float32
+            assert np.array_equal(g.view(np.uint32), w[:, :, :channels].view(np.uint32)), f"{m} level {l}"
+
+
+def test_spot_every_method(spot, cli, tmp_path):
+    """The extra check on a real asset (skipped where the shared assets are absent)."""
+    positions, uvs = read_obj(spot)
+    texture = read_png(spot.parent / "spot_texture.png")
+    # 16-bit: the texture resampled to 256^2 (the full size would double the test's time).
+    small = np.asarray(Image.fromarray(texture).resize((256, 256), Image.LANCZOS))
+    t16 = small.astype(np.uint16) * 257 + noise(small.shape, np.uint16) % 257
+    write_png(tmp_path / "spot16.png", t16)
+    for m in METHODS:
+        levels = pamip.mip_chain(positions, uvs, texture, method=m, v_up=True)
+        d = cli_levels(cli, tmp_path / "8", spot, m, "--format", "png")
+        assert_levels(levels, png_levels(d, "spot_texture", m), f"spot {m}")
+        # 16-bit levels from the KTX2 file (R16G16B16A16_UNORM; pure-Python PNG decoding of
+        # 16-bit levels is slow).
+        levels = pamip.mip_chain(positions, uvs, t16, method=m, v_up=True)
+        d = cli_levels(cli, tmp_path / "16", spot, m, "--texture", tmp_path / "spot16.png",
+                       "--format", "ktx2")
+        vk, want = read_ktx2(d / f"spot16.{m}.ktx2")
+        assert vk == 91 and len(want) == len(levels) == 9
+        for l, (g, w) in enumerate(zip(levels, want)):
+            assert np.array_equal(g, w[:, :, :3]), f"spot 16-bit {m} level {l}"
+
+
+def test_generate_and_mip_chain_agree_without_the_cli(tmp_path):
+    """Runs anywhere: the binding's own generate (the file pipeline) on an atlas made here."""
+    positions, uvs, indices = atlas()
+    tex = noise((40, 48, 4), np.uint8)
+    write_png(tmp_path / "atlas.png", tex)
+    write_obj(tmp_path / "atlas.obj", positions, uvs, indices, "atlas.png")
+    p, t = read_obj(tmp_path / "atlas.obj")
+    for m in METHODS:
+        report = pamip.generate(tmp_path / "atlas.obj", out=tmp_path / m, methods=[m],
+                                formats=["png"], edge="clamp")
+        assert [r["name"] for r in report["methods"]] == [m]
+        levels = pamip.mip_chain(p, t, tex, method=m, edge="clamp", v_up=True)
+        assert_levels(levels, png_levels(tmp_path / m, "atlas", m), f"atlas {m}")
+
+
+def test_write_ktx2_and_dds_equal_the_cli_files(demo, cli, tmp_path):
+    positions, uvs = read_obj(demo / "demo.obj")
+    texture = read_png(demo / "demo_texture.png")
+    cli("generate", demo / "demo.obj", "--method", "pam-box", "--format", "ktx2", "--format", "dds",
+        "--out", tmp_path / "cli")
+    cli("generate", demo / "demo.obj", "--method", "pam-box", "--format", "ktx2", "--codec", "uastc",
+        "--out", tmp_path / "uastc")
+    levels = pamip.mip_chain(positions, uvs, texture, method="pam-box", v_up=True)
+    assert pamip.write_ktx2(levels, tmp_path / "a.ktx2") == "R8G8B8A8_SRGB"
+    assert pamip.write_dds(levels, tmp_path / "a.dds") == "BC7_SRGB"
+    assert pamip.write_ktx2(levels, tmp_path / "u.ktx2", codec="uastc") == "UASTC"
+    for mine, theirs in [("a.ktx2", "cli/demo_texture.pam-box.ktx2"),
+                         ("a.dds", "cli/demo_texture.pam-box.dds"),
+                         ("u.ktx2", "uastc/demo_texture.pam-box.ktx2")]:
+        assert (tmp_path / mine).read_bytes() == (tmp_path / theirs).read_bytes(), mine
