@@ -76,7 +76,7 @@ def mip_chain(
 
     Raises InputError (bad arrays: shapes, dtypes, NaN, empty, indices out of range),
     UsageError (bad options), LimitError (size, UV range, memory), KeyboardInterrupt
-    (Ctrl-C; the solve stops within milliseconds).
+    (Ctrl-C: the solve stops at its next iteration).
     """
 
 def write_ktx2(
