@@ -51,6 +51,7 @@ def mip_chain(
     tolerance: float = 1e-6,
     max_memory: Optional[Size] = None,
     v_up: bool = False,
+    gutter: Union[int, Literal["full"], None] = None,
 ) -> List[np.ndarray]:
     """The mip chain of `texture` over the mesh, level 0 first.
 
@@ -69,6 +70,8 @@ def mip_chain(
     tolerance: the least-squares methods' relative residual, in (0, 1).
     max_memory: the run's memory budget, bytes or "4GiB"; None: physical memory.
     v_up: the UVs have v = 0 at the bottom row (OBJ, Blender), not the top (glTF).
+    gutter: how far the surface methods' chart colours reach into the empty space at
+        levels 1..L, in texels of each level (None: the CLI's default, 4), or "full".
 
     Returns arrays of the texture's dtype: level l is max(1, H >> l) x max(1, W >> l),
     the last 1 x 1. They are exactly the levels `pamip generate` writes (PNG for 8- and
@@ -130,6 +133,7 @@ def generate(
     uastc_quality: int = 2,
     zstd_level: int = 18,
     objective: bool = False,
+    gutter: Union[int, Literal["full"], None] = None,
 ) -> Dict[str, Any]:
     """`pamip generate MESH --out OUT ...`: every method's chain (default: all) of the
     mesh file's texture, written as PNG levels and KTX2 (default) into `out`. Returns the
@@ -149,6 +153,7 @@ def process_gltf(
     max_memory: Optional[Size] = None,
     uastc_quality: int = 2,
     zstd_level: int = 18,
+    gutter: Union[int, Literal["full"], None] = None,
 ) -> Dict[str, Any]:
     """`pamip gltf INPUT --out OUTPUT`: every texture of a glTF asset gets its chain (by
     `method`, default `DEFAULT_METHOD`) as KTX2 (UASTC, KHR_texture_basisu) or DDS
@@ -175,6 +180,7 @@ def eval(
     images: int = 4,
     tolerance: float = 1e-6,
     max_memory: Optional[Size] = None,
+    gutter: Union[int, Literal["full"], None] = None,
 ) -> Dict[str, Any]:
     """`pamip eval` with the software renderer: every method's chain rendered from
     `views` directions at `distances` distances against the supersampled truth;

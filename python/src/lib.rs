@@ -22,6 +22,7 @@ use pamip_io::arrays::{self, Array, LevelData, Samples, TextureArray};
 use pamip_io::cancel::{Cancel, CancelSource};
 use pamip_io::channels::{AlphaMode, Channels};
 use pamip_io::encode::{Codec, CodecSettings, Container};
+use pamip_io::gutter::Gutter;
 use pamip_io::limits::Limits;
 use pamip_io::method::{Method, SolveOptions, DEFAULT_METHOD};
 use pamip_io::pipeline::{self, Format, Job};
@@ -280,6 +281,21 @@ fn method(py: Python<'_>, m: Option<&str>) -> PyResult<Method> {
     m.map_or(Ok(DEFAULT_METHOD), |m| parse(py, "method", m))
 }
 
+/// `gutter`: texels of each level (an int) or `"full"`; `None` is the library's default.
+fn gutter(py: Python<'_>, g: Option<&Bound<'_, PyAny>>) -> PyResult<Gutter> {
+    match g {
+        None => Ok(Gutter::default()),
+        Some(g) if g.is_none() => Ok(Gutter::default()),
+        Some(g) => {
+            let text = match g.extract::<u32>() {
+                Ok(n) => n.to_string(),
+                Err(_) => g.str()?.to_string(),
+            };
+            parse(py, "gutter", &text)
+        }
+    }
+}
+
 fn color(py: Python<'_>, c: Option<&str>) -> PyResult<Option<ColorSpace>> {
     c.map(|c| parse(py, "color", c)).transpose()
 }
@@ -390,7 +406,7 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
     color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=1e-6,
-    max_memory=None, v_up=false))]
+    max_memory=None, v_up=false, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
     py: Python<'py>,
@@ -407,6 +423,7 @@ fn mip_chain<'py>(
     tolerance: f64,
     max_memory: Option<&Bound<'py, PyAny>>,
     v_up: bool,
+    gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
     let opts = arrays::ChainOptions {
         method: self::method(py, method)?,
@@ -418,6 +435,7 @@ fn mip_chain<'py>(
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
         solve: solve(py, tolerance)?,
         limits: limits(py, max_memory)?,
+        gutter: self::gutter(py, gutter)?,
     };
     let p = floats(py, positions, "positions")?;
     let t = floats(py, uvs, "uvs")?;
@@ -586,7 +604,7 @@ fn method_list(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Option<Ve
 #[pyo3(signature = (mesh, *, out=PathBuf::from("pamip-out"), texture=None, texture_index=None,
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=false,
     alpha="straight", alpha_coverage=None, tolerance=1e-6, max_memory=None, uastc_quality=2,
-    zstd_level=18, objective=false))]
+    zstd_level=18, objective=false, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
     py: Python<'py>,
@@ -607,6 +625,7 @@ fn generate<'py>(
     uastc_quality: u32,
     zstd_level: i32,
     objective: bool,
+    gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let formats: Vec<Format> = match formats {
         None => vec![Format::Png, Format::Ktx2],
@@ -628,6 +647,7 @@ fn generate<'py>(
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
         solve: solve(py, tolerance)?,
         objective,
+        gutter: self::gutter(py, gutter)?,
     };
     let limits = limits(py, max_memory)?;
     let settings = codec_settings(py, uastc_quality, zstd_level)?;
@@ -647,7 +667,7 @@ fn generate<'py>(
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec="uastc", alpha="straight",
     alpha_coverage=None, mask_coverage=true, tolerance=1e-6, max_memory=None, uastc_quality=2,
-    zstd_level=18))]
+    zstd_level=18, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
@@ -662,9 +682,11 @@ fn process_gltf<'py>(
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: u32,
     zstd_level: i32,
+    gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let settings = codec_settings(py, uastc_quality, zstd_level)?;
     let mut opts = pamip_io::asset::GltfOptions {
+        gutter: self::gutter(py, gutter)?,
         method: self::method(py, method)?,
         codec: parse(py, "codec", codec)?,
         alpha: parse(py, "alpha", alpha)?,
@@ -691,7 +713,7 @@ fn process_gltf<'py>(
 #[pyo3(signature = (mesh=None, *, out=PathBuf::from("pamip-eval"), scene="orbit", texture=None,
     texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1,
     edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-6,
-    max_memory=None))]
+    max_memory=None, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
     py: Python<'py>,
@@ -713,6 +735,7 @@ fn eval<'py>(
     images: usize,
     tolerance: f64,
     max_memory: Option<&Bound<'py, PyAny>>,
+    gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use pamip_eval::eval::{self as ev, load::SceneOptions};
     let scene_opts = SceneOptions {
@@ -735,6 +758,8 @@ fn eval<'py>(
         samples,
         image_views: images,
         renderer: ev::Renderer::Software,
+        gutter: self::gutter(py, gutter)?,
+        ..Default::default()
     };
     let solve = solve(py, tolerance)?;
     let report = run(py, |cancel| {

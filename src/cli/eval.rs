@@ -1,5 +1,7 @@
-//! `pamip eval` (render-space error of every method, with a report) and `pamip render` (one
-//! image of a mesh with a method's chain, or the truth).
+//! `pamip eval` (render-space error of every method, with a report; `--corpus`: the frozen
+//! content corpus) and `pamip render` (one image of a mesh with a method's chain, or the truth).
+
+mod corpus;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -97,6 +99,31 @@ pub struct EvalArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Run the frozen content corpus (Spot and the plane with many textures, generated worst
+    /// cases; fixed views, distances and sizes) and write corpus.json, corpus.md and
+    /// index.html, with each scene's report under scenes/.
+    #[arg(long, conflicts_with_all = [
+        "mesh", "texture", "texture_index", "scene", "views", "size", "samples", "aniso", "edge",
+        "color", "fov", "plane_texture_size", "renderer", "distances", "images", "codec", "gutter",
+    ])]
+    corpus: bool,
+    /// With --corpus: the shared assets (spot/ and textures/; default ../shared/assets);
+    /// scenes whose files are missing are skipped with a warning.
+    #[arg(long, value_name = "DIR")]
+    assets: Option<PathBuf>,
+    /// With --corpus: only these scenes, comma-separated (a trailing * matches a prefix:
+    /// plane-*); a missing asset is then an error.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    scenes: Vec<String>,
+    /// Render the chains as a GPU reads them after this codec: bc7, uastc, etc1s (or none):
+    /// encoded (with the encoder options below) and decoded back. Default: the stored format
+    /// alone.
+    #[arg(long, value_name = "CODEC", value_parser = super::gltf::parse_codec)]
+    codec: Option<pamip::encode::Codec>,
+    #[command(flatten)]
+    encoder: super::CodecArgs,
+    #[command(flatten)]
+    gutter: super::GutterArg,
 }
 
 #[derive(Args, Debug)]
@@ -155,6 +182,12 @@ fn solve_options(a: &SceneArgs) -> SolveOptions {
 }
 
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
+    if a.corpus {
+        return corpus::run(&a);
+    }
+    if a.assets.is_some() || !a.scenes.is_empty() {
+        anyhow::bail!("--assets and --scenes go with --corpus");
+    }
     let scene_opts = scene_options(&a.scene);
     scene_opts.check(a.scene.size, a.scene.samples)?;
     let methods = if a.methods.is_empty() {
@@ -170,6 +203,9 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         samples: a.scene.samples,
         image_views: a.images,
         renderer: a.scene.renderer,
+        gutter: a.gutter.gutter,
+        codec: a.codec,
+        codec_settings: a.encoder.settings(),
     };
     eval::load::check_distances(&opts)?;
     let plan = OutputPlan::new().with_hint("choose another --out");

@@ -109,6 +109,8 @@ pub struct ChainOptions {
     pub channels: Channels,
     pub solve: SolveOptions,
     pub limits: Limits,
+    /// How far the gutter colours reach at levels `1..L` (`--gutter`; default as the CLI's).
+    pub gutter: crate::gutter::Gutter,
 }
 
 /// The chain of `texture` over the mesh given as arrays: [`mesh`], then the texture's size,
@@ -149,6 +151,7 @@ pub fn mip_chain(
         channels: opts.channels,
         solve: opts.solve,
         objective: false,
+        gutter: opts.gutter,
     };
     let mut built =
         pipeline::build_chains(&spec, &mut tex, &mut serde_json::Map::new(), &mut |_| {})?;
@@ -555,6 +558,7 @@ mod tests {
             channels: Channels::default(),
             solve: SolveOptions::default(),
             objective: false,
+            gutter: Default::default(),
         };
         pipeline::run(&job, &mut |_| {}).unwrap();
         let png = crate::texture::load::load_texture_file(

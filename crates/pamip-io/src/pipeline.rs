@@ -69,6 +69,8 @@ pub struct Job {
     /// Evaluate every chain's trilinear objective `E` (DESIGN.md section 3) for the report.
     /// Needs the moments; a run of area-only methods then measures them too.
     pub objective: bool,
+    /// How far the surface methods' gutter colours reach at levels `1..L` (`--gutter`).
+    pub gutter: crate::gutter::Gutter,
 }
 
 /// The stages a run reports, in order.
@@ -295,6 +297,7 @@ pub fn run_with_codec(
             channels: job.channels,
             solve: job.solve,
             objective: job.objective,
+            gutter: job.gutter,
         },
         &mut loaded.texture,
         &mut timings,
@@ -357,6 +360,8 @@ pub struct ChainSpec<'a> {
     pub solve: SolveOptions,
     /// Evaluate every chain's trilinear objective (see [`Job::objective`]).
     pub objective: bool,
+    /// How far the surface methods' gutter colours reach at levels `1..L` (see [`Job::gutter`]).
+    pub gutter: crate::gutter::Gutter,
 }
 
 /// The chains [`build_chains`] made.
@@ -426,9 +431,14 @@ pub fn build_chains(
     } else {
         vec![None; chains.len()]
     };
-    for (_, chain) in chains.iter_mut() {
+    // Last, so that the alpha coverage and the push-pull of un-premultiplying see the full
+    // gutters: the blocks no sample reaches become flat.
+    let reach = spec.gutter.reach(&measure);
+    for (m, chain) in chains.iter_mut() {
         spec.channels.after(chain, level0.as_ref(), tex, spec.edges);
+        crate::gutter::compact_chain(reach.as_ref(), *m, &mut chain.levels);
     }
+    drop(reach);
     cancel.check()?;
     Ok(Built {
         chains,

@@ -224,5 +224,6 @@ pub fn load_job(
         channels: Default::default(),
         solve: Default::default(),
         objective: false,
+        gutter: Default::default(),
     }
 }

@@ -24,6 +24,7 @@
 //! inputs in an [`OutputPlan`], staged as it is made and renamed into place together at the
 //! end: a failed or interrupted evaluation leaves nothing.
 
+pub mod corpus;
 pub mod html;
 pub mod images;
 pub mod load;
@@ -46,7 +47,8 @@ use crate::texture::{BitDepth, StoredFormat, Texture};
 use crate::write::OutputPlan;
 
 /// What `pamip eval` compares when no method is named: every method that knows the surface,
-/// and `box`, the baseline (the image-space `tent` and `lanczos3` only when asked).
+/// `box`, the baseline, and `kaiser`, Basis Universal's default (the image-space `tent` and
+/// `lanczos3` only when asked).
 pub fn default_methods() -> Vec<Method> {
     // The method table says which (`Method::shown_in_eval`).
     Method::ALL
@@ -171,6 +173,13 @@ pub struct Options {
     /// Write the renders and heat maps of the first `image_views` views (all distances).
     pub image_views: usize,
     pub renderer: Renderer,
+    /// How far the surface methods' gutter colours reach (as `pamip generate --gutter`).
+    pub gutter: crate::gutter::Gutter,
+    /// Render the chains as a GPU reads them after this codec (`--codec`): encoded and decoded
+    /// back ([`shipped`]); `None`: the stored format alone.
+    pub codec: Option<crate::encode::Codec>,
+    /// The encoder settings of `codec` (UASTC level and RDO, ETC1S quality and level).
+    pub codec_settings: crate::encode::CodecSettings,
 }
 
 impl Default for Options {
@@ -182,6 +191,9 @@ impl Default for Options {
             samples: 8,
             image_views: 4,
             renderer: Renderer::Software,
+            gutter: crate::gutter::Gutter::default(),
+            codec: None,
+            codec_settings: Default::default(),
         }
     }
 }
@@ -271,6 +283,49 @@ pub fn as_stored(texture: &Texture, chain: &MipChain) -> Vec<Image> {
                 BitDepth::F32 => {}
             }
             Texture::from_stored(s, texture.format, texture.color).image
+        })
+        .collect()
+}
+
+/// What a GPU reads of each chain, as `pamip generate` ships it: the surface methods'
+/// gutters compacted per `opts.gutter` (`crate::gutter::Reach`), every level in the texture's
+/// stored format ([`as_stored`]) and, with `opts.codec`, encoded and decoded back
+/// (`crate::encode::round_trip`, with `opts.codec_settings`).
+pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<Vec<Vec<Image>>> {
+    let img = &scene.texture.image;
+    let reach = match chains.iter().any(|(m, _, _)| m.uses_surface()) {
+        true => {
+            let name = Path::new(&scene.mesh_name);
+            let areas = crate::pipeline::measure_surface(
+                name,
+                &scene.mesh,
+                img.width,
+                img.height,
+                scene.edges,
+                false,
+            )?;
+            opts.gutter.reach(&areas)
+        }
+        false => None,
+    };
+    chains
+        .iter()
+        .map(|(m, c, _)| {
+            let mut c = c.clone();
+            crate::gutter::compact_chain(reach.as_ref(), *m, &mut c.levels);
+            let stored = as_stored(&scene.texture, &c);
+            let Some(codec) = opts.codec else {
+                return Ok(stored);
+            };
+            let t = &scene.texture;
+            let sampling = crate::encode::Sampling::Stored { normal_map: false };
+            let raw: Vec<Image> = stored.iter().map(|l| t.to_stored(l)).collect();
+            let settings = &opts.codec_settings;
+            let back = crate::encode::round_trip(&raw, t.color, codec, settings, sampling)?;
+            Ok(back
+                .into_iter()
+                .map(|l| Texture::from_stored(l, t.format, t.color).image)
+                .collect())
         })
         .collect()
 }
@@ -406,6 +461,9 @@ pub fn plan_outputs(scene: &Scene, opts: &Options, out: &Path, plan: &OutputPlan
         .try_for_each(|f| plan.output(f))
 }
 
+/// A truth render and its display values, shared by the views with the same camera.
+type SharedTruth = std::rc::Rc<(Render, Vec<f32>)>;
+
 /// The test renderer of one evaluation.
 enum TestRenderer {
     Software,
@@ -451,10 +509,7 @@ pub fn evaluate_into(
     crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
     let (chains, measure_s) = build_chains_with(scene, &opts.methods, solve, progress)?;
-    let stored: Vec<Vec<Image>> = chains
-        .iter()
-        .map(|(_, c, _)| as_stored(&scene.texture, c))
-        .collect();
+    let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];
 
     let mut tr = match opts.renderer {
@@ -484,13 +539,35 @@ pub fn evaluate_into(
     let mut results = Vec::new();
     let mut strips: Vec<images::Strip> = Vec::new();
     let (mut truth_s, mut render_s, mut images_s) = (0.0, 0.0, 0.0);
+    // Views that differ only in their anisotropy share the camera, hence the truth: it is made
+    // once and kept until the last of them (keyed by the first such view and the distance).
+    let views = &scene.views;
+    let first: Vec<usize> = (0..views.len())
+        .map(|i| {
+            (0..i)
+                .find(|&j| views[j].direction == views[i].direction && views[j].up == views[i].up)
+                .unwrap_or(i)
+        })
+        .collect();
+    let mut truths: std::collections::HashMap<(usize, usize), SharedTruth> = Default::default();
     for (vi, view) in scene.views.iter().enumerate() {
-        for &factor in &factors {
+        let reused_later = first[vi + 1..].contains(&first[vi]);
+        for (fi, &factor) in factors.iter().enumerate() {
             let camera = scene.orbit.camera(view, factor, opts.size);
             let t = Instant::now();
             let frame = Frame::new(&scene.mesh, &camera);
-            let truth = render::truth(&frame, level0, scene.edges, opts.samples);
-            let dtruth = truth.display(color);
+            let shared = match truths.remove(&(first[vi], fi)) {
+                Some(t) => t,
+                None => {
+                    let truth = render::truth(&frame, level0, scene.edges, opts.samples);
+                    let dtruth = truth.display(color);
+                    std::rc::Rc::new((truth, dtruth))
+                }
+            };
+            if reused_later {
+                truths.insert((first[vi], fi), shared.clone());
+            }
+            let (truth, dtruth) = (&shared.0, &shared.1);
             truth_s += t.elapsed().as_secs_f64();
             progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
             let mut renders = Vec::new();
@@ -510,7 +587,7 @@ pub fn evaluate_into(
                     }
                 };
                 let dtest = test.display(color);
-                let e = errors(&test, &truth, &dtest, &dtruth);
+                let e = errors(&test, truth, &dtest, dtruth);
                 render_s += t.elapsed().as_secs_f64();
                 progress(Progress::Render(format!("{} x{factor}: {m}", view.name)));
                 if e.pixels == 0 {
@@ -532,7 +609,7 @@ pub fn evaluate_into(
             }
             if vi < opts.image_views && truth.pixels() > 0 {
                 let t = Instant::now();
-                let (strip, png) = images::strip(&view.name, factor, &truth, &dtruth, &renders)?;
+                let (strip, png) = images::strip(&view.name, factor, truth, dtruth, &renders)?;
                 // Staged now (a temporary file beside its place), renamed with the rest.
                 plan.stage(&out.join(&strip.file), &png)?;
                 strips.push(strip);
@@ -578,6 +655,9 @@ pub fn evaluate_into(
         "samples": opts.samples,
         "renderer": opts.renderer,
         "stored_as": format!("{:?}", scene.texture.format.depth).to_lowercase(),
+        "gutter": opts.gutter,
+        "codec": opts.codec,
+        "codec_settings": opts.codec.map(|_| format!("{:?}", opts.codec_settings)),
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
                    channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \

@@ -16,7 +16,9 @@
 //! assert_eq!(blocks.len(), 2 * 2 * 16);
 //! ```
 
+pub mod basis;
 pub mod bc;
+pub mod etc1s;
 pub mod uastc;
 
 use std::fmt;
@@ -39,17 +41,25 @@ pub enum Codec {
     /// Basis Universal UASTC 4x4, zstd-supercompressed (KTX2 only).
     #[default]
     Uastc,
+    /// Basis Universal ETC1S, BasisLZ-supercompressed (KTX2 only).
+    Etc1s,
 }
 
 impl Codec {
-    pub const NAMES: [&'static str; 3] = ["uastc", "bc7", "none"];
+    pub const NAMES: [&'static str; 4] = ["uastc", "etc1s", "bc7", "none"];
 
     pub fn name(self) -> &'static str {
         match self {
             Codec::None => "none",
             Codec::Bc7 => "bc7",
             Codec::Uastc => "uastc",
+            Codec::Etc1s => "etc1s",
         }
+    }
+
+    /// Whether the codec is one of Basis Universal's (KTX2 only, `KHR_texture_basisu`).
+    pub fn is_basis(self) -> bool {
+        matches!(self, Codec::Uastc | Codec::Etc1s)
     }
 }
 
@@ -66,6 +76,7 @@ impl FromStr for Codec {
             "none" => Ok(Codec::None),
             "bc7" => Ok(Codec::Bc7),
             "uastc" => Ok(Codec::Uastc),
+            "etc1s" => Ok(Codec::Etc1s),
             _ => Err(format!(
                 "unknown codec '{s}' (expected one of: {})",
                 Codec::NAMES.join(", ")
@@ -160,10 +171,12 @@ impl Sampling {
     }
 }
 
-/// The encoders' settings every command shares (`--uastc-quality`, `--zstd-level`).
+/// The encoders' settings every command shares (`--uastc-quality`, `--uastc-rdo`,
+/// `--uastc-rdo-dict`, `--zstd-level`, `--etc1s-quality`, `--etc1s-level`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CodecSettings {
     pub uastc: uastc::UastcOptions,
+    pub etc1s: etc1s::Etc1sOptions,
     /// zstd level of the UASTC supercompression, 1 to 22.
     pub zstd_level: i32,
 }
@@ -172,6 +185,7 @@ impl Default for CodecSettings {
     fn default() -> Self {
         CodecSettings {
             uastc: uastc::UastcOptions::default(),
+            etc1s: etc1s::Etc1sOptions::default(),
             zstd_level: DEFAULT_ZSTD_LEVEL,
         }
     }
@@ -186,12 +200,8 @@ impl CodecSettings {
                 self.zstd_level
             )));
         }
-        if self.uastc.quality > 4 {
-            return Err(crate::Error::Usage(format!(
-                "--uastc-quality {} is out of range (0 to 4)",
-                self.uastc.quality
-            )));
-        }
+        self.uastc.check()?;
+        self.etc1s.check()?;
         Ok(())
     }
 }
@@ -214,20 +224,19 @@ pub struct Encoded {
     pub format: &'static str,
 }
 
-fn uastc_needs_ktx2() -> crate::Error {
-    crate::Error::Usage(
-        "--codec uastc needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
-            .into(),
-    )
+fn basis_needs_ktx2(codec: Codec) -> crate::Error {
+    crate::Error::Usage(format!(
+        "--codec {codec} needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
+    ))
 }
 
 /// Checks that `codec` can be written in the containers of a run (`dds`: a DDS output is
 /// asked for).
 pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
-    if dds && codec == Some(Codec::Uastc) {
-        return Err(uastc_needs_ktx2());
+    match codec {
+        Some(c) if dds && c.is_basis() => Err(basis_needs_ktx2(c)),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// Encodes a chain (stored values in `format` and `color`, level 0 first) as one file, as
@@ -318,7 +327,12 @@ pub fn encode_levels(
                 name,
             )
         }
-        (Container::Dds, Codec::Uastc) => return Err(uastc_needs_ktx2()),
+        (Container::Ktx2, Codec::Etc1s) => {
+            opts.settings.check()?;
+            let chain = etc1s::encode(levels, color, &opts.settings.etc1s)?;
+            (ktx2_block::encode_ktx2_etc1s(&chain, color)?, "ETC1S")
+        }
+        (Container::Dds, c @ (Codec::Uastc | Codec::Etc1s)) => return Err(basis_needs_ktx2(c)),
     };
     Ok(Encoded {
         bytes,
@@ -355,6 +369,85 @@ pub fn encode_chain(
         sampling: Sampling::Stored { normal_map },
     };
     encode_levels(levels, format, color, &opts).map(|e| e.bytes)
+}
+
+/// The chain `levels` (stored values, level 0 first) as a GPU reads it once encoded with
+/// `codec`: every level encoded as [`encode_levels`] would (block format by `sampling`,
+/// `settings` for UASTC and ETC1S) and decoded back, with `levels`' channel count (BC5's Z
+/// rebuilt from X and Y). [`Codec::None`] quantises to 8 bits. What `pamip eval --codec`
+/// renders, and how the comparison with the Basis Universal CLI measures each level's error.
+pub fn round_trip(
+    levels: &[Image],
+    color: ColorSpace,
+    codec: Codec,
+    settings: &CodecSettings,
+    sampling: Sampling,
+) -> crate::Result<Vec<Image>> {
+    let Some(first) = levels.first() else {
+        return Ok(Vec::new());
+    };
+    let channels = first.channels;
+    let rgba: Vec<Vec<u8>> = match codec {
+        Codec::None => levels.iter().map(to_rgba8).collect(),
+        Codec::Bc7 => {
+            let f = sampling.block_format(channels, color);
+            let mut out: Vec<Vec<u8>> = bc::compress_chain(levels, f)
+                .iter()
+                .zip(levels)
+                .map(|(b, l)| bc::decompress(b, l.width, l.height, f))
+                .collect();
+            if f == BlockFormat::Bc5 {
+                out.iter_mut().for_each(|l| rebuild_z(l));
+            }
+            out
+        }
+        Codec::Uastc => {
+            settings.check()?;
+            let alpha = has_alpha(levels);
+            uastc::encode(levels, color, &settings.uastc)?
+                .iter()
+                .map(|l| uastc::decode(l, alpha))
+                .collect::<crate::Result<_>>()?
+        }
+        Codec::Etc1s => {
+            settings.check()?;
+            etc1s::decode(&etc1s::encode(levels, color, &settings.etc1s)?)?
+        }
+    };
+    Ok(rgba
+        .iter()
+        .zip(levels)
+        .map(|(t, l)| from_rgba8(t, l.width, l.height, channels))
+        .collect())
+}
+
+/// BC5's X and Y (R, G as `(n + 1) / 2`) with `z = sqrt(1 - x^2 - y^2)` in B.
+fn rebuild_z(rgba: &mut [u8]) {
+    for t in rgba.chunks_exact_mut(4) {
+        let (x, y) = (t[0] as f32 / 127.5 - 1.0, t[1] as f32 / 127.5 - 1.0);
+        let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+        t[2] = quantize_u8(0.5 * (z + 1.0));
+    }
+}
+
+/// RGBA8 texels as stored values with `channels` channels (the inverse of [`to_rgba8`]: grey
+/// from R, alpha from A).
+pub fn from_rgba8(rgba: &[u8], width: usize, height: usize, channels: usize) -> Image {
+    let mut img = Image::new(width, height, channels);
+    for (o, t) in img
+        .data
+        .chunks_exact_mut(channels)
+        .zip(rgba.chunks_exact(4))
+    {
+        let f = |k: usize| t[k] as f32 / 255.0;
+        match channels {
+            1 => o[0] = f(0),
+            2 => o.copy_from_slice(&[f(0), f(3)]),
+            3 => o.copy_from_slice(&[f(0), f(1), f(2)]),
+            _ => o.copy_from_slice(&[f(0), f(1), f(2), f(3)]),
+        }
+    }
+    img
 }
 
 /// The stored values of a level as RGBA8: grey is replicated to RGB, alpha is 255 where the
