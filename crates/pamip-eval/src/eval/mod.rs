@@ -27,6 +27,7 @@
 pub mod corpus;
 pub mod html;
 pub mod images;
+pub mod load;
 pub mod plot;
 
 use std::path::{Path, PathBuf};
