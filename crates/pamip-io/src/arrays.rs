@@ -521,6 +521,7 @@ mod tests {
             channels: Channels::default(),
             solve: SolveOptions::default(),
             limits: Limits::default(),
+            gutter: Default::default(),
         }
     }
 
