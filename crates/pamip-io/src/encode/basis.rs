@@ -24,6 +24,39 @@ extern "C" {
     fn pamip_basisu_set_compression_level(p: *mut basis::sys::CompressorParams, level: c_int);
     fn pamip_basisu_set_rdo_uastc_dict_size(p: *mut basis::sys::CompressorParams, size: c_int);
     fn pamip_basisu_set_rdo_uastc_multithreading(p: *mut basis::sys::CompressorParams, on: bool);
+    fn pamip_basisu_compressor_delete(c: *mut basis::sys::Compressor);
+}
+
+/// A `basis::Compressor` deleted by the shim instead of the crate's `Drop`: Basis Universal's
+/// job pool can lose the wake-up of a worker when it is destroyed and hang for ever
+/// (`shim/basisu_params.cpp` says how); the shim stops the pool under its mutex first.
+struct Compressor(std::mem::ManuallyDrop<basis::Compressor>);
+
+impl Compressor {
+    fn new(threads: u32) -> Compressor {
+        Compressor(std::mem::ManuallyDrop::new(basis::Compressor::new(threads)))
+    }
+}
+
+impl std::ops::Deref for Compressor {
+    type Target = basis::Compressor;
+    fn deref(&self) -> &basis::Compressor {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Compressor {
+    fn deref_mut(&mut self) -> &mut basis::Compressor {
+        &mut self.0
+    }
+}
+
+impl Drop for Compressor {
+    fn drop(&mut self) {
+        // SAFETY: the pointer is the live handle `compressor_new` returned; the crate's own
+        // `Drop` never runs (ManuallyDrop), so it is deleted exactly once, here.
+        unsafe { pamip_basisu_compressor_delete(self.0 .0) }
+    }
 }
 
 /// The encoder's job pool never has fewer threads: UASTC RDO then always splits a level into
@@ -120,7 +153,7 @@ pub(crate) fn compress(levels: &[Image], color: ColorSpace, mode: Mode) -> Resul
         img.init(&rgba, level.width as u32, level.height as u32, 4);
     }
     let threads = (rayon::current_num_threads() as u32).clamp(MIN_THREADS, 16);
-    let mut compressor = basis::Compressor::new(threads);
+    let mut compressor = Compressor::new(threads);
     // SAFETY: the parameters are the crate's defaults plus values checked above (a format, a
     // quality in range, image sizes within the library's limits, no generated mipmaps).
     let ok = unsafe { compressor.init(&params) };
