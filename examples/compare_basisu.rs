@@ -14,7 +14,8 @@
 //! `-tex_array` (one `.basis` holding every level with ONE set of codebooks, as a mipmapped
 //! file has), re-contained as KTX2 by pamip's writer for its size. Wall time: the whole
 //! `pamip generate` (load, measure, chain, encode, write) against basisu's whole run on the PNG
-//! levels. RMSE: 8-bit units over RGB, per level, decoded against the given level.
+//! levels, each the fastest of `REPEAT` runs (default 3; single runs on a shared 2-core machine
+//! vary by 30% or more). RMSE: 8-bit units over RGB, per level, decoded against the given level.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -145,6 +146,11 @@ fn main() {
         .unwrap()
         .join("../pamip");
     let method = std::env::var("METHOD").unwrap_or_else(|_| "pam-box".into());
+    let repeat: usize = std::env::var("REPEAT")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(3)
+        .max(1);
     let tmp = tempfile::tempdir().unwrap();
     println!(
         "| asset | setting | tool | file bytes | wall s | level RMSE 0 / 1 / 2 / 3 (8-bit) | render RMSE (eval, aniso 16) |"
@@ -181,18 +187,22 @@ fn main() {
         for s in &SETTINGS {
             // pamip, end to end.
             let out = tmp.path().join(format!("{asset}-pamip"));
-            let secs = run(Command::new(&pamip)
-                .args([
-                    "generate",
-                    mesh.to_str().unwrap(),
-                    "-m",
-                    &method,
-                    "-f",
-                    "ktx2",
-                    "-o",
-                ])
-                .arg(&out)
-                .args(s.pamip));
+            let mut secs = f64::INFINITY;
+            for _ in 0..repeat {
+                std::fs::remove_dir_all(&out).ok();
+                secs = secs.min(run(Command::new(&pamip)
+                    .args([
+                        "generate",
+                        mesh.to_str().unwrap(),
+                        "-m",
+                        &method,
+                        "-f",
+                        "ktx2",
+                        "-o",
+                    ])
+                    .arg(&out)
+                    .args(s.pamip)));
+            }
             let file = std::fs::read(
                 std::fs::read_dir(&out)
                     .unwrap()
@@ -243,13 +253,17 @@ fn main() {
 
             // basisu on the same levels.
             let bdir = tmp.path().join(format!("{asset}-basisu"));
-            std::fs::create_dir_all(&bdir).unwrap();
-            let mut cmd = Command::new(&basisu);
-            cmd.current_dir(&bdir).args(s.basisu).args(&pngs);
-            if s.etc1s {
-                cmd.args(["-output_file", "levels.basis"]);
+            let mut bsecs = f64::INFINITY;
+            for _ in 0..repeat {
+                std::fs::remove_dir_all(&bdir).ok();
+                std::fs::create_dir_all(&bdir).unwrap();
+                let mut cmd = Command::new(&basisu);
+                cmd.current_dir(&bdir).args(s.basisu).args(&pngs);
+                if s.etc1s {
+                    cmd.args(["-output_file", "levels.basis"]);
+                }
+                bsecs = bsecs.min(run(&mut cmd));
             }
-            let bsecs = run(&mut cmd);
             let (bbytes, bdec) = if s.etc1s {
                 let basis = std::fs::read(bdir.join("levels.basis")).unwrap();
                 let ktx = pamip::encode::etc1s::ktx2_of_basis_file(&basis, true).unwrap();
