@@ -137,3 +137,36 @@ def test_write_ktx2_and_dds_equal_the_cli_files(demo, cli, tmp_path):
                          ("a.dds", "cli/demo_texture.pam-box.dds"),
                          ("u.ktx2", "uastc/demo_texture.pam-box.ktx2")]:
         assert (tmp_path / mine).read_bytes() == (tmp_path / theirs).read_bytes(), mine
+
+
+@pytest.fixture(scope="module")
+def demo256(cli, tmp_path_factory):
+    """`pamip demo --size 256 -m pam-box`: at 64^2 the default band already covers every
+    block of the coarser levels, at 256^2 it leaves empty space flat."""
+    d = tmp_path_factory.mktemp("demo256")
+    cli("demo", "--size", 256, "--method", "pam-box", "--format", "png", "--out", d)
+    return d
+
+
+@pytest.mark.parametrize("gutter", [0, "full", 16])
+def test_gutter_matches_the_cli(demo256, cli, tmp_path, gutter):
+    """`gutter=` is the CLI's `--gutter`: the same levels byte for byte, and a band other than
+    the default changes the empty space of some coarser level."""
+    demo = demo256
+    positions, uvs = read_obj(demo / "demo.obj")
+    texture = read_png(demo / "demo_texture.png")
+    m = "pam-box"
+    levels = pamip.mip_chain(positions, uvs, texture, method=m, v_up=True, gutter=gutter)
+    d = cli_levels(cli, tmp_path, demo / "demo.obj", m, "--format", "png", "--gutter", str(gutter))
+    assert_levels(levels, png_levels(d, "demo_texture", m), f"gutter {gutter}")
+    default = pamip.mip_chain(positions, uvs, texture, method=m, v_up=True)
+    assert np.array_equal(levels[0], default[0])
+    assert any(not np.array_equal(a, b) for a, b in zip(levels[1:], default[1:]))
+
+
+def test_gutter_rejects_what_the_cli_rejects(demo):
+    positions, uvs = read_obj(demo / "demo.obj")
+    texture = read_png(demo / "demo_texture.png")
+    for bad in ["wide", -1, 1.5]:
+        with pytest.raises(pamip.UsageError, match="gutter"):
+            pamip.mip_chain(positions, uvs, texture, v_up=True, gutter=bad)
