@@ -451,3 +451,41 @@ fn the_memory_budget_holds_for_each_texture() {
     assert!(err.to_string().contains("--max-memory"), "{err}");
     assert!(!out.exists());
 }
+
+/// The KTX2 file of texture `t` (`KHR_texture_basisu`) and its supercompression scheme.
+fn basisu_scheme_of(out: &Path, t: usize) -> Option<ktx2::SupercompressionScheme> {
+    let json = json_of(out);
+    let img = json["textures"][t]["extensions"]["KHR_texture_basisu"]["source"]
+        .as_u64()
+        .unwrap();
+    let uri = json["images"][img as usize]["uri"].as_str().unwrap();
+    let bytes = std::fs::read(out.parent().unwrap().join(uri)).unwrap();
+    ktx2::Reader::new(&bytes[..])
+        .unwrap()
+        .header()
+        .supercompression_scheme
+}
+
+#[test]
+fn etc1s_leaves_normal_maps_in_uastc_unless_the_normal_codec_names_it() {
+    // Texture 0 is the base colour, 1 the normal map (see `sample`).
+    let dir = tempfile::tempdir().unwrap();
+    let input = sample::write_sample(&dir.path().join("in"), SIZE, false).unwrap();
+    let run = |name: &str, normal_codec: Option<Codec>| {
+        let out = dir.path().join("out").join(name);
+        let opts = GltfOptions {
+            method: Method::PamBox,
+            codec: Codec::Etc1s,
+            normal_codec,
+            ..GltfOptions::default()
+        };
+        process_gltf(&input, &out, &opts).unwrap();
+        (basisu_scheme_of(&out, 0), basisu_scheme_of(&out, 1))
+    };
+    use ktx2::SupercompressionScheme as S;
+    assert_eq!(run("a.gltf", None), (Some(S::BasisLZ), Some(S::Zstandard)));
+    assert_eq!(
+        run("b.gltf", Some(Codec::Etc1s)),
+        (Some(S::BasisLZ), Some(S::BasisLZ))
+    );
+}
