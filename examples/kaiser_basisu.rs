@@ -20,7 +20,8 @@
 
 use std::path::PathBuf;
 
-use pamip::method::{image_space, Method, MipBuilder};
+use pamip::method::{Method, MipBuilder};
+use pamip::resample;
 use pamip::texture::{BitDepth, Texture};
 use pamip::{EdgeMode, Edges, Image};
 
@@ -115,7 +116,7 @@ fn eight_bit_kaiser(tex: &Texture, edges: Edges) -> Vec<Image> {
     let mut out = vec![img.clone()];
     for l in 1..pamip::image::level_count(img.width, img.height) {
         let (w, h) = pamip::image::level_size(img.width, img.height, l);
-        let mut next = image_space::kaiser_level(out.last().unwrap(), w, h, edges);
+        let mut next = resample::kaiser_level(out.last().unwrap(), w, h, edges);
         next.data.iter_mut().for_each(|x| *x = x.clamp(0.0, 1.0));
         let mut s = tex.to_stored(&next);
         s.data

@@ -23,8 +23,8 @@
 
 pub use pamip_eval::{eval, render};
 pub use pamip_io::{
-    arrays, asset, batch, cancel, chain, channels, color, demo, edge, encode, error, gutter, image,
-    limits, measure, mesh, method, pipeline, texture, write,
+    arrays, asset, batch, cancel, chain, channels, color, demo, edge, encode, error, fill, gutter,
+    image, limits, measure, mesh, method, pipeline, resample, texture, write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

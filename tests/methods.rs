@@ -2,7 +2,7 @@
 
 mod common;
 
-use pamip::gutter::{compact_chain, Gutter};
+use pamip::gutter::Gutter;
 use pamip::method::{Method, MipBuilder};
 use pamip::{EdgeMode, Edges, Image, Mesh, SurfaceMeasure};
 
@@ -122,7 +122,9 @@ fn no_empty_space_colour_reaches_the_surface() {
                         // The atlas has empty space that the narrowest band flattens.
                         assert!((1..levels.len()).any(|l| r.kept_fraction(l) < 1.0));
                     }
-                    compact_chain(reach.as_ref(), m, &mut levels);
+                    if let (Some(r), true) = (&reach, m.uses_surface()) {
+                        r.compact(&mut levels);
+                    }
                     for (l, level) in levels.iter().enumerate().skip(1) {
                         for t in level.data.chunks(3) {
                             let d = (t[0] - 0.2).abs() + (t[1] - 0.9).abs() + (t[2] - 0.4).abs();
@@ -250,7 +252,7 @@ fn a_method_without_the_measure_it_needs_is_an_internal_error() {
 #[test]
 fn kaiser_makes_each_level_from_the_previous_one_within_the_bounds() {
     use pamip::image::{level_count, level_size};
-    use pamip::method::image_space::kaiser_level;
+    use pamip::resample::kaiser_level;
     // Hard edges (a step, in x, beside rows alternating in y): the windowed sinc overshoots
     // them, and the bounds clip every level before the next is made from it (as basisu's
     // resampler does).

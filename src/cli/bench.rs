@@ -267,7 +267,7 @@ fn resample(src: &Image, w: usize, h: usize) -> Image {
     let mut s = src.clone();
     let mut weights = vec![1.0; s.texels()];
     while s.width >= 2 * w && s.height >= 2 * h {
-        let (n, nw) = pamip::method::image_space::box_reduce(&s, &weights);
+        let (n, nw) = pamip::resample::box_reduce(&s, &weights);
         s = n;
         weights = nw;
     }

@@ -255,7 +255,7 @@ fn unpremultiply(level: &mut Image, lo: f32, hi: f32, edges: Edges) {
     {
         c.copy_from_slice(&t[..ch - 1]);
     }
-    crate::gutter::push_pull(&mut colour, &used, edges);
+    crate::fill::push_pull(&mut colour, &used, edges);
     for (c, t) in colour
         .data
         .chunks_exact(ch - 1)

@@ -24,11 +24,13 @@ pub mod channels;
 pub mod color;
 pub mod edge;
 pub mod error;
+pub mod fill;
 pub mod gutter;
 pub mod image;
 pub mod measure;
 pub mod mesh;
 pub mod method;
+pub mod resample;
 pub mod texture;
 
 pub use chain::MipChain;

@@ -10,8 +10,8 @@
 #![allow(clippy::needless_range_loop)]
 
 pub use pamip_io::{
-    asset, batch, chain, channels, color, demo, edge, encode, error, gutter, image, limits,
-    measure, mesh, method, pipeline, texture, write,
+    asset, batch, chain, channels, color, demo, edge, encode, error, fill, gutter, image, limits,
+    measure, mesh, method, pipeline, resample, texture, write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

@@ -10,7 +10,9 @@
 
 #![allow(clippy::needless_range_loop)]
 
-pub use pamip_core::{cancel, chain, channels, color, edge, error, gutter, image, measure, method};
+pub use pamip_core::{
+    cancel, chain, channels, color, edge, error, fill, gutter, image, measure, method, resample,
+};
 pub use pamip_core::{
     ColorSpace, EdgeMode, Edges, Error, Image, Method, MipChain, Result, SurfaceMeasure, Texture,
 };

@@ -436,7 +436,9 @@ pub fn build_chains(
     let reach = spec.gutter.reach(&measure);
     for (m, chain) in chains.iter_mut() {
         spec.channels.after(chain, level0.as_ref(), tex, spec.edges);
-        crate::gutter::compact_chain(reach.as_ref(), *m, &mut chain.levels);
+        if let (Some(r), true) = (&reach, m.uses_surface()) {
+            r.compact(&mut chain.levels);
+        }
     }
     drop(reach);
     cancel.check()?;

@@ -16,7 +16,7 @@
 //! target of `pam-render`, whose integrals stay exact.
 
 use crate::edge::Edges;
-use crate::gutter::push_pull;
+use crate::fill::push_pull;
 use crate::image::Image;
 use crate::mesh::Mesh;
 

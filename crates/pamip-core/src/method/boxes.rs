@@ -1,15 +1,15 @@
 //! `box`, `box-ignore` and `pam-box` (DESIGN.md section 3): repeated weighted box reductions of
-//! the previous level ([`image_space::box_reduce`]), each texel `sum w_k c_k / sum w_k`.
+//! the previous level ([`resample::box_reduce`]), each texel `sum w_k c_k / sum w_k`.
 //!
 //! `box` weighs every texel 1. `box-ignore` weighs a texel 1 when some triangle overlaps it and
 //! 0 otherwise (`m_k` in {0, 1}); `pam-box` weighs it by the surface area it carries (`a_k`).
 //! Both then fill the gutter of every level.
 
-use super::image_space;
 use super::table::{Source, F32};
 use crate::chain::MipChain;
 use crate::error::Result;
 use crate::image::level_count;
+use crate::resample;
 
 /// `box`: the unweighted reduction.
 pub(crate) fn build_box(src: &Source<'_>) -> Result<MipChain> {
@@ -17,7 +17,7 @@ pub(crate) fn build_box(src: &Source<'_>) -> Result<MipChain> {
     let mut out = vec![img.clone()];
     let mut w = vec![1.0; img.texels()];
     for _ in 1..level_count(img.width, img.height) {
-        let (next, nw) = image_space::box_reduce(out.last().unwrap(), &w);
+        let (next, nw) = resample::box_reduce(out.last().unwrap(), &w);
         out.push(next);
         w = nw;
     }
@@ -53,7 +53,7 @@ fn surface_box(src: &Source<'_>, binary: bool) -> Result<MipChain> {
     };
     let mut used = vec![w.iter().map(|&x| x > 0.0).collect::<Vec<bool>>()];
     for _ in 1..level_count(img.width, img.height) {
-        let (next, mut nw) = image_space::box_reduce(out.last().unwrap(), &w);
+        let (next, mut nw) = resample::box_reduce(out.last().unwrap(), &w);
         if binary {
             // A texel counts when any texel under it does (c = sum m f / sum m).
             nw.iter_mut()
@@ -64,7 +64,7 @@ fn surface_box(src: &Source<'_>, binary: bool) -> Result<MipChain> {
         w = nw;
     }
     // The chain is its own push pyramid: one pull pass fills every level's gutter.
-    crate::gutter::pull_chain(&mut out, &used, src.edges);
+    crate::fill::pull_chain(&mut out, &used, src.edges);
     Ok(MipChain {
         levels: out,
         solver: None,

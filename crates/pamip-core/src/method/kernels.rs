@@ -1,30 +1,30 @@
 //! `tent` and `lanczos3` (DESIGN.md section 3): separable kernels evaluated from level 0
 //! directly for every level, scaled to the destination texel size
-//! ([`image_space::tent_level`], [`image_space::lanczos3_level`]); and `kaiser`, the Basis
-//! Universal encoder's default mip filter, level by level ([`image_space::kaiser_level`]).
+//! ([`resample::tent_level`], [`resample::lanczos3_level`]); and `kaiser`, the Basis
+//! Universal encoder's default mip filter, level by level ([`resample::kaiser_level`]).
 
-use super::image_space;
 use super::table::{Source, F32};
 use crate::chain::MipChain;
 use crate::edge::Edges;
 use crate::error::Result;
 use crate::image::{level_count, level_size, Image};
+use crate::resample;
 
 /// `tent`: radius one destination texel.
 pub(crate) fn build_tent(src: &Source<'_>) -> Result<MipChain> {
-    Ok(from_level0(src, image_space::tent_level))
+    Ok(from_level0(src, resample::tent_level))
 }
 
 /// `lanczos3`: `a = 3` destination texels.
 pub(crate) fn build_lanczos3(src: &Source<'_>) -> Result<MipChain> {
-    Ok(from_level0(src, image_space::lanczos3_level))
+    Ok(from_level0(src, resample::lanczos3_level))
 }
 
 /// `kaiser`: what `basisu -mipmap` makes with its defaults (basisu 1.16,
 /// `basisu_comp.cpp` `generate_mipmaps`, `basisu_resample_filters.cpp` `kaiser_filter`):
 ///
 /// * filter `kaiser` (`-mip_filter`): a windowed sinc, `sinc(d) I0(alpha sqrt(1 - (d/3)^2)) /
-///   I0(alpha)`, `alpha` about 4.1226 ([`image_space::kaiser_alpha`]), radius 3 destination
+///   I0(alpha)`, `alpha` about 4.1226 ([`resample::kaiser_alpha`]), radius 3 destination
 ///   texels (`-mip_scale 1`), weights normalised to sum to 1;
 /// * `-mip_fast` (the default): each level from the previous one, not from level 0;
 /// * `-mip_srgb` (its default for sRGB input): filtered in linear light, which is what pamip's
@@ -44,7 +44,7 @@ pub(crate) fn build_kaiser(src: &Source<'_>) -> Result<MipChain> {
     for l in 1..level_count(img.width, img.height) {
         let (w, h) = level_size(img.width, img.height, l);
         let prev = out.last().expect("level 0 is there");
-        let mut next = image_space::kaiser_level(prev, w, h, src.edges);
+        let mut next = resample::kaiser_level(prev, w, h, src.edges);
         if let Some((lo, hi)) = src.options.bounds {
             let (lo, hi) = (lo as f32, hi as f32);
             next.data.iter_mut().for_each(|x| *x = x.max(lo).min(hi));

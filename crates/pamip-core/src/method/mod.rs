@@ -3,14 +3,13 @@
 //! [`Method`] names them; its [`table`] says, per method, the name, what it needs, its memory
 //! and how it is built. Each family is built in its own file: [`boxes`] (`box`, `box-ignore`,
 //! `pam-box`), [`kernels`] (`tent`, `lanczos3`, `kaiser`), [`pam`] (`pam-tent`) and [`least_squares`]
-//! (`pam-bilinear`, `pam-trilinear` and their constrained forms); [`image_space`] holds the
-//! image-space filters the first two use.
+//! (`pam-bilinear`, `pam-trilinear` and their constrained forms); the image-space filters the
+//! first two use are [`crate::resample`]'s.
 //!
 //! [`MipBuilder`] holds what several methods of one run share: the input level, the edge modes
 //! and, for the methods that know the mesh, the [`SurfaceMeasure`].
 
 mod boxes;
-pub mod image_space;
 mod kernels;
 mod least_squares;
 pub mod objective;

@@ -5,7 +5,7 @@ use super::table::{moment_grid_bytes, Source, F32};
 use crate::chain::MipChain;
 use crate::edge::Edges;
 use crate::error::Result;
-use crate::gutter::push_pull;
+use crate::fill::push_pull;
 use crate::image::Image;
 use crate::measure::{CellGrid, SurfaceMeasure};
 
@@ -54,7 +54,7 @@ pub(crate) fn tent_levels(level0: &Image, measure: &SurfaceMeasure, edges: Edges
         } else {
             // No hat of this level meets the surface (a mesh that carries none, or too little
             // to tell from rounding): the plain tent, as an image-space method would.
-            img = crate::method::image_space::tent_level(level0, w, h, edges);
+            img = crate::resample::tent_level(level0, w, h, edges);
         }
         out.push(img);
         grid = g.coarser();

@@ -312,7 +312,9 @@ pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<V
         .iter()
         .map(|(m, c, _)| {
             let mut c = c.clone();
-            crate::gutter::compact_chain(reach.as_ref(), *m, &mut c.levels);
+            if let (Some(r), true) = (&reach, m.uses_surface()) {
+                r.compact(&mut c.levels);
+            }
             let stored = as_stored(&scene.texture, &c);
             let Some(codec) = opts.codec else {
                 return Ok(stored);

@@ -821,7 +821,9 @@ fn make_chain(
     let reach = measure.as_ref().and_then(|m| opts.gutter.reach(m));
     drop(measure);
     channels.after(&mut chain, level0.as_ref(), &texture, group.edges);
-    crate::gutter::compact_chain(reach.as_ref(), method, &mut chain.levels);
+    if let (Some(r), true) = (&reach, method.uses_surface()) {
+        r.compact(&mut chain.levels);
+    }
     drop(reach);
     let stored: Vec<Image> = chain.levels.iter().map(|l| texture.to_stored(l)).collect();
     drop(chain);

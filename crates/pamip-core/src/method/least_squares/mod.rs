@@ -83,7 +83,7 @@ use crate::cancel::Cancel;
 use crate::chain::{MipChain, SolverReport};
 use crate::edge::Edges;
 use crate::error::Result;
-use crate::gutter::push_pull;
+use crate::fill::push_pull;
 use crate::image::Image;
 use crate::measure::SurfaceMeasure;
 use problem::{warm_start, Kind, Outcome, Problem};

@@ -1,5 +1,7 @@
-//! Image-space filters: the `box`, `tent`, `lanczos3` and `kaiser` baselines and the weighted box reduction
-//! behind `box-ignore` and `pam-box` (DESIGN.md section 3).
+//! Resampling, the bottom layer of the chain's image operations (resampling -> [`crate::fill`]
+//! -> [`crate::gutter`]): the weighted box reduction behind `box`, `box-ignore`, `pam-box` and
+//! push-pull, and the separable kernels of the `tent`, `lanczos3` and `kaiser` baselines
+//! (DESIGN.md section 3).
 //!
 //! Working values are `f32` interleaved [`Image`]s; every sum is accumulated in `f64`. Outputs with
 //! at least [`PAR_ROWS`] rows are computed in parallel over rows; each output texel is always
