@@ -266,7 +266,7 @@ fn main() {
             }
             let (bbytes, bdec) = if s.etc1s {
                 let basis = std::fs::read(bdir.join("levels.basis")).unwrap();
-                let ktx = pamip::encode::etc1s::ktx2_of_basis_file(&basis, true).unwrap();
+                let ktx = pamip::write::ktx2_block::ktx2_of_basis_file(&basis, true).unwrap();
                 let (d, _) = decode_basis_ktx2(&ktx).unwrap();
                 (
                     ktx.len(),

@@ -39,7 +39,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             codec,
             ..GltfOptions::default()
         };
-        let report = process_gltf(input, &out.join(name), &opts)?;
+        let limits = pamip::limits::Limits::default();
+        let report = process_gltf(input, &out.join(name), &opts, &limits, &mut |_, _, _| {})?;
         println!(
             "{name}: {} chains ({})",
             report.images.len(),

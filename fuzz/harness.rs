@@ -14,6 +14,7 @@
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
+use pamip::measure::Needs;
 use pamip::mesh::{LoadOptions, TextureRef};
 use pamip::{EdgeMode, Edges, Error, Image, Mesh, Method, SurfaceMeasure, Triangle};
 
@@ -243,7 +244,12 @@ pub fn measure(data: &[u8]) {
     if rows > (1u64 << 18) as f64 {
         return;
     }
-    let plan = match SurfaceMeasure::plan(&case.mesh, w, h, case.edges, moments) {
+    let needs = if moments {
+        Needs::MOMENTS
+    } else {
+        Needs::AREAS
+    };
+    let plan = match SurfaceMeasure::plan(&case.mesh, w, h, case.edges, needs) {
         Ok(p) => p,
         Err(e) => {
             assert!(matches!(e, Error::Limit(_)), "{e:?}");

@@ -2,8 +2,13 @@
 
 mod cli;
 
+/// mimalloc rather than the system allocator: the parallel stages allocate and free large
+/// buffers on worker threads, and glibc's malloc answers that with mmap/munmap pairs whose TLB
+/// shootdowns stall every core (measured: the surface measurement of the Spot asset at 1024^2
+/// ran no faster on 2 threads than on 1). Counted, so that `pamip bench` reports the peak heap.
 #[global_allocator]
-static ALLOC: cli::alloc_peak::Counting = cli::alloc_peak::Counting;
+static ALLOC: pamip::alloc::Counting<mimalloc::MiMalloc> =
+    pamip::alloc::Counting(mimalloc::MiMalloc);
 
 use std::process::ExitCode;
 

@@ -21,11 +21,12 @@ use pyo3::types::{PyList, PyString, PyTuple, PyType};
 use pamip_io::arrays::{self, Array, LevelData, Samples, TextureArray};
 use pamip_io::cancel::{Cancel, CancelSource};
 use pamip_io::channels::{AlphaMode, Channels};
-use pamip_io::encode::{Codec, CodecSettings, Container};
+use pamip_io::encode::{Codec, CodecOptions, CodecSettings};
 use pamip_io::gutter::Gutter;
 use pamip_io::limits::Limits;
-use pamip_io::method::{Method, SolveOptions, DEFAULT_METHOD};
-use pamip_io::pipeline::{self, Format, Job};
+use pamip_io::method::{Method, DEFAULT_METHOD};
+use pamip_io::pipeline::{self, InputOptions, Job, OutputOptions, ProcessOptions};
+use pamip_io::write::FileFormat;
 use pamip_io::{ColorSpace, EdgeMode, Edges, Error};
 
 // ---------------------------------------------------------------------------------------------
@@ -374,12 +375,22 @@ fn channels(
     })
 }
 
-fn solve(py: Python<'_>, tolerance: f64) -> PyResult<SolveOptions> {
-    arrays::check_tolerance(tolerance).map_err(|e| py_error(py, e))?;
-    Ok(SolveOptions {
-        tolerance,
-        ..SolveOptions::default()
-    })
+/// The solver and the gutter policy of a call's `tolerance` (`None`: pamip's default) and
+/// `gutter`.
+fn process(
+    py: Python<'_>,
+    tolerance: Option<f64>,
+    gutter: Option<&Bound<'_, PyAny>>,
+) -> PyResult<ProcessOptions> {
+    let mut p = ProcessOptions {
+        gutter: self::gutter(py, gutter)?,
+        ..ProcessOptions::default()
+    };
+    if let Some(t) = tolerance {
+        p.solve.tolerance = t;
+    }
+    p.check().map_err(|e| py_error(py, e))?;
+    Ok(p)
 }
 
 fn codec_settings(py: Python<'_>, uastc_quality: u32, zstd_level: i32) -> PyResult<CodecSettings> {
@@ -405,7 +416,7 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 /// See the package's docstring and `pamip/__init__.pyi`.
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
-    color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=1e-6,
+    color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=None,
     max_memory=None, v_up=false, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
@@ -420,7 +431,7 @@ fn mip_chain<'py>(
     normal_map: bool,
     alpha: &str,
     alpha_coverage: Option<f32>,
-    tolerance: f64,
+    tolerance: Option<f64>,
     max_memory: Option<&Bound<'py, PyAny>>,
     v_up: bool,
     gutter: Option<&Bound<'py, PyAny>>,
@@ -433,9 +444,8 @@ fn mip_chain<'py>(
         },
         color: self::color(py, color)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        solve: solve(py, tolerance)?,
+        process: process(py, tolerance, gutter)?,
         limits: limits(py, max_memory)?,
-        gutter: self::gutter(py, gutter)?,
     };
     let p = floats(py, positions, "positions")?;
     let t = floats(py, uvs, "uvs")?;
@@ -446,13 +456,8 @@ fn mip_chain<'py>(
     let tex = samples(py, texture, "texture")?;
     let flat = tex.texture().shape.len() == 2;
     let chain = run(py, |cancel| {
-        let opts = arrays::ChainOptions {
-            solve: SolveOptions {
-                cancel,
-                ..opts.solve
-            },
-            ..opts
-        };
+        let mut opts = opts;
+        opts.process.solve.cancel = cancel;
         arrays::mip_chain(
             p.array(),
             t.array(),
@@ -502,7 +507,7 @@ fn write_chain(
     py: Python<'_>,
     levels: &Bound<'_, PyAny>,
     path: PathBuf,
-    container: Container,
+    file: FileFormat,
     codec: Option<&str>,
     color: Option<&str>,
     normal_map: bool,
@@ -515,11 +520,13 @@ fn write_chain(
         .map(|(l, a)| samples(py, a, &format!("levels[{l}]")))
         .collect::<PyResult<Vec<_>>>()?;
     let opts = arrays::WriteOptions {
-        container,
-        codec: self::codec(py, codec)?,
+        file,
+        codec: CodecOptions {
+            codec: self::codec(py, codec)?,
+            settings,
+        },
         color: self::color(py, color)?,
         normal_map,
-        settings,
     };
     let written = run(py, |_| {
         let views: Vec<TextureArray> = owned.iter().map(OwnedSamples::texture).collect();
@@ -549,7 +556,7 @@ fn write_ktx2(
         py,
         levels,
         path,
-        Container::Ktx2,
+        FileFormat::Ktx2,
         codec,
         color,
         normal_map,
@@ -573,7 +580,7 @@ fn write_dds(
         py,
         levels,
         path,
-        Container::Dds,
+        FileFormat::Dds,
         codec,
         color,
         normal_map,
@@ -603,7 +610,7 @@ fn method_list(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Option<Ve
 #[pyfunction]
 #[pyo3(signature = (mesh, *, out=PathBuf::from("pamip-out"), texture=None, texture_index=None,
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=false,
-    alpha="straight", alpha_coverage=None, tolerance=1e-6, max_memory=None, uastc_quality=2,
+    alpha="straight", alpha_coverage=None, tolerance=None, max_memory=None, uastc_quality=2,
     zstd_level=18, objective=false, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
@@ -620,40 +627,42 @@ fn generate<'py>(
     normal_map: bool,
     alpha: &str,
     alpha_coverage: Option<f32>,
-    tolerance: f64,
+    tolerance: Option<f64>,
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: u32,
     zstd_level: i32,
     objective: bool,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let formats: Vec<Format> = match formats {
-        None => vec![Format::Png, Format::Ktx2],
+    let formats: Vec<FileFormat> = match formats {
+        None => OutputOptions::default().formats,
         Some(f) => f
             .iter()
             .map(|f| parse(py, "format", f))
             .collect::<PyResult<_>>()?,
     };
     let mut job = Job {
-        mesh,
-        texture,
-        texture_index,
+        input: InputOptions {
+            mesh,
+            texture,
+            texture_index,
+            edge: edge_option(py, edge)?,
+            color: self::color(py, color)?,
+        },
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
-        edge: edge_option(py, edge)?,
-        color: self::color(py, color)?,
-        formats,
-        out,
-        codec: self::codec(py, codec)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        solve: solve(py, tolerance)?,
+        process: process(py, tolerance, gutter)?,
         objective,
-        gutter: self::gutter(py, gutter)?,
+        output: OutputOptions { out, formats },
+        codec: CodecOptions {
+            codec: self::codec(py, codec)?,
+            settings: codec_settings(py, uastc_quality, zstd_level)?,
+        },
+        limits: limits(py, max_memory)?,
     };
-    let limits = limits(py, max_memory)?;
-    let settings = codec_settings(py, uastc_quality, zstd_level)?;
     let report = run(py, |cancel| {
-        job.solve.cancel = cancel;
-        pipeline::run_with_codec(&job, &limits, &settings, &mut |_| {})
+        job.process.solve.cancel = cancel;
+        pipeline::run(&job, &mut |_| {})
     })?;
     if let Some(failure) = report.failure() {
         return Err(raise(py, "Error", failure));
@@ -666,7 +675,7 @@ fn generate<'py>(
 /// written to `output`. Returns the report as a dict.
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec="uastc", alpha="straight",
-    alpha_coverage=None, mask_coverage=true, tolerance=1e-6, max_memory=None, uastc_quality=2,
+    alpha_coverage=None, mask_coverage=true, tolerance=None, max_memory=None, uastc_quality=2,
     zstd_level=18, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
@@ -678,30 +687,27 @@ fn process_gltf<'py>(
     alpha: &str,
     alpha_coverage: Option<f32>,
     mask_coverage: bool,
-    tolerance: f64,
+    tolerance: Option<f64>,
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: u32,
     zstd_level: i32,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let settings = codec_settings(py, uastc_quality, zstd_level)?;
     let mut opts = pamip_io::asset::GltfOptions {
-        gutter: self::gutter(py, gutter)?,
         method: self::method(py, method)?,
         codec: parse(py, "codec", codec)?,
+        settings: codec_settings(py, uastc_quality, zstd_level)?,
         alpha: parse(py, "alpha", alpha)?,
         alpha_coverage,
         mask_coverage,
-        uastc: settings.uastc,
-        zstd_level: settings.zstd_level,
-        tolerance,
+        process: process(py, tolerance, gutter)?,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
     let limits = limits(py, max_memory)?;
     let report = run(py, |cancel| {
-        opts.cancel = cancel;
-        pamip_io::asset::process_gltf_within(&input, &output, &opts, &limits, &mut |_, _, _| {})
+        opts.process.solve.cancel = cancel;
+        pamip_io::asset::process_gltf(&input, &output, &opts, &limits, &mut |_, _, _| {})
     })?;
     to_python(py, &report)
 }
@@ -712,7 +718,7 @@ fn process_gltf<'py>(
 #[pyfunction]
 #[pyo3(signature = (mesh=None, *, out=PathBuf::from("pamip-eval"), scene="orbit", texture=None,
     texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1,
-    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-6,
+    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=None,
     max_memory=None, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
@@ -733,7 +739,7 @@ fn eval<'py>(
     fov: f64,
     plane_texture_size: usize,
     images: usize,
-    tolerance: f64,
+    tolerance: Option<f64>,
     max_memory: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -751,25 +757,24 @@ fn eval<'py>(
         plane_texture_size,
         limits: limits(py, max_memory)?,
     };
-    let opts = ev::Options {
+    let mut opts = ev::Options {
         methods: method_list(py, methods)?.unwrap_or_else(ev::default_methods),
         distances,
         size,
         samples,
         image_views: images,
         renderer: ev::Renderer::Software,
-        gutter: self::gutter(py, gutter)?,
+        process: process(py, tolerance, gutter)?,
         ..Default::default()
     };
-    let solve = solve(py, tolerance)?;
     let report = run(py, |cancel| {
+        opts.process.solve.cancel = cancel;
         scene_opts.check(size, samples)?;
         ev::load::check_distances(&opts)?;
         let plan = pamip_io::write::OutputPlan::new().with_hint("choose another out");
         let scene = scene_opts.load(views, &opts.methods, &plan)?;
         ev::plan_outputs(&scene, &opts, &out, &plan)?;
-        let solve = SolveOptions { cancel, ..solve };
-        let report = ev::evaluate_into(&scene, &opts, solve, &out, &plan, &mut |_| {})?;
+        let report = ev::evaluate(&scene, &opts, &out, &plan, &mut |_| {})?;
         // An interrupt during the renders (which do not check the token) leaves nothing too.
         cancel.check()?;
         plan.commit()?;

@@ -1,17 +1,19 @@
-//! `pamip bench`: the DESIGN.md section 8 table for this build on this machine.
+//! `pamip bench`: the docs/design.md section 8 table for this build on this machine.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
 use pamip::limits::{self, Limits};
-use pamip::method::{Method, MipBuilder};
-use pamip::pipeline;
+use pamip::measure::Needs;
+use pamip::method::profile::{self, Phase};
+use pamip::method::Method;
+use pamip::pipeline::{self, ChainRequest, InputOptions};
 use pamip::texture::load::TextureInfo;
 use pamip::texture::{BitDepth, StoredFormat, Texture};
 use pamip::{ColorSpace, Edges, Image, Mesh};
 
-use super::alloc_peak;
+use pamip::alloc as alloc_peak;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -33,6 +35,12 @@ pub struct BenchArgs {
     /// Print one JSON object (`results`: one row per size and method) instead of the table.
     #[arg(long)]
     json: bool,
+    /// Time these phases of the least-squares methods instead of whole chains (profiling),
+    /// comma-separated: stream, assemble, system, bilinear, bilinear-c, trilinear,
+    /// trilinear-c (the solvers on a finished assembly). `box` and the measurement are timed
+    /// beside them.
+    #[arg(long, value_delimiter = ',', value_name = "PHASES", value_parser = parse_phase, conflicts_with = "json")]
+    phases: Vec<Phase>,
     /// Memory budget, such as 4GiB, 512MiB or 8GB (default: the machine's physical memory).
     /// The memory of every size's chains is estimated before the texture is decoded; a run
     /// that would need more stops with an error that says how much.
@@ -76,9 +84,14 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         Some(path) => {
             // Loaded as every command loads (the source is only resampled: the memory of the
             // chains is checked per size below).
-            let job =
-                pamip::eval::load::load_job(path, a.texture.as_deref(), None, None, None, &[]);
-            let (l, _) = pipeline::load_within(&job, &limits)?;
+            let input = InputOptions {
+                mesh: path.clone(),
+                texture: a.texture.clone(),
+                ..Default::default()
+            };
+            let empty = Mesh::default();
+            let request = ChainRequest::new(path, &empty, Edges::default(), &[]);
+            let (l, _) = pipeline::load_within(&input, &request, &[], &limits)?;
             let what = format!("{} ({})", path.display(), l.texture_name);
             (path.clone(), l.mesh, l.texture, what)
         }
@@ -96,15 +109,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 encoded_bytes: 0,
             };
             let file = Path::new(EXAMPLE);
-            pipeline::check_run_memory(
-                &limits,
-                file,
-                &mesh,
-                Edges::default(),
+            ChainRequest::new(file, &mesh, Edges::default(), &[]).check_memory(
                 &info,
                 &[],
-                &[],
-                false,
+                &limits,
             )?;
             let ex = pamip::demo::example(size);
             let texture = Texture {
@@ -125,14 +133,17 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             format: source.format,
             encoded_bytes: 0,
         };
-        pipeline::check_run_memory(&limits, &file, &mesh, edges, &info, &methods, &[], false)?;
+        ChainRequest::new(&file, &mesh, edges, &methods).check_memory(&info, &[], &limits)?;
     }
     if let Some(&size) = a.sizes.iter().min() {
-        pipeline::measure_surface(&file, &mesh, size, size, edges, false)?;
+        pipeline::measure_surface(&file, &mesh, size, size, edges, Needs::AREAS)?;
+    }
+    if !a.phases.is_empty() {
+        return time_phases(&a, &file, &mesh, &source, edges, &what);
     }
     let mut rows = Vec::new();
     for &size in &a.sizes {
-        let img = Texture {
+        let mut img = Texture {
             image: resample(&source.image, size, size),
             format: source.format,
             color: source.color,
@@ -140,7 +151,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let mut box_secs = f64::NAN;
         for &m in &methods {
             let (secs, peak, iterations) =
-                time_method(&file, &mesh, &img, edges, m, a.repeat.max(1))?;
+                time_method(&file, &mesh, &mut img, edges, m, a.repeat.max(1))?;
             if m == Method::Box {
                 box_secs = secs;
             }
@@ -208,6 +219,62 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn parse_phase(s: &str) -> Result<Phase, String> {
+    s.parse()
+}
+
+/// `--phases`: per size, the best of `--repeat` runs of `box`'s chain, the measurement with
+/// moments, and each phase, in seconds, as one Markdown table.
+fn time_phases(
+    a: &BenchArgs,
+    file: &Path,
+    mesh: &Mesh,
+    source: &Texture,
+    edges: Edges,
+    what: &str,
+) -> anyhow::Result<()> {
+    let repeat = a.repeat.max(1);
+    println!(
+        "pamip bench --phases on {what}: {} triangles, {} threads; seconds, best of {repeat}",
+        mesh.triangles.len(),
+        rayon::current_num_threads(),
+    );
+    println!();
+    let names: Vec<&str> = a.phases.iter().map(|p| p.name()).collect();
+    println!("| size | box | measure | {} |", names.join(" | "));
+    println!("| --- |{}", " --- |".repeat(names.len() + 2));
+    for &size in &a.sizes {
+        let mut img = Texture {
+            image: resample(&source.image, size, size),
+            format: source.format,
+            color: source.color,
+        };
+        let (box_secs, _, _) = time_method(file, mesh, &mut img, edges, Method::Box, repeat)?;
+        let mut measure_secs = f64::INFINITY;
+        let mut measure = None;
+        for _ in 0..repeat {
+            let t = Instant::now();
+            let m = pipeline::measure_surface(file, mesh, size, size, edges, Needs::MOMENTS)?;
+            measure_secs = measure_secs.min(t.elapsed().as_secs_f64());
+            measure = Some(m);
+        }
+        let measure = measure.expect("measured at least once");
+        let opts = pamip::method::SolveOptions::default();
+        let mut cells = vec![format!("{box_secs:.4}"), format!("{measure_secs:.4}")];
+        for &phase in &a.phases {
+            let mut best = f64::INFINITY;
+            for _ in 0..repeat {
+                best = best.min(profile::time_phase(
+                    &measure, &img.image, edges, phase, &opts,
+                )?);
+            }
+            cells.push(format!("{best:.4}"));
+        }
+        println!("| {size} | {} |", cells.join(" | "));
+    }
+    Ok(())
+}
+
 /// A Markdown table: one row per size, one column per method.
 fn print_table(rows: &[&Row], sizes: &[usize], methods: &[Method], cell: impl Fn(&Row) -> String) {
     let header: Vec<&str> = methods.iter().map(|m| m.name()).collect();
@@ -224,39 +291,37 @@ fn print_table(rows: &[&Row], sizes: &[usize], methods: &[Method], cell: impl Fn
 }
 
 /// Best time over `repeat` runs, the peak heap above the baseline during them, and the
-/// solver's iterations (the least-squares methods). The surface methods are timed as generate
-/// runs them: [`pipeline::measure_surface`], then [`pipeline::builder`].
+/// solver's iterations (the least-squares methods). Each method is timed as generate runs it:
+/// the chain stage of every command ([`pipeline::make_chains`]: its own measurement, the build,
+/// the gutter policy and the stored levels).
 fn time_method(
     file: &Path,
     mesh: &Mesh,
-    texture: &Texture,
+    texture: &mut Texture,
     edges: Edges,
     m: Method,
     repeat: usize,
 ) -> anyhow::Result<(f64, usize, Option<Vec<usize>>)> {
-    let img = &texture.image;
+    let methods = [m];
+    let request = ChainRequest {
+        measure_always: false,
+        ..ChainRequest::new(file, mesh, edges, &methods)
+    };
     let mut best = f64::INFINITY;
     let mut iterations = None;
     let base = alloc_peak::reset();
     for _ in 0..repeat {
+        // The default channels leave the texture as it is.
         let t = Instant::now();
-        if m.uses_surface() {
-            let measure = pipeline::measure_surface(
-                file,
-                mesh,
-                img.width,
-                img.height,
-                edges,
-                m.needs_moments(),
-            )?;
-            let chain = pipeline::builder(texture, edges, &measure, Default::default()).build(m)?;
-            iterations = chain.solver.as_ref().map(|s| s.iterations.clone());
-            std::hint::black_box(chain);
-        } else {
-            let chain = MipBuilder::new(img, edges).build(m)?;
-            std::hint::black_box(chain);
-        }
+        let chain = pipeline::make_chains(&request, texture, &mut |_| {})?
+            .all_or_error()?
+            .pop();
         best = best.min(t.elapsed().as_secs_f64());
+        iterations = chain
+            .as_ref()
+            .and_then(|c| c.solver.as_ref())
+            .map(|s| s.iterations.clone());
+        std::hint::black_box(chain);
     }
     Ok((best, alloc_peak::peak().saturating_sub(base), iterations))
 }

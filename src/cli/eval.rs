@@ -12,7 +12,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use pamip::eval::load::SceneOptions;
 use pamip::eval::{self, Options, Progress, Renderer, Scene};
 use pamip::limits::Limits;
-use pamip::method::SolveOptions;
 use pamip::render::{self, Frame};
 use pamip::texture::{BitDepth, StoredFormat};
 use pamip::write::OutputPlan;
@@ -75,9 +74,10 @@ pub struct SceneArgs {
     /// that would need more stops with an error that says how much.
     #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
     max_memory: Option<u64>,
-    /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
-    #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = super::parse_tolerance)]
-    tolerance: f64,
+    /// `--tolerance` and `--gutter`, as in generate: the chains rendered are the ones it
+    /// writes.
+    #[command(flatten)]
+    process: super::ProcessArgs,
 }
 
 #[derive(Args, Debug)]
@@ -122,8 +122,6 @@ pub struct EvalArgs {
     codec: Option<pamip::encode::Codec>,
     #[command(flatten)]
     encoder: super::CodecArgs,
-    #[command(flatten)]
-    gutter: super::GutterArg,
 }
 
 #[derive(Args, Debug)]
@@ -174,13 +172,6 @@ fn scene_options(a: &SceneArgs) -> SceneOptions {
     }
 }
 
-fn solve_options(a: &SceneArgs) -> SolveOptions {
-    SolveOptions {
-        tolerance: a.tolerance,
-        ..Default::default()
-    }
-}
-
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     if a.corpus {
         return corpus::run(&a);
@@ -203,9 +194,11 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         samples: a.scene.samples,
         image_views: a.images,
         renderer: a.scene.renderer,
-        gutter: a.gutter.gutter,
-        codec: a.codec,
-        codec_settings: a.encoder.settings(),
+        process: a.scene.process.options(),
+        codec: pamip::encode::CodecOptions {
+            codec: a.codec,
+            settings: a.encoder.settings(),
+        },
     };
     eval::load::check_distances(&opts)?;
     let plan = OutputPlan::new().with_hint("choose another --out");
@@ -236,8 +229,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
             }
         }
     };
-    let solve = solve_options(&a.scene);
-    let report = eval::evaluate_into(&scene, &opts, solve, &a.out, &plan, &mut progress)?;
+    let report = eval::evaluate(&scene, &opts, &a.out, &plan, &mut progress)?;
     // Every file is staged: renamed into place together (a failure before leaves nothing).
     plan.commit()?;
     if let Some(b) = bar {
@@ -321,9 +313,9 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     plan.output(&a.out)?;
     let camera = scene.orbit.camera(view, a.distance, a.scene.size);
     let frame = Frame::new(&scene.mesh, &camera);
-    let solve = solve_options(&a.scene);
-    let (chains, _) = eval::build_chains_with(&scene, &methods, solve, &mut |_| {})?;
-    let stored = eval::as_stored(&scene.texture, &chains[0].1);
+    let process = a.scene.process.options();
+    let (chains, _) = eval::make_scene_chains(&scene, &methods, process, &mut |_| {})?;
+    let stored = eval::as_stored(&scene.texture, &chains[0].levels);
     let r = if a.truth {
         render::truth(&frame, &stored[0], scene.edges, a.scene.samples)
     } else {

@@ -59,33 +59,24 @@ pub struct GltfSettings {
     /// Do not adjust the alpha of MASK materials' base-colour textures.
     #[arg(long)]
     pub no_mask_coverage: bool,
-    /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
-    #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = super::parse_tolerance)]
-    pub tolerance: f64,
+    #[command(flatten)]
+    pub process: super::ProcessArgs,
     #[command(flatten)]
     pub encoder: super::CodecArgs,
-    #[command(flatten)]
-    pub gutter: super::GutterArg,
 }
 
 impl GltfSettings {
     pub fn options(&self) -> GltfOptions {
-        let mut o = GltfOptions {
+        GltfOptions {
             method: self.method,
             codec: self.codec,
             normal_codec: self.normal_codec,
+            settings: self.encoder.settings(),
             alpha: self.alpha,
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
-            tolerance: self.tolerance,
-            gutter: self.gutter.gutter,
-            ..GltfOptions::default()
-        };
-        let codec = self.encoder.settings();
-        o.uastc = codec.uastc;
-        o.etc1s = codec.etc1s;
-        o.zstd_level = codec.zstd_level;
-        o
+            process: self.process.options(),
+        }
     }
 }
 
@@ -126,14 +117,13 @@ pub fn run(a: GltfArgs) -> anyhow::Result<()> {
     let limits = pamip::limits::Limits {
         max_memory: a.max_memory,
     };
-    let report =
-        asset::process_gltf_within(&a.input, &out, &opts, &limits, &mut |done, total, what| {
-            if let Some(b) = &bar {
-                b.set_length(total as u64);
-                b.set_position(done as u64);
-                b.set_message(what.to_string());
-            }
-        });
+    let report = asset::process_gltf(&a.input, &out, &opts, &limits, &mut |done, total, what| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+            b.set_message(what.to_string());
+        }
+    });
     if let Some(b) = bar {
         b.finish_and_clear();
     }

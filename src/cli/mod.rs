@@ -1,6 +1,5 @@
 //! Command-line definitions (clap) and the thin glue to the library.
 
-pub mod alloc_peak;
 mod batch;
 mod bench;
 mod eval;
@@ -11,7 +10,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use pamip::pipeline::{self, Format, Job};
+use pamip::pipeline::{self, InputOptions, Job, OutputOptions, ProcessOptions};
+use pamip::write::FileFormat;
 use pamip::{ColorSpace, EdgeMode, Method};
 
 #[derive(Parser, Debug)]
@@ -34,7 +34,7 @@ enum Command {
     Generate(GenerateArgs),
     /// Run every method on a built-in example (mesh, atlas and texture made on the fly).
     Demo(DemoArgs),
-    /// Time every method at several texture sizes (the DESIGN.md section 8 table).
+    /// Time every method at several texture sizes (the docs/design.md section 8 table).
     Bench(bench::BenchArgs),
     /// Render every method from many views and distances and measure the error against the
     /// supersampled truth: report.json, SVG plots, PNG renders and heat maps, index.html.
@@ -64,7 +64,7 @@ struct Common {
     /// Output format; repeat for several: png (one file per level), ktx2 or dds (one file
     /// per chain; DDS with the DX10 header). Default: png and ktx2.
     #[arg(long = "format", short = 'f', value_name = "FORMAT", value_parser = parse_format)]
-    formats: Vec<Format>,
+    formats: Vec<FileFormat>,
     /// GPU encoding of the ktx2 and dds outputs: none (uncompressed; the KTX2 default), bc7
     /// (BC7 for colour, sRGB or UNORM as the data is, BC5 for --normal-map, BC4 for one
     /// channel; the DDS default), uastc (Basis Universal UASTC, zstd-supercompressed; KTX2
@@ -87,13 +87,32 @@ struct Common {
     /// Print one JSON object with the inputs, the level sizes and the timings on stdout.
     #[arg(long)]
     json: bool,
-    /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
-    #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = parse_tolerance)]
-    tolerance: f64,
+    #[command(flatten)]
+    process: ProcessArgs,
     #[command(flatten)]
     encoder: CodecArgs,
+}
+
+/// `--tolerance` and `--gutter`: how chains are made, the same options in every command that
+/// makes them.
+#[derive(Args, Debug, Clone)]
+pub struct ProcessArgs {
+    /// Relative residual at which the least-squares methods stop (docs/design.md section 5).
+    #[arg(long, value_name = "T", default_value_t = pamip::method::SolveOptions::DEFAULT_TOLERANCE, value_parser = parse_tolerance)]
+    pub tolerance: f64,
     #[command(flatten)]
-    gutter: GutterArg,
+    pub gutter: GutterArg,
+}
+
+impl ProcessArgs {
+    pub fn options(&self) -> ProcessOptions {
+        let mut p = ProcessOptions {
+            gutter: self.gutter.gutter,
+            ..ProcessOptions::default()
+        };
+        p.solve.tolerance = self.tolerance;
+        p
+    }
 }
 
 /// `--gutter`, the same option for generate, demo, gltf and batch.
@@ -222,16 +241,18 @@ fn parse_edge(s: &str) -> Result<EdgeMode, String> {
 fn parse_color(s: &str) -> Result<ColorSpace, String> {
     s.parse()
 }
-fn parse_format(s: &str) -> Result<Format, String> {
+fn parse_format(s: &str) -> Result<FileFormat, String> {
     s.parse()
 }
 fn parse_tolerance(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(t) if t > 0.0 && t < 1.0 => Ok(t),
-        _ => Err(format!(
-            "'{s}' is not a tolerance between 0 and 1 (such as 1e-6)"
-        )),
-    }
+    let t: f64 = s.parse().map_err(|_| {
+        format!(
+            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {})",
+            pamip::method::SolveOptions::DEFAULT_TOLERANCE
+        )
+    })?;
+    pamip::method::SolveOptions::check_tolerance(t).map_err(|e| e.to_string())?;
+    Ok(t)
 }
 fn parse_size(s: &str) -> Result<u64, String> {
     pamip::limits::parse_size(s)
@@ -240,11 +261,15 @@ fn parse_size(s: &str) -> Result<u64, String> {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Generate(a) => {
-            let job = job(a.mesh, a.texture, a.texture_index, a.out, &a.common);
-            let limits = pamip::limits::Limits {
-                max_memory: a.max_memory,
+            let input = InputOptions {
+                mesh: a.mesh,
+                texture: a.texture,
+                texture_index: a.texture_index,
+                edge: a.common.edge,
+                color: a.common.color,
             };
-            generate(&job, a.common.json, &limits, &a.common.encoder.settings()).map(|_| ())
+            let j = job(input, a.out, a.max_memory, &a.common);
+            generate(&j, a.common.json).map(|_| ())
         }
         Command::Demo(a) => demo(a),
         Command::Bench(a) => bench::run(a),
@@ -255,53 +280,41 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-fn job(
-    mesh: PathBuf,
-    texture: Option<PathBuf>,
-    texture_index: Option<usize>,
-    out: PathBuf,
-    c: &Common,
-) -> Job {
+fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -> Job {
+    let defaults = OutputOptions::default();
     Job {
-        mesh,
-        texture,
-        texture_index,
+        input,
         methods: if c.methods.is_empty() {
             Method::ALL.to_vec()
         } else {
             c.methods.clone()
         },
-        edge: c.edge,
-        color: c.color,
-        formats: if c.formats.is_empty() {
-            vec![Format::Png, Format::Ktx2]
-        } else {
-            c.formats.clone()
-        },
-        out,
-        codec: c.codec,
         channels: pamip::channels::Channels {
             normal_map: c.normal_map,
             alpha: c.alpha,
             alpha_coverage: c.alpha_coverage,
         },
-        solve: pamip::method::SolveOptions {
-            tolerance: c.tolerance,
-            ..Default::default()
-        },
+        process: c.process.options(),
         objective: c.json,
-        gutter: c.gutter.gutter,
+        output: OutputOptions {
+            out,
+            formats: if c.formats.is_empty() {
+                defaults.formats
+            } else {
+                c.formats.clone()
+            },
+        },
+        codec: pamip::encode::CodecOptions {
+            codec: c.codec,
+            settings: c.encoder.settings(),
+        },
+        limits: pamip::limits::Limits { max_memory },
     }
 }
 
-fn generate(
-    job: &Job,
-    json: bool,
-    limits: &pamip::limits::Limits,
-    codec: &pamip::encode::CodecSettings,
-) -> anyhow::Result<pipeline::Report> {
+fn generate(job: &Job, json: bool) -> anyhow::Result<pipeline::Report> {
     let mut bar = progress::Stages::new(job.methods.len() + 3);
-    let report = pipeline::run_with_codec(job, limits, codec, &mut |s| bar.stage(s))?;
+    let report = pipeline::run(job, &mut |s| bar.stage(s))?;
     bar.finish();
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -360,15 +373,18 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
     pamip::limits::check_texture_size("--size", n, n)?;
     let mesh = a.out.join("demo.obj");
     let texture = a.out.join("demo_texture.png");
-    let job = job(mesh.clone(), None, None, a.out.clone(), &a.common);
-    let limits = pamip::limits::Limits {
-        max_memory: a.max_memory,
+    let input = InputOptions {
+        mesh: mesh.clone(),
+        edge: a.common.edge,
+        color: a.common.color,
+        ..Default::default()
     };
+    let job = job(input, a.out.clone(), a.max_memory, &a.common);
     // What generate checks once the example is on disk, checked before it is made or written
-    // (so that a refused run writes nothing): the codec, and the memory of the run with the
+    // (so that a refused run writes nothing): the options, and the memory of the run with the
     // example's mesh and its texture (8-bit RGB; the PNG at most its raw size plus deflate's
     // stored-block overhead).
-    pamip::encode::check_codec(job.codec, job.formats.contains(&Format::Dds))?;
+    job.check()?;
     let raw = (n * (3 * n + 1)) as u64;
     let info = pamip::texture::load::TextureInfo {
         width: n,
@@ -379,20 +395,19 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
         },
         encoded_bytes: raw + raw / 4096 + 4096,
     };
-    pipeline::check_run_memory(
-        &limits,
-        &mesh,
-        &pamip::demo::mesh(),
-        pamip::Edges::both(job.edge.unwrap_or_default()),
-        &info,
-        &job.methods,
-        &job.formats,
-        job.objective,
-    )?;
+    let demo_mesh = pamip::demo::mesh();
+    let edges = pamip::Edges::both(job.input.edge.unwrap_or_default());
+    let request = pipeline::ChainRequest {
+        channels: job.channels,
+        process: job.process,
+        objective: job.objective,
+        ..pipeline::ChainRequest::new(&mesh, &demo_mesh, edges, &job.methods)
+    };
+    request.check_memory(&info, &job.output.formats, &job.limits)?;
     let ex = pamip::demo::example(n);
     pamip::demo::write_example(&ex, &a.out)?;
     drop(ex);
-    generate(&job, a.common.json, &limits, &a.common.encoder.settings())?;
+    generate(&job, a.common.json)?;
     if !a.common.json {
         println!("example mesh:    {}", mesh.display());
         println!(

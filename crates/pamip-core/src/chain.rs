@@ -4,13 +4,13 @@ use crate::image::Image;
 
 #[derive(Clone, Debug)]
 pub struct MipChain {
-    /// `levels[0]` is the input; `levels[l]` has the size of DESIGN.md section 2.
+    /// `levels[0]` is the input; `levels[l]` has the size of docs/design.md section 2.
     pub levels: Vec<Image>,
     /// What the solver reached, for the least-squares methods.
     pub solver: Option<SolverReport>,
 }
 
-/// What a least-squares method's solver reached (DESIGN.md section 5).
+/// What a least-squares method's solver reached (docs/design.md section 5).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct SolverReport {
     /// Iterations per level `1..L` (`pam-bilinear`) or per solve (`pam-trilinear`: one solve

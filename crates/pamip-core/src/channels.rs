@@ -1,4 +1,4 @@
-//! Channel semantics around any mip method (DESIGN.md section 6): normal maps renormalised
+//! Channel semantics around any mip method (docs/design.md section 6): normal maps renormalised
 //! after filtering, colour weighted by alpha during filtering (premultiplied) and un-weighted
 //! after, and alpha scaled so that the alpha-tested coverage of every level equals level 0's.
 //!
@@ -92,6 +92,17 @@ pub struct Channels {
 }
 
 impl Channels {
+    /// Refuses settings out of range, whatever the texture ([`Error::Usage`] naming the
+    /// option): an alpha-coverage reference outside `[0, 1]`.
+    pub fn check(&self) -> Result<()> {
+        match self.alpha_coverage {
+            Some(r) if !(r.is_finite() && (0.0..=1.0).contains(&r)) => Err(Error::Usage(format!(
+                "--alpha-coverage {r}: the reference must be in [0, 1]"
+            ))),
+            _ => Ok(()),
+        }
+    }
+
     /// Whether nothing is done (plain filtering).
     pub fn is_plain(&self) -> bool {
         *self == Channels::default()
@@ -101,17 +112,11 @@ impl Channels {
     /// channels), colour is premultiplied by alpha. Returns the level 0 the output must have
     /// when the filtered image differs from it (premultiplied), for [`Channels::after`].
     pub fn before(&self, tex: &mut Texture) -> Result<Option<Image>> {
-        if let Some(r) = self.alpha_coverage {
-            if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
-                return Err(Error::Usage(format!(
-                    "--alpha-coverage {r}: the reference must be in [0, 1]"
-                )));
-            }
-            if !tex.format.has_alpha() {
-                return Err(Error::Usage(
-                    "--alpha-coverage needs a texture with alpha (grey-alpha or RGBA)".into(),
-                ));
-            }
+        self.check()?;
+        if self.alpha_coverage.is_some() && !tex.format.has_alpha() {
+            return Err(Error::Usage(
+                "--alpha-coverage needs a texture with alpha (grey-alpha or RGBA)".into(),
+            ));
         }
         if self.normal_map {
             if tex.format.channels < 2 {

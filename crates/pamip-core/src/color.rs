@@ -1,4 +1,4 @@
-//! Colour spaces (DESIGN.md section 6): sRGB data is filtered in linear light, as the GPU does.
+//! Colour spaces (docs/design.md section 6): sRGB data is filtered in linear light, as the GPU does.
 
 use std::fmt;
 use std::str::FromStr;

@@ -1,5 +1,5 @@
 //! Edge modes: how texture coordinates outside `[0, 1]` and the taps beyond the border behave
-//! (DESIGN.md section 2). The same mode builds the levels and renders them.
+//! (docs/design.md section 2). The same mode builds the levels and renders them.
 
 use std::fmt;
 use std::str::FromStr;

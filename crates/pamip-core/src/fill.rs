@@ -1,4 +1,4 @@
-//! Push-pull filling (Gortler et al., *The Lumigraph*, 1996; DESIGN.md section 3, "Gutter
+//! Push-pull filling (Gortler et al., *The Lumigraph*, 1996; docs/design.md section 3, "Gutter
 //! filling"): texels that no objective constrains take colours from the used ones.
 //!
 //! Texels outside every chart still get sampled: by bilinear and anisotropic taps that reach past

@@ -1,4 +1,4 @@
-//! The gutter policy at levels `1..L` (DESIGN.md section 3, "Gutter filling"): which of the
+//! The gutter policy at levels `1..L` (docs/design.md section 3, "Gutter filling"): which of the
 //! push-pull colours ([`crate::fill`]) a chain keeps.
 //!
 //! Push-pull fills the whole empty space with smooth chart colours, which costs bits at every
@@ -16,7 +16,7 @@ use crate::image::{level_count, level_size, Image};
 use crate::measure::SurfaceMeasure;
 use crate::resample::for_each_row;
 
-/// How far the gutter filling's chart colours reach at levels `1..L` (DESIGN.md section 3,
+/// How far the gutter filling's chart colours reach at levels `1..L` (docs/design.md section 3,
 /// "Gutter filling"; `--gutter`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Gutter {

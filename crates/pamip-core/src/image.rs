@@ -48,7 +48,7 @@ impl Image {
     }
 }
 
-/// Size of level `l` of a `w x h` chain: `max(1, w >> l) x max(1, h >> l)` (DESIGN.md section 2).
+/// Size of level `l` of a `w x h` chain: `max(1, w >> l) x max(1, h >> l)` (docs/design.md section 2).
 pub fn level_size(w: usize, h: usize, l: usize) -> (usize, usize) {
     ((w >> l).max(1), (h >> l).max(1))
 }

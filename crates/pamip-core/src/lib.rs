@@ -12,7 +12,7 @@
 //! Mesh + Image  ->  measure::SurfaceMeasure  ->  method::Method  ->  chain::MipChain
 //! ```
 //!
-//! The mathematics is in `DESIGN.md` of the project; comments cite its sections.
+//! The mathematics is in `docs/design.md` of the project; comments cite its sections.
 
 // The numerical kernels index several arrays by the same texel, tap or channel: index loops
 // read like the formulas they implement.

@@ -1,5 +1,5 @@
 //! Triangle meshes with texture coordinates, as the surface measure needs them: 3-D positions
-//! (node transforms applied) and UVs in the internal convention of DESIGN.md section 2
+//! (node transforms applied) and UVs in the internal convention of docs/design.md section 2
 //! (`v = 0` at the first image row).
 
 use glam::{DVec2, DVec3};

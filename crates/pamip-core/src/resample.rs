@@ -1,7 +1,7 @@
 //! Resampling, the bottom layer of the chain's image operations (resampling -> [`crate::fill`]
 //! -> [`crate::gutter`]): the weighted box reduction behind `box`, `box-ignore`, `pam-box` and
 //! push-pull, and the separable kernels of the `tent`, `lanczos3` and `kaiser` baselines
-//! (DESIGN.md section 3).
+//! (docs/design.md section 3).
 //!
 //! Working values are `f32` interleaved [`Image`]s; every sum is accumulated in `f64`. Outputs with
 //! at least [`PAR_ROWS`] rows are computed in parallel over rows; each output texel is always
@@ -97,7 +97,7 @@ fn box_table(n: usize, m: usize) -> Table {
         .collect()
 }
 
-/// The next level of a weighted box filter (DESIGN.md section 3, `box`, `box-ignore`, `pam-box`).
+/// The next level of a weighted box filter (docs/design.md section 3, `box`, `box-ignore`, `pam-box`).
 ///
 /// The result is `level_size(w, h, 1)`. Texel `K` of the next level covers `[K w/w', (K+1) w/w']`
 /// of `prev` in x (the same in y); previous texel `k` enters with weight
@@ -377,21 +377,21 @@ fn kernel_level(
 }
 
 /// A `w x h` level computed from level 0 with the tent kernel, radius one destination texel
-/// (DESIGN.md section 3, `tent`). Taps outside the image follow `edges`.
+/// (docs/design.md section 3, `tent`). Taps outside the image follow `edges`.
 pub fn tent_level(level0: &Image, w: usize, h: usize, edges: Edges) -> Image {
     kernel_level(level0, w, h, edges, tent_kernel, 1.0)
 }
 
 /// A `w x h` level computed from level 0 with Lanczos `a = 3`, radius three destination texels
-/// (DESIGN.md section 3, `lanczos3`). Taps outside the image follow `edges`.
+/// (docs/design.md section 3, `lanczos3`). Taps outside the image follow `edges`.
 pub fn lanczos3_level(level0: &Image, w: usize, h: usize, edges: Edges) -> Image {
     kernel_level(level0, w, h, edges, lanczos3_kernel, 3.0)
 }
 
-/// The next level of `kaiser` (DESIGN.md section 3): `prev` resampled to `w x h` by basisu's
+/// The next level of `kaiser` (docs/design.md section 3): `prev` resampled to `w x h` by basisu's
 /// Kaiser kernel, [`KAISER_SUPPORT`] destination texels wide, weights normalised to sum to 1,
 /// taps outside the image by `edges`. basisu's resampler places the taps exactly as
-/// [`kernel_table`] does (destination centre `(i + 1/2) n/m` in source texels).
+/// `kernel_table` does (destination centre `(i + 1/2) n/m` in source texels).
 pub fn kaiser_level(prev: &Image, w: usize, h: usize, edges: Edges) -> Image {
     kernel_level(prev, w, h, edges, kaiser_kernel, KAISER_SUPPORT)
 }

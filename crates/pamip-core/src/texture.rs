@@ -1,7 +1,7 @@
 //! Textures as they are stored (bit depth, channels, colour space) and in working form.
 //!
 //! Loading lives in pamip-io (`pamip::texture::load`); this module fixes the conversions between stored
-//! values and the working values that every method filters (DESIGN.md section 6).
+//! values and the working values that every method filters (docs/design.md section 6).
 
 use crate::color::{linear_to_srgb, srgb_to_linear, ColorSpace};
 use crate::image::Image;
@@ -93,4 +93,14 @@ fn convert(image: &mut Image, format: &StoredFormat, f: impl Fn(f32) -> f32) {
             *x = f(*x);
         }
     }
+}
+
+/// `round(clamp(x, 0, 1) * 255)`: a normalised stored value as 8 bits; NaN maps to 0.
+pub fn quantize_u8(x: f32) -> u8 {
+    (x.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
+/// `round(clamp(x, 0, 1) * 65535)`: a normalised stored value as 16 bits; NaN maps to 0.
+pub fn quantize_u16(x: f32) -> u16 {
+    (x.clamp(0.0, 1.0) * 65535.0).round() as u16
 }

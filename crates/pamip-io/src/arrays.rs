@@ -1,7 +1,7 @@
 //! Chains from arrays in memory (the Python binding's numpy arrays) instead of files: the mesh
 //! and level 0 are checked as the loaders check files (shapes, non-finite values, indices, the
 //! texture size, the run's memory), then built by the pipeline's one stage,
-//! [`pipeline::build_chains`], the same as `pamip generate`: the levels of [`mip_chain`] are the
+//! [`pipeline::make_chains`], the same as `pamip generate`: the levels of [`mip_chain`] are the
 //! stored values of the PNG (8- and 16-bit) and KTX2 (float) files `generate` writes for the same
 //! mesh and texture. [`write_levels`] stores a chain given as arrays in one KTX2 or DDS file
 //! through the one codec dispatch and an [`OutputPlan`].
@@ -16,16 +16,16 @@ use crate::chain::SolverReport;
 use crate::channels::Channels;
 use crate::color::ColorSpace;
 use crate::edge::Edges;
-use crate::encode::{self, CodecSettings, Container, EncodeOptions, Encoded, Sampling};
+use crate::encode::{CodecOptions, Sampling};
 use crate::error::{Error, Result};
 use crate::image::{level_count, level_size, Image};
 use crate::limits::Limits;
 use crate::mesh::{Mesh, Triangle};
-use crate::method::{Method, SolveOptions};
-use crate::pipeline::{self, ChainSpec};
+use crate::method::Method;
+use crate::pipeline::{self, ChainRequest, ProcessOptions};
 use crate::texture::load::{unorm16, unorm8, TextureInfo};
 use crate::texture::{BitDepth, StoredFormat, Texture};
-use crate::write::{quantize_u16, quantize_u8, OutputPlan};
+use crate::write::{quantize_u16, quantize_u8, Encoded, FileFormat, OutputPlan};
 
 /// What errors about the mesh name when they concern no single array (the UV limits, a mesh
 /// with nothing to measure).
@@ -107,15 +107,27 @@ pub struct ChainOptions {
     /// Default: sRGB for 8-bit samples, linear otherwise.
     pub color: Option<ColorSpace>,
     pub channels: Channels,
-    pub solve: SolveOptions,
+    /// The solver and the gutter policy, as `pamip generate`'s `--tolerance` and `--gutter`.
+    pub process: ProcessOptions,
     pub limits: Limits,
-    /// How far the gutter colours reach at levels `1..L` (`--gutter`; default as the CLI's).
-    pub gutter: crate::gutter::Gutter,
+}
+
+impl Default for ChainOptions {
+    fn default() -> Self {
+        ChainOptions {
+            method: crate::method::DEFAULT_METHOD,
+            edges: Edges::default(),
+            color: None,
+            channels: Channels::default(),
+            process: ProcessOptions::default(),
+            limits: Limits::default(),
+        }
+    }
 }
 
 /// The chain of `texture` over the mesh given as arrays: [`mesh`], then the texture's size,
 /// the tolerance and the run's memory checked before the texture is converted, then
-/// [`pipeline::build_chains`]. A method that fails is an error (the chain has one method).
+/// [`pipeline::make_chains`]. A method that fails is an error (the chain has one method).
 pub fn mip_chain(
     positions: Array<f64>,
     uvs: Array<f64>,
@@ -126,46 +138,29 @@ pub fn mip_chain(
 ) -> Result<Chain> {
     let mesh = mesh(positions, uvs, indices, v_up)?;
     let info = texture_info(texture, "texture")?;
-    check_tolerance(opts.solve.tolerance)?;
-    let file = Path::new(MESH_NAME);
-    pipeline::check_run_memory(
-        &opts.limits,
-        file,
-        &mesh,
-        opts.edges,
-        &info,
-        &[opts.method],
-        &[],
-        false,
-    )?;
+    opts.process.check()?;
+    opts.channels.check()?;
+    let methods = [opts.method];
+    let request = ChainRequest {
+        channels: opts.channels,
+        process: opts.process,
+        ..ChainRequest::new(Path::new(MESH_NAME), &mesh, opts.edges, &methods)
+    };
+    request.check_memory(&info, &[], &opts.limits)?;
     let mut tex = Texture::from_stored(
         stored_image(texture, &info, "texture")?,
         info.format,
         opts.color.unwrap_or(info.format.default_color()),
     );
-    let spec = ChainSpec {
-        file,
-        mesh: &mesh,
-        edges: opts.edges,
-        methods: &[opts.method],
-        channels: opts.channels,
-        solve: opts.solve,
-        objective: false,
-        gutter: opts.gutter,
-    };
-    let mut built =
-        pipeline::build_chains(&spec, &mut tex, &mut serde_json::Map::new(), &mut |_| {})?;
-    if let Some((_, e)) = built.failed.pop() {
-        return Err(e);
-    }
-    let (_, chain) = built
-        .chains
+    let made = pipeline::make_chains(&request, &mut tex, &mut |_| {})?;
+    let chain = made
+        .all_or_error()?
         .pop()
         .ok_or_else(|| Error::Internal("the pipeline built no chain".into()))?;
     let levels = chain
         .levels
         .iter()
-        .map(|l| level(&tex.to_stored(l), tex.format.depth))
+        .map(|l| level(l, tex.format.depth))
         .collect();
     Ok(Chain {
         levels,
@@ -174,20 +169,9 @@ pub fn mip_chain(
     })
 }
 
-/// The least-squares tolerance, refused outside `(0, 1)` as `--tolerance` is.
-pub fn check_tolerance(t: f64) -> Result<()> {
-    if t > 0.0 && t < 1.0 {
-        Ok(())
-    } else {
-        Err(Error::Usage(format!(
-            "tolerance {t} is not between 0 and 1 (such as 1e-6)"
-        )))
-    }
-}
-
 /// The triangles of `positions` `(V, 3)` and `uvs` `(V, 2)`, indexed by `indices` `(T, 3)`,
 /// or when there are no indices, per corner (`V = 3T`). `v_up`: the UVs have `v = 0` at the
-/// bottom row (OBJ, Blender) and are flipped to the internal convention (DESIGN.md section 2).
+/// bottom row (OBJ, Blender) and are flipped to the internal convention (docs/design.md section 2).
 pub fn mesh(
     positions: Array<f64>,
     uvs: Array<f64>,
@@ -425,14 +409,15 @@ fn level(stored: &Image, depth: BitDepth) -> Level {
 /// How [`write_levels`] stores a chain.
 #[derive(Clone, Copy, Debug)]
 pub struct WriteOptions {
-    pub container: Container,
-    /// `None`: the container's default (uncompressed KTX2, BC7 DDS).
-    pub codec: Option<encode::Codec>,
+    /// [`FileFormat::Ktx2`] or [`FileFormat::Dds`].
+    pub file: FileFormat,
+    /// The codec (`None`: the container's default, uncompressed KTX2, BC7 DDS) and the
+    /// encoders' settings.
+    pub codec: CodecOptions,
     /// Default: sRGB for 8-bit samples, linear otherwise.
     pub color: Option<ColorSpace>,
     /// BC5 for the BC codec (a normal map's X and Y).
     pub normal_map: bool,
-    pub settings: CodecSettings,
 }
 
 /// Writes `levels` (level 0 first, every level of the size the GPU rule gives, one sample type
@@ -484,24 +469,20 @@ pub fn write_levels(levels: &[TextureArray], path: &Path, opts: &WriteOptions) -
         }
         stored.push(stored_image(*t, &li, &name)?);
     }
-    opts.settings.check()?;
-    encode::check_codec(opts.codec, opts.container == Container::Dds)?;
+    if opts.file == FileFormat::Png {
+        return Err(Error::Usage(
+            "a PNG holds one level; write a chain as KTX2 or DDS".into(),
+        ));
+    }
+    opts.codec.check(opts.file == FileFormat::Dds)?;
     let color = opts.color.unwrap_or(format.default_color());
     let plan = OutputPlan::new().with_hint("choose another path");
     plan.output(path)?;
-    let encoded = encode::encode_levels(
-        &stored,
-        format,
-        color,
-        &EncodeOptions {
-            container: opts.container,
-            codec: opts.codec,
-            settings: opts.settings,
-            sampling: Sampling::Stored {
-                normal_map: opts.normal_map,
-            },
-        },
-    )?;
+    let sampling = Sampling::Stored {
+        normal_map: opts.normal_map,
+    };
+    let encoded =
+        crate::write::encode_chain(&stored, format, color, opts.file, &opts.codec, sampling)?;
     plan.stage(path, &encoded.bytes)?;
     plan.commit()?;
     Ok(encoded)
@@ -511,17 +492,13 @@ pub fn write_levels(levels: &[TextureArray], path: &Path, opts: &WriteOptions) -
 mod tests {
     use super::*;
     use crate::edge::EdgeMode;
-    use crate::pipeline::{Format, Job};
+    use crate::pipeline::{InputOptions, Job, OutputOptions};
 
     fn opts(method: Method) -> ChainOptions {
         ChainOptions {
             method,
             edges: Edges::both(EdgeMode::Repeat),
-            color: None,
-            channels: Channels::default(),
-            solve: SolveOptions::default(),
-            limits: Limits::default(),
-            gutter: Default::default(),
+            ..ChainOptions::default()
         }
     }
 
@@ -547,19 +524,16 @@ mod tests {
         crate::demo::write_example(&ex, dir.path()).unwrap();
         let methods = [Method::Box, Method::PamBox, Method::PamBilinearConstrained];
         let job = Job {
-            mesh: dir.path().join("demo.obj"),
-            texture: None,
-            texture_index: None,
+            input: InputOptions {
+                mesh: dir.path().join("demo.obj"),
+                ..Default::default()
+            },
             methods: methods.to_vec(),
-            edge: None,
-            color: None,
-            formats: vec![Format::Png],
-            out: dir.path().join("out"),
-            codec: None,
-            channels: Channels::default(),
-            solve: SolveOptions::default(),
-            objective: false,
-            gutter: Default::default(),
+            output: OutputOptions {
+                out: dir.path().join("out"),
+                formats: vec![FileFormat::Png],
+            },
+            ..Job::default()
         };
         pipeline::run(&job, &mut |_| {}).unwrap();
         let png = crate::texture::load::load_texture_file(

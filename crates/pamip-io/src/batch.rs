@@ -14,7 +14,7 @@
 //! list, whatever machine runs which.
 //!
 //! **Manifest** (paths relative to the manifest's directory; `options` are
-//! [`GltfOptions`](crate::asset::GltfOptions) fields, an asset's own over the manifest's):
+//! [`GltfOptions`] fields, an asset's own over the manifest's):
 //!
 //! ```json
 //! {
@@ -63,9 +63,10 @@ use std::time::Instant;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
-use crate::asset::{self, container, GltfOptions};
+use crate::asset::{self, document, GltfOptions};
 use crate::error::{Error, Result};
-use crate::limits::{read_input, Limits};
+use crate::input::read_input;
+use crate::limits::Limits;
 use crate::write::OutputPlan;
 
 /// One asset to process.
@@ -105,15 +106,9 @@ impl Default for BatchOptions {
     }
 }
 
-/// Half of the memory available now (Linux `MemAvailable`), else 4 GiB.
+/// Half of the memory available now ([`crate::limits::available_memory`]), else 4 GiB.
 pub fn default_memory_budget() -> u64 {
-    let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
-        s.lines()
-            .find(|l| l.starts_with("MemAvailable:"))
-            .and_then(|l| l.split_whitespace().nth(1))
-            .and_then(|kb| kb.parse::<u64>().ok())
-    });
-    avail.map_or(4 << 30, |kb| kb * 1024 / 2)
+    crate::limits::available_memory().map_or(4 << 30, |b| b / 2)
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -471,7 +466,7 @@ pub fn stamp_path(output: &Path) -> PathBuf {
 /// SHA-256 (hex) of everything `job`'s output depends on.
 pub fn input_hash(job: &BatchJob) -> Result<String> {
     let bytes = read_input(&job.input)?;
-    let c = container::read(&job.input, &bytes)?;
+    let c = document::read(&job.input, &bytes)?;
     let mut h = Sha256::new();
     h.update(concat!("pamip ", env!("CARGO_PKG_VERSION"), "\n"));
     h.update(serde_json::to_vec(&job.options).expect("options serialise"));
@@ -479,7 +474,7 @@ pub fn input_hash(job: &BatchJob) -> Result<String> {
     h.update((bytes.len() as u64).to_le_bytes());
     h.update(&bytes);
     let dir = job.input.parent().unwrap_or(Path::new("."));
-    for (uri, rel) in container::external_files(&c.json) {
+    for (uri, rel) in document::external_files(&c.json) {
         let p = dir.join(&rel);
         let data = read_input(&p)?;
         h.update(uri.as_bytes());
@@ -521,7 +516,7 @@ fn up_to_date(job: &BatchJob, key: &str) -> Result<Option<u64>> {
             return Ok(None);
         };
         // What pamip writes lies inside the output's directory.
-        if !container::stays_inside(Path::new(p)) {
+        if !document::stays_inside(Path::new(p)) {
             return Ok(None);
         }
         let Ok(data) = read_input(&dir.join(p)) else {
@@ -535,36 +530,13 @@ fn up_to_date(job: &BatchJob, key: &str) -> Result<Option<u64>> {
     Ok(Some(bytes))
 }
 
-/// A rough peak-memory estimate of one asset: its largest texture's texels times what the
-/// method keeps per texel (working image, chain, surface measure, encoder).
+/// The peak memory of one asset's run: its largest chain's, by the memory model of every
+/// command ([`asset::AssetPlan::memory_estimate`]). An asset that cannot be planned (it will
+/// fail when it runs) counts 64 MiB.
 pub fn estimate_memory(job: &BatchJob) -> u64 {
-    let texels = largest_texture(job).unwrap_or(1 << 20);
-    let per_texel = if job.options.method.needs_moments() {
-        700
-    } else {
-        120
-    };
-    texels * per_texel + (64 << 20)
-}
-
-fn largest_texture(job: &BatchJob) -> Option<u64> {
-    let bytes = read_input(&job.input).ok()?;
-    let c = container::read(&job.input, &bytes).ok()?;
-    let dir = job.input.parent().unwrap_or(Path::new("."));
-    let mut best = 0u64;
-    for i in 0..c.json["images"].as_array().map_or(0, Vec::len) {
-        let Ok(data) = asset::verify::image_bytes(&c, dir, i) else {
-            continue;
-        };
-        let dims = image::ImageReader::new(std::io::Cursor::new(&data))
-            .with_guessed_format()
-            .ok()
-            .and_then(|r| r.into_dimensions().ok());
-        if let Some((w, h)) = dims {
-            best = best.max(u64::from(w) * u64::from(h));
-        }
-    }
-    Some(best.max(1))
+    asset::plan_gltf(&job.input, &job.output, &job.options)
+        .and_then(|p| p.memory_estimate())
+        .unwrap_or(64 << 20)
 }
 
 /// Runs the jobs, at most `opts.jobs` at once and within the memory budget; `progress` is

@@ -4,7 +4,7 @@
 //! | --- | --- | --- |
 //! | texture width and height | [`MAX_TEXTURE_SIZE`] | the texture's loader errors, before decoding |
 //! | render width and height (`eval`, `render`) | [`MAX_RENDER_SIZE`] | [`Error::Limit`] naming the option, before rendering |
-//! | size of one input file | [`MAX_INPUT_BYTES`] | the loader errors, before reading |
+//! | size of one input file | [`crate::input::MAX_INPUT_BYTES`] | the loader errors, before reading |
 //! | input files | regular files only | devices, FIFOs and directories are refused unread |
 //! | UV coordinates | `+-`[`MAX_UV`] | [`Error::Limit`] before the measurement |
 //! | cells a measurement visits | [`max_cell_visits`] | [`Error::Limit`] before the measurement |
@@ -13,20 +13,17 @@
 //! The glTF loader has its own caps on node instances, triangles and view-less accessors
 //! (`mesh::gltf`).
 
-use std::io::Read;
-use std::path::Path;
+use pamip_core::error::{Error, Result};
+use pamip_core::image::{level_count, level_size};
+use pamip_core::method::Method;
+use pamip_core::texture::BitDepth;
 
-use crate::error::{Error, Result};
-use crate::image::{level_count, level_size};
-use crate::method::Method;
-use crate::pipeline::Format;
-use crate::texture::BitDepth;
+use crate::write::FileFormat;
 
-pub use crate::measure::{max_cell_visits, MeasurePlan, MAX_UV};
-pub use crate::texture::load::MAX_TEXTURE_SIZE;
+pub use pamip_core::measure::{max_cell_visits, MeasurePlan, MAX_UV};
 
-/// The largest input file (mesh, material library, buffer, image) read: 4 GiB.
-pub const MAX_INPUT_BYTES: u64 = 1 << 32;
+/// The largest texture side, read, generated or resampled: 16384.
+pub const MAX_TEXTURE_SIZE: usize = 16384;
 
 /// What a run may use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -69,49 +66,22 @@ fn check_size(what: &str, width: usize, height: usize, max: usize) -> Result<()>
     Ok(())
 }
 
-/// Reads an input file whole: only regular files (a device such as `/dev/zero` or a FIFO would
-/// never end, or block), at most [`MAX_INPUT_BYTES`]. The error is one line naming `path`.
-pub fn read_input(path: &Path) -> Result<Vec<u8>> {
-    read_bounded(path).map_err(|m| Error::input(path, m))
-}
-
-/// [`read_input`] with the message alone.
-pub(crate) fn read_bounded(path: &Path) -> std::result::Result<Vec<u8>, String> {
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
-    if !meta.is_file() {
-        let what = if meta.is_dir() {
-            "a directory"
-        } else {
-            "a device, FIFO or socket"
-        };
-        return Err(format!("cannot read: not a regular file ({what})"));
-    }
-    if meta.len() > MAX_INPUT_BYTES {
-        return Err(format!(
-            "the file has {} bytes; inputs may have at most {} ({})",
-            meta.len(),
-            MAX_INPUT_BYTES,
-            format_bytes(MAX_INPUT_BYTES)
-        ));
-    }
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(MAX_INPUT_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| format!("cannot read: {e}"))?;
-    if bytes.len() as u64 > MAX_INPUT_BYTES {
-        return Err(format!(
-            "the file grew past {} while it was read",
-            format_bytes(MAX_INPUT_BYTES)
-        ));
-    }
-    Ok(bytes)
-}
-
 /// The machine's physical memory (Linux: `MemTotal` of `/proc/meminfo`), if known.
 pub fn physical_memory() -> Option<u64> {
+    meminfo("MemTotal")
+}
+
+/// The memory available now (Linux: `MemAvailable` of `/proc/meminfo`), if known.
+pub fn available_memory() -> Option<u64> {
+    meminfo("MemAvailable")
+}
+
+/// One `/proc/meminfo` entry, in bytes.
+fn meminfo(key: &str) -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let line = text
+        .lines()
+        .find(|l| l.strip_prefix(key).is_some_and(|r| r.starts_with(':')))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     kib.checked_mul(1024)
 }
@@ -180,7 +150,7 @@ pub struct RunShape<'a> {
     pub encoded_bytes: u64,
     pub triangles: usize,
     pub methods: &'a [Method],
-    pub formats: &'a [Format],
+    pub formats: &'a [FileFormat],
     /// The measurement's plan, when some method uses the surface.
     pub measure: Option<MeasurePlan>,
     /// Threads of the parallel stages (each may hold scratch and an encoder's buffers).
@@ -230,7 +200,7 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
         BitDepth::U16 => 2,
         BitDepth::F32 => 4,
     };
-    let mesh = s.triangles as u64 * std::mem::size_of::<crate::mesh::Triangle>() as u64;
+    let mesh = s.triangles as u64 * std::mem::size_of::<pamip_core::mesh::Triangle>() as u64;
     let texture = n * c * F32;
     let threads = s.threads.max(1) as u64;
 
@@ -254,16 +224,16 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
     // Encoders: one file per thread at a time, raw samples plus the encoded output.
     // PNG: one level per file, 8 or 16 bits. The other formats (KTX2, DDS): the whole chain in
     // one file, RGBA whatever the channels, at most 4 bytes a sample.
-    let out_sample = |f: Format| match (f, s.depth) {
+    let out_sample = |f: FileFormat| match (f, s.depth) {
         (_, BitDepth::U8) => 1,
-        (Format::Png, _) | (_, BitDepth::U16) => 2,
+        (FileFormat::Png, _) | (_, BitDepth::U16) => 2,
         _ => 4,
     };
     let file = s
         .formats
         .iter()
         .map(|&f| match f {
-            Format::Png => 2 * n * c * out_sample(f) + (1 << 16),
+            FileFormat::Png => 2 * n * c * out_sample(f) + (1 << 16),
             _ => 2 * chain_texels * 4 * out_sample(f) + (1 << 12),
         })
         .max()
@@ -286,7 +256,7 @@ fn files(s: &RunShape, levels: usize) -> u64 {
         .formats
         .iter()
         .map(|f| match f {
-            Format::Png => levels as u64,
+            FileFormat::Png => levels as u64,
             _ => 1,
         })
         .sum();
@@ -346,7 +316,7 @@ mod tests {
             encoded_bytes: 0,
             triangles: 2,
             methods,
-            formats: &[Format::Png, Format::Ktx2],
+            formats: &[FileFormat::Png, FileFormat::Ktx2],
             measure: None,
             threads: 2,
         };

@@ -26,7 +26,7 @@ pub(super) fn run(a: &EvalArgs) -> anyhow::Result<()> {
     if !a.methods.is_empty() {
         opts.methods = a.methods.clone();
     }
-    opts.solve.tolerance = a.scene.tolerance;
+    opts.solve.tolerance = a.scene.process.tolerance;
     opts.limits = Limits {
         max_memory: a.scene.max_memory,
     };

@@ -1,5 +1,5 @@
 //! Convex polygon clipping against axis-aligned lines and closed-form polygon moments
-//! (DESIGN.md section 4).
+//! (docs/design.md section 4).
 
 /// A convex polygon; a triangle clipped by two strips has at most 7 vertices.
 #[derive(Clone, Copy, Debug)]

@@ -1,4 +1,4 @@
-//! One axis of the integration grid (DESIGN.md section 4).
+//! One axis of the integration grid (docs/design.md section 4).
 //!
 //! The grid is a tensor product of two axes. An axis holds the lines, in normalised texture
 //! coordinates, between which every basis function that a computation needs is a polynomial:
@@ -139,7 +139,7 @@ impl Axis {
         }
     }
 
-    /// The two taps of level `l`'s bilinear reconstruction on cell `p` (DESIGN.md section 2).
+    /// The two taps of level `l`'s bilinear reconstruction on cell `p` (docs/design.md section 2).
     /// Both taps may name the same texel (clamped borders, one-texel levels); callers add.
     pub fn taps(&self, l: usize, p: usize) -> [Tap; 2] {
         let nl = level_len(self.n, l);

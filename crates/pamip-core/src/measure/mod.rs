@@ -1,11 +1,11 @@
 //! The surface measure: the mesh's surface seen from texture space, integrated exactly.
 //!
 //! Every triangle `T` with 3-D area `A_T` and UV area `a_T` spreads its surface over its UV
-//! polygon with density `rho_T = A_T / a_T` (DESIGN.md section 2). [`SurfaceMeasure`] clips every
+//! polygon with density `rho_T = A_T / a_T` (docs/design.md section 2). [`SurfaceMeasure`] clips every
 //! triangle against the base grid `G_0` (the half-texel grid of level 0, plus every level's
 //! texel centres for sizes that are not powers of two) and keeps, per cell, the moments
 //! `m[3a + b] = integral over the cell of s^a t^b rho dt` (`a, b in {0, 1, 2}`, `s, t` the cell's
-//! local coordinates in `[0, 1]`, `dt` in UV area) in closed form (DESIGN.md section 4).
+//! local coordinates in `[0, 1]`, `dt` in UV area) in closed form (docs/design.md section 4).
 //!
 //! Storage grows with the mesh, not with the texel count: the cells wholly inside a triangle
 //! (the common case, whose moments are `rho * FULL * cell area`) are kept as runs along a row
@@ -55,6 +55,69 @@ pub struct MeasureStats {
     pub degenerate: usize,
     /// Sum of `A_T` over the triangles that carry surface.
     pub surface_area: f64,
+}
+
+/// What a method reads besides level 0, and so what the surface measurement of a run must
+/// hold ([`SurfaceMeasure::measure`]): the union over the run's methods
+/// ([`crate::method::needs_of`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Needs {
+    /// The surface area each level-0 texel carries ([`SurfaceMeasure::texel_areas`]).
+    pub areas: bool,
+    /// Every cell's nine moments on the base grid (docs/design.md section 4), which also give the
+    /// areas.
+    pub moments: bool,
+    /// The parameterization's stretch per block ([`Stretch`]): the footprint
+    /// shape of `pam-render`'s targets.
+    pub stretch: bool,
+}
+
+impl Needs {
+    /// Nothing: an image-space method, which ignores the mesh.
+    pub const NOTHING: Needs = Needs {
+        areas: false,
+        moments: false,
+        stretch: false,
+    };
+    /// Per-texel areas only (`box-ignore`, `pam-box`): the texel grid, a quarter of the cells.
+    pub const AREAS: Needs = Needs {
+        areas: true,
+        moments: false,
+        stretch: false,
+    };
+    /// The moments (`pam-tent`, the least-squares methods, the trilinear objective).
+    pub const MOMENTS: Needs = Needs {
+        areas: true,
+        moments: true,
+        stretch: false,
+    };
+    /// The moments and the stretch (`pam-render`).
+    pub const FOOTPRINT: Needs = Needs {
+        areas: true,
+        moments: true,
+        stretch: true,
+    };
+
+    /// What either needs.
+    pub const fn union(self, other: Needs) -> Needs {
+        Needs {
+            areas: self.areas || other.areas,
+            moments: self.moments || other.moments,
+            stretch: self.stretch || other.stretch,
+        }
+    }
+
+    /// Whether anything of the surface is read.
+    pub const fn surface(self) -> bool {
+        self.areas || self.moments || self.stretch
+    }
+
+    /// Whether `have` (what a measurement holds) covers these needs.
+    pub const fn met_by(self, have: Needs) -> bool {
+        (!self.areas || have.areas)
+            && (!self.moments || have.moments)
+            && (!self.stretch || have.stretch)
+    }
 }
 
 /// Per-cell surface moments of a mesh over a `width x height` texture (see the module docs).
@@ -123,8 +186,35 @@ impl SurfaceMeasure {
     /// [`MAX_UV`] or the measurement would visit more than [`max_cell_visits`] grid cells
     /// (checked before any work is done; see [`MeasurePlan`]).
     pub fn try_new(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
-        let (xa, ya) = Self::axes(width, height, edges, true);
-        Self::build(mesh, width, height, edges, xa, ya, true)
+        Self::measure(mesh, width, height, edges, Needs::FOOTPRINT)
+    }
+
+    /// Measures what `needs` says and no more: per-texel areas on the texel grid, or the nine
+    /// moments of every cell of the base grid, and the stretch when asked for (the one
+    /// measurement of a run, for the union of its methods' [`Needs`]). Errors as
+    /// [`SurfaceMeasure::try_new`].
+    pub fn measure(
+        mesh: &Mesh,
+        width: usize,
+        height: usize,
+        edges: Edges,
+        needs: Needs,
+    ) -> Result<Self> {
+        let (xa, ya) = Self::axes(width, height, edges, needs.moments);
+        let mut m = Self::build(mesh, width, height, edges, xa, ya, needs.moments)?;
+        if needs.stretch {
+            m.stretch = Some(Stretch::new(mesh, width, height, edges));
+        }
+        Ok(m)
+    }
+
+    /// What this measurement holds, as [`Needs`] (which methods it can serve).
+    pub fn holds(&self) -> Needs {
+        Needs {
+            areas: true,
+            moments: self.moments,
+            stretch: self.stretch.is_some(),
+        }
     }
 
     /// Measures only the surface area each level-0 texel carries: all that `box-ignore` and
@@ -137,8 +227,7 @@ impl SurfaceMeasure {
 
     /// [`SurfaceMeasure::areas`], with the errors of [`SurfaceMeasure::try_new`].
     pub fn try_areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
-        let (xa, ya) = Self::axes(width, height, edges, false);
-        Self::build(mesh, width, height, edges, xa, ya, false)
+        Self::measure(mesh, width, height, edges, Needs::AREAS)
     }
 
     /// What a measurement (with all moments, or areas only) would cost, and whether it is
@@ -148,11 +237,11 @@ impl SurfaceMeasure {
         width: usize,
         height: usize,
         edges: Edges,
-        moments: bool,
+        needs: Needs,
     ) -> Result<MeasurePlan> {
         assert!(width > 0 && height > 0, "texture size must be positive");
-        let (xa, ya) = Self::axes(width, height, edges, moments);
-        plan::prepare(mesh, &xa, &ya, moments).map(|p| p.2)
+        let (xa, ya) = Self::axes(width, height, edges, needs.moments);
+        plan::prepare(mesh, &xa, &ya, needs.moments).map(|p| p.2)
     }
 
     fn axes(width: usize, height: usize, edges: Edges, moments: bool) -> (Axis, Axis) {
@@ -228,12 +317,12 @@ impl SurfaceMeasure {
             moments,
             bands,
             stats,
-            stretch: moments.then(|| Stretch::new(mesh, width, height, edges)),
+            stretch: None,
         })
     }
 
-    /// The parameterization's stretch (kept by [`SurfaceMeasure::new`], not by
-    /// [`SurfaceMeasure::areas`]).
+    /// The parameterization's stretch (measured when [`Needs::stretch`] asks for it, as by
+    /// [`SurfaceMeasure::new`]).
     pub fn stretch(&self) -> Option<&Stretch> {
         self.stretch.as_ref()
     }
@@ -279,7 +368,7 @@ impl SurfaceMeasure {
     }
 
     /// The surface area each level-0 texel carries, `a_k = integral over square_k of rho`
-    /// (DESIGN.md section 3, `pam-box`), row-major.
+    /// (docs/design.md section 3, `pam-box`), row-major.
     pub fn texel_areas(&self) -> Vec<f64> {
         let (w, nx) = (self.width, self.xa.cells());
         let tx: Vec<usize> = (0..nx).map(|p| texel_of(&self.xa, p)).collect();

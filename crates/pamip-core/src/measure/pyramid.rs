@@ -1,4 +1,4 @@
-//! Moments on the coarse grids `G_l` (DESIGN.md section 4), built level by level.
+//! Moments on the coarse grids `G_l` (docs/design.md section 4), built level by level.
 //!
 //! `G_1` gathers the base grid's cells; `G_(l+1)` gathers `G_l`'s. On `G_l` the hats of levels
 //! `>= l` are polynomial, so the integrals that level `l`'s methods need are exact linear

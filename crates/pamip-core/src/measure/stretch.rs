@@ -1,5 +1,5 @@
 //! The parameterization's stretch: the shape a round surface footprint takes in texture space
-//! (DESIGN.md section 9, "pam-render").
+//! (docs/design.md section 9, "pam-render").
 //!
 //! A triangle's map from its surface to level-0 texels is linear, `J` (2 x 3 on the tangent
 //! plane). A disk of radius `s` on the surface lands on an ellipse whose extent along `u` is

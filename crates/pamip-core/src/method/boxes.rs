@@ -1,4 +1,4 @@
-//! `box`, `box-ignore` and `pam-box` (DESIGN.md section 3): repeated weighted box reductions of
+//! `box`, `box-ignore` and `pam-box` (docs/design.md section 3): repeated weighted box reductions of
 //! the previous level ([`resample::box_reduce`]), each texel `sum w_k c_k / sum w_k`.
 //!
 //! `box` weighs every texel 1. `box-ignore` weighs a texel 1 when some triangle overlaps it and

@@ -1,4 +1,4 @@
-//! `tent` and `lanczos3` (DESIGN.md section 3): separable kernels evaluated from level 0
+//! `tent` and `lanczos3` (docs/design.md section 3): separable kernels evaluated from level 0
 //! directly for every level, scaled to the destination texel size
 //! ([`resample::tent_level`], [`resample::lanczos3_level`]); and `kaiser`, the Basis
 //! Universal encoder's default mip filter, level by level ([`resample::kaiser_level`]).

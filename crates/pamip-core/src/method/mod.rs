@@ -1,8 +1,8 @@
-//! Mip methods (DESIGN.md section 3): each one makes levels `1..L` from level 0.
+//! Mip methods (docs/design.md section 3): each one makes levels `1..L` from level 0.
 //!
 //! [`Method`] names them; its [`table`] says, per method, the name, what it needs, its memory
-//! and how it is built. Each family is built in its own file: [`boxes`] (`box`, `box-ignore`,
-//! `pam-box`), [`kernels`] (`tent`, `lanczos3`, `kaiser`), [`pam`] (`pam-tent`) and [`least_squares`]
+//! and how it is built. Each family is built in its own file: `boxes` (`box`, `box-ignore`,
+//! `pam-box`), `kernels` (`tent`, `lanczos3`, `kaiser`), `pam` (`pam-tent`) and `least_squares`
 //! (`pam-bilinear`, `pam-trilinear` and their constrained forms); the image-space filters the
 //! first two use are [`crate::resample`]'s.
 //!
@@ -16,8 +16,10 @@ pub mod objective;
 mod pam;
 pub mod table;
 
+pub use crate::measure::Needs;
+pub use least_squares::profile;
 pub use least_squares::SolveOptions;
-pub use table::{MethodInfo, Needs};
+pub use table::MethodInfo;
 
 use std::fmt;
 use std::str::FromStr;
@@ -97,13 +99,13 @@ impl Method {
 
     /// Whether the method reads the surface measure (all but the image-space baselines).
     pub fn uses_surface(self) -> bool {
-        self.needs() != Needs::Nothing
+        self.needs().surface()
     }
 
-    /// Whether the method needs the measure's moments ([`SurfaceMeasure::new`]) rather than
-    /// only per-texel areas ([`SurfaceMeasure::areas`]).
+    /// Whether the method needs the measure's moments rather than only per-texel areas
+    /// ([`Needs::moments`]).
     pub fn needs_moments(self) -> bool {
-        self.needs() == Needs::Moments
+        self.needs().moments
     }
 
     /// Whether `pamip eval` compares the method when none is named (all but `tent` and
@@ -111,6 +113,13 @@ impl Method {
     pub fn shown_in_eval(self) -> bool {
         self.info().shown_in_eval
     }
+}
+
+/// What a run of `methods` needs measured: the union of their [`Needs`].
+pub fn needs_of(methods: &[Method]) -> Needs {
+    methods
+        .iter()
+        .fold(Needs::NOTHING, |n, m| n.union(m.needs()))
 }
 
 impl fmt::Display for Method {
@@ -176,9 +185,9 @@ impl<'a> MipBuilder<'a> {
     /// The full chain of `method`, level 0 included.
     pub fn build(&self, method: Method) -> Result<MipChain> {
         let info = method.info();
-        let measure = match info.needs {
-            Needs::Nothing => None,
-            _ => Some(self.measure(method)?),
+        let measure = match info.needs.surface() {
+            false => None,
+            true => Some(self.measure(method)?),
         };
         (info.build)(&Source {
             method,
@@ -195,9 +204,11 @@ impl<'a> MipBuilder<'a> {
         let m = self.measure.ok_or_else(|| {
             Error::Internal(format!("method {method} needs a mesh (a surface measure)"))
         })?;
-        if method.needs_moments() && !m.has_moments() {
+        if !method.needs().met_by(m.holds()) {
             return Err(Error::Internal(format!(
-                "method {method} needs a surface measure with moments (SurfaceMeasure::new)"
+                "method {method} needs a surface measure with {:?}, the measure holds {:?}",
+                method.needs(),
+                m.holds()
             )));
         }
         if (m.width(), m.height()) != (self.level0.width, self.level0.height) {

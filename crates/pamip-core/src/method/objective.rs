@@ -1,4 +1,4 @@
-//! The least-squares objectives of DESIGN.md section 3, evaluated exactly for any chain.
+//! The least-squares objectives of docs/design.md section 3, evaluated exactly for any chain.
 //!
 //! With `g_0 = f` (level 0 is the input) the trilinear objective is
 //!
@@ -84,7 +84,7 @@ impl Objective {
         objective_terms(&self.asm, &chain.levels[1..])
     }
 
-    /// The trilinear objective `E` of `chain` (DESIGN.md section 3; its level 0 is taken as
+    /// The trilinear objective `E` of `chain` (docs/design.md section 3; its level 0 is taken as
     /// the input `f` the measure was prepared with).
     pub fn trilinear(&self, chain: &MipChain) -> f64 {
         let t = self.terms(chain);

@@ -1,5 +1,5 @@
 //! `pam-tent`, the parameterization-aware filter that integrates the level's own hat over the
-//! surface (DESIGN.md section 3).
+//! surface (docs/design.md section 3).
 
 use super::table::{moment_grid_bytes, Source, F32};
 use crate::chain::MipChain;

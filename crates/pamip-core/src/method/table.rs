@@ -1,8 +1,8 @@
 //! The method table: one row per [`Method`] says everything the rest of pamip asks about it.
 //!
-//! A row gives the method's command-line name (DESIGN.md section 3 names them), a one-line
+//! A row gives the method's command-line name (docs/design.md section 3 names them), a one-line
 //! description, what it reads besides level 0 ([`Needs`]), the bytes of its working set
-//! ([`crate::limits::method_bytes`]; `tests/limits.rs` calibrates them against the counting
+//! (`pamip_io::limits::method_bytes`; `tests/limits.rs` calibrates them against the counting
 //! allocator), whether `pamip eval` compares it by default, and the function that builds its
 //! chain (each family in its own file). [`Method::ALL`], [`Method::name`], `FromStr`, `Display`,
 //! [`Method::uses_surface`] and [`Method::needs_moments`] all read the table.
@@ -15,18 +15,7 @@ use crate::chain::MipChain;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::measure::SurfaceMeasure;
-
-/// What a method reads besides level 0.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Needs {
-    /// Nothing: an image-space method, which ignores the mesh.
-    Nothing,
-    /// The surface area each texel carries ([`SurfaceMeasure::areas`]).
-    Areas,
-    /// The measure's per-cell moments ([`SurfaceMeasure::new`]).
-    Moments,
-}
+use crate::measure::{Needs, SurfaceMeasure};
 
 /// One method's row.
 #[derive(Clone, Copy, Debug)]
@@ -40,7 +29,7 @@ pub struct MethodInfo {
     /// Whether `pamip eval` compares it when no method is named.
     pub shown_in_eval: bool,
     /// Bytes of its working set beyond its finished chain and the surface measure, for a
-    /// `width x height` texture of `channels` (see [`crate::limits::method_bytes`]).
+    /// `width x height` texture of `channels` (see `pamip_io::limits::method_bytes`).
     pub memory: fn(width: usize, height: usize, channels: usize) -> u64,
     /// Makes the full chain, level 0 included.
     pub(crate) build: fn(&Source<'_>) -> Result<MipChain>,
@@ -75,7 +64,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::Box,
         name: "box",
         description: "mean of the texels under each texel (image space)",
-        needs: Needs::Nothing,
+        needs: Needs::NOTHING,
         shown_in_eval: true,
         memory: boxes::box_bytes,
         build: boxes::build_box,
@@ -84,7 +73,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::Tent,
         name: "tent",
         description: "tent kernel of one destination texel radius, from level 0 (image space)",
-        needs: Needs::Nothing,
+        needs: Needs::NOTHING,
         shown_in_eval: false,
         memory: kernels::kernel_bytes,
         build: kernels::build_tent,
@@ -93,7 +82,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::Lanczos3,
         name: "lanczos3",
         description: "Lanczos kernel, a = 3 destination texels, from level 0 (image space)",
-        needs: Needs::Nothing,
+        needs: Needs::NOTHING,
         shown_in_eval: false,
         memory: kernels::kernel_bytes,
         build: kernels::build_lanczos3,
@@ -103,7 +92,7 @@ pub static TABLE: [MethodInfo; 12] = [
         name: "kaiser",
         description:
             "Basis Universal's default: Kaiser-windowed sinc, 3 texels, level by level (image space)",
-        needs: Needs::Nothing,
+        needs: Needs::NOTHING,
         shown_in_eval: true,
         memory: kernels::kernel_bytes,
         build: kernels::build_kaiser,
@@ -112,7 +101,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::BoxIgnore,
         name: "box-ignore",
         description: "box over the texels some triangle overlaps, then gutter filling",
-        needs: Needs::Areas,
+        needs: Needs::AREAS,
         shown_in_eval: true,
         memory: boxes::surface_box_bytes,
         build: boxes::build_box_ignore,
@@ -121,7 +110,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::PamBox,
         name: "pam-box",
         description: "texels weighted by the surface area they carry (sum color x area / sum area)",
-        needs: Needs::Areas,
+        needs: Needs::AREAS,
         shown_in_eval: true,
         memory: boxes::surface_box_bytes,
         build: boxes::build_pam_box,
@@ -130,7 +119,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::PamTent,
         name: "pam-tent",
         description: "the level's own hat, normalised and weighted by the surface measure",
-        needs: Needs::Moments,
+        needs: Needs::MOMENTS,
         shown_in_eval: true,
         memory: pam::tent_bytes,
         build: pam::build_tent,
@@ -140,7 +129,7 @@ pub static TABLE: [MethodInfo; 12] = [
         name: "pam-bilinear",
         description:
             "per level, the least-squares fit of its bilinear reconstruction over the surface",
-        needs: Needs::Moments,
+        needs: Needs::MOMENTS,
         shown_in_eval: true,
         memory: least_squares::working_bytes,
         build: least_squares::build_bilinear,
@@ -149,7 +138,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::PamBilinearConstrained,
         name: "pam-bilinear-constrained",
         description: "pam-bilinear with every coefficient in the storable range",
-        needs: Needs::Moments,
+        needs: Needs::MOMENTS,
         shown_in_eval: true,
         memory: least_squares::working_bytes,
         build: least_squares::build_bilinear_constrained,
@@ -158,7 +147,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::PamTrilinear,
         name: "pam-trilinear",
         description: "all levels at once, least squares over every trilinear level of detail",
-        needs: Needs::Moments,
+        needs: Needs::MOMENTS,
         shown_in_eval: true,
         memory: least_squares::working_bytes,
         build: least_squares::build_trilinear,
@@ -167,7 +156,7 @@ pub static TABLE: [MethodInfo; 12] = [
         method: Method::PamTrilinearConstrained,
         name: "pam-trilinear-constrained",
         description: "pam-trilinear with every coefficient in the storable range",
-        needs: Needs::Moments,
+        needs: Needs::MOMENTS,
         shown_in_eval: true,
         memory: least_squares::working_bytes,
         build: least_squares::build_trilinear_constrained,
@@ -177,7 +166,7 @@ pub static TABLE: [MethodInfo; 12] = [
         name: "pam-render",
         description: "per level, the range-bounded fit to what views at its levels of detail \
             see: the surface-weighted mean over each pixel's footprint",
-        needs: Needs::Moments,
+        needs: Needs::FOOTPRINT,
         shown_in_eval: true,
         memory: least_squares::render_bytes,
         build: least_squares::build_render,

@@ -10,7 +10,7 @@ use crate::edge::{EdgeMode, Edges};
 use crate::error::{Error, Result};
 use crate::limits::{self, Limits};
 use crate::method::Method;
-use crate::pipeline::{self, Job};
+use crate::pipeline::{self, ChainRequest, InputOptions};
 use crate::render;
 use crate::texture::load::TextureInfo;
 use crate::texture::{BitDepth, StoredFormat};
@@ -120,20 +120,9 @@ impl SceneOptions {
                 limits::check_texture_size("--plane-texture-size", n, n)?;
                 let edges = Edges::both(self.edge.unwrap_or_default());
                 let mesh = render::scene::nonuniform_plane();
-                let mut check = |info: &TextureInfo| {
-                    let file = Path::new(PLANE_MESH);
-                    pipeline::check_run_memory(
-                        &limits,
-                        file,
-                        &mesh,
-                        edges,
-                        info,
-                        methods,
-                        &[],
-                        false,
-                    )
-                    .map(|_| ())
-                };
+                let request = ChainRequest::new(Path::new(PLANE_MESH), &mesh, edges, methods);
+                let mut check =
+                    |info: &TextureInfo| request.check_memory(info, &[], &limits).map(|_| ());
                 let texture = match &self.texture {
                     Some(p) => {
                         plan.input(p);
@@ -167,15 +156,16 @@ impl SceneOptions {
                 let Some(mesh) = &self.mesh else {
                     return Err(usage("give a mesh file, or --scene plane".into()));
                 };
-                let job = load_job(
-                    mesh,
-                    self.texture.as_deref(),
-                    self.texture_index,
-                    self.edge,
-                    self.color,
-                    methods,
-                );
-                let (l, _) = pipeline::load_within(&job, &limits)?;
+                let input = InputOptions {
+                    mesh: mesh.clone(),
+                    texture: self.texture.clone(),
+                    texture_index: self.texture_index,
+                    edge: self.edge,
+                    color: self.color,
+                };
+                let empty = crate::mesh::Mesh::default();
+                let request = ChainRequest::new(mesh, &empty, Edges::default(), methods);
+                let (l, _) = pipeline::load_within(&input, &request, &[], &limits)?;
                 plan.inputs(&l.inputs);
                 let mut s = Scene::orbit(l.mesh, l.texture, l.edges, views, self.aniso, self.fov);
                 s.mesh_name = mesh.display().to_string();
@@ -199,31 +189,4 @@ pub fn check_distances(opts: &Options) -> Result<()> {
 
 fn usage(m: String) -> Error {
     Error::Usage(m)
-}
-
-/// The job of a command that loads a mesh and its texture but writes no chains (`eval`,
-/// `render`, `bench`): `methods` are what the memory check counts.
-pub fn load_job(
-    mesh: &Path,
-    texture: Option<&Path>,
-    texture_index: Option<usize>,
-    edge: Option<EdgeMode>,
-    color: Option<ColorSpace>,
-    methods: &[Method],
-) -> Job {
-    Job {
-        mesh: mesh.to_path_buf(),
-        texture: texture.map(Path::to_path_buf),
-        texture_index,
-        methods: methods.to_vec(),
-        edge,
-        color,
-        formats: vec![],
-        out: PathBuf::new(),
-        codec: None,
-        channels: Default::default(),
-        solve: Default::default(),
-        objective: false,
-        gutter: Default::default(),
-    }
 }

@@ -1,14 +1,15 @@
-//! Render-space evaluation of mip methods (DESIGN.md section 7): every method's chain is
+//! Render-space evaluation of mip methods (docs/design.md section 7): every method's chain is
 //! rendered from every view at every distance exactly as a GPU samples it, compared with the
 //! supersampled truth, and reported as `report.json`, SVG plots, PNG renders with error heat
 //! maps, and one `index.html` that shows them.
 //!
 //! The protocol, fixed before any result:
 //!
-//! * **Chains.** Each method's chain is built by [`crate::method::MipBuilder`] over one shared
-//!   [`crate::measure::SurfaceMeasure`] and then stored as the texture would be shipped: encoded to the input's
-//!   stored format (8-bit sRGB for 8-bit images) and decoded back, so that what is rendered is
-//!   what a GPU would read (clamped and quantised).
+//! * **Chains.** Each method's chain is made by the chain stage of every command
+//!   ([`crate::pipeline::make_chains`]: one surface measurement, the gutter policy) and then
+//!   stored as the texture would be shipped: encoded to the input's stored format (8-bit sRGB
+//!   for 8-bit images) and decoded back, so that what is rendered is what a GPU would read
+//!   (clamped and quantised), and with `--codec` encoded and decoded back too.
 //! * **Test render.** [`crate::render::render`]: one sample at each pixel centre, exact UV
 //!   Jacobian, trilinear or anisotropic filtering (the view's `aniso`).
 //! * **Truth.** [`crate::render::truth`]: the mean of level 0, bilinear, over `S x S` jittered
@@ -35,13 +36,14 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::chain::MipChain;
 use crate::color::ColorSpace;
 use crate::edge::Edges;
+use crate::encode::CodecOptions;
 use crate::error::{Error, Result};
 use crate::image::Image;
 use crate::mesh::Mesh;
-use crate::method::{Method, SolveOptions};
+use crate::method::Method;
+use crate::pipeline::{make_chains, ChainRequest, MadeChain, ProcessOptions};
 use crate::render::{self, scene, Frame, Orbit, Render, View};
 use crate::texture::{BitDepth, StoredFormat, Texture};
 use crate::write::OutputPlan;
@@ -173,13 +175,12 @@ pub struct Options {
     /// Write the renders and heat maps of the first `image_views` views (all distances).
     pub image_views: usize,
     pub renderer: Renderer,
-    /// How far the surface methods' gutter colours reach (as `pamip generate --gutter`).
-    pub gutter: crate::gutter::Gutter,
-    /// Render the chains as a GPU reads them after this codec (`--codec`): encoded and decoded
-    /// back ([`shipped`]); `None`: the stored format alone.
-    pub codec: Option<crate::encode::Codec>,
-    /// The encoder settings of `codec` (UASTC level and RDO, ETC1S quality and level).
-    pub codec_settings: crate::encode::CodecSettings,
+    /// The solver and the gutter policy (as `pamip generate`'s `--tolerance` and `--gutter`).
+    pub process: ProcessOptions,
+    /// Render the chains as a GPU reads them after this codec (`--codec`, with the encoders'
+    /// settings): encoded and decoded back ([`shipped`]); `codec: None`: the stored format
+    /// alone.
+    pub codec: CodecOptions,
 }
 
 impl Default for Options {
@@ -191,9 +192,8 @@ impl Default for Options {
             samples: 8,
             image_views: 4,
             renderer: Renderer::Software,
-            gutter: crate::gutter::Gutter::default(),
-            codec: None,
-            codec_settings: Default::default(),
+            process: ProcessOptions::default(),
+            codec: CodecOptions::default(),
         }
     }
 }
@@ -263,14 +263,13 @@ pub enum Progress {
     Render(String),
 }
 
-/// The stored form of a chain: each level encoded to `texture`'s stored format and decoded back
-/// (clamped and, for 8/16-bit formats, rounded), as a shipped texture is.
-pub fn as_stored(texture: &Texture, chain: &MipChain) -> Vec<Image> {
-    chain
-        .levels
+/// The working values of stored levels as a shipped texture holds them: quantised to
+/// `texture`'s stored format (8/16-bit formats rounded) and decoded back.
+pub fn as_stored(texture: &Texture, stored: &[Image]) -> Vec<Image> {
+    stored
         .iter()
         .map(|l| {
-            let mut s = texture.to_stored(l);
+            let mut s = l.clone();
             match texture.format.depth {
                 BitDepth::U8 => s
                     .data
@@ -287,42 +286,23 @@ pub fn as_stored(texture: &Texture, chain: &MipChain) -> Vec<Image> {
         .collect()
 }
 
-/// What a GPU reads of each chain, as `pamip generate` ships it: the surface methods'
-/// gutters compacted per `opts.gutter` (`crate::gutter::Reach`), every level in the texture's
+/// What a GPU reads of each chain, as `pamip generate` ships it: every level in the texture's
 /// stored format ([`as_stored`]) and, with `opts.codec`, encoded and decoded back
-/// (`crate::encode::round_trip`, with `opts.codec_settings`).
-pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<Vec<Vec<Image>>> {
-    let img = &scene.texture.image;
-    let reach = match chains.iter().any(|(m, _, _)| m.uses_surface()) {
-        true => {
-            let name = Path::new(&scene.mesh_name);
-            let areas = crate::pipeline::measure_surface(
-                name,
-                &scene.mesh,
-                img.width,
-                img.height,
-                scene.edges,
-                false,
-            )?;
-            opts.gutter.reach(&areas)
-        }
-        false => None,
-    };
+/// (`crate::encode::round_trip`, with the codec's settings).
+pub fn shipped(scene: &Scene, opts: &Options, chains: &[MadeChain]) -> Result<Vec<Vec<Image>>> {
+    let t = &scene.texture;
     chains
         .iter()
-        .map(|(m, c, _)| {
-            let mut c = c.clone();
-            if let (Some(r), true) = (&reach, m.uses_surface()) {
-                r.compact(&mut c.levels);
-            }
-            let stored = as_stored(&scene.texture, &c);
-            let Some(codec) = opts.codec else {
-                return Ok(stored);
+        .map(|c| {
+            let Some(codec) = opts.codec.codec else {
+                return Ok(as_stored(t, &c.levels));
             };
-            let t = &scene.texture;
             let sampling = crate::encode::Sampling::Stored { normal_map: false };
-            let raw: Vec<Image> = stored.iter().map(|l| t.to_stored(l)).collect();
-            let settings = &opts.codec_settings;
+            let settings = &opts.codec.settings;
+            let raw = as_stored(t, &c.levels)
+                .iter()
+                .map(|l| t.to_stored(l))
+                .collect::<Vec<_>>();
             let back = crate::encode::round_trip(&raw, t.color, codec, settings, sampling)?;
             Ok(back
                 .into_iter()
@@ -376,53 +356,29 @@ fn psnr(rmse: f64) -> Option<f64> {
     (rmse > 0.0).then(|| -20.0 * rmse.log10())
 }
 
-/// A method, its chain and the seconds it took to build.
-pub type BuiltChain = (Method, MipChain, f64);
-
-/// Builds each method's chain over one shared surface measure; returns the chains with their
-/// build times (seconds) and the measuring time. [`build_chains_with`] with the default solver
-/// options.
-pub fn build_chains(
+/// Every method's chain of `scene`, made by the chain stage of every command
+/// ([`make_chains`]: one measurement, the gutter policy of `process`), with the measuring time
+/// (seconds). UVs past the limits and a mesh with nothing to measure are errors naming the
+/// scene's mesh; a method that fails fails the evaluation.
+pub fn make_scene_chains(
     scene: &Scene,
     methods: &[Method],
+    process: ProcessOptions,
     progress: &mut dyn FnMut(Progress),
-) -> Result<(Vec<BuiltChain>, f64)> {
-    build_chains_with(scene, methods, SolveOptions::default(), progress)
-}
-
-/// [`build_chains`] with the least-squares methods solving per `solve` (its bounds come from
-/// the texture's storable range). The measure and the builder are generate's
-/// ([`crate::pipeline::measure_surface`], [`crate::pipeline::builder`]): UVs past the limits
-/// and a mesh with nothing to measure are errors naming the scene's mesh.
-pub fn build_chains_with(
-    scene: &Scene,
-    methods: &[Method],
-    solve: SolveOptions,
-    progress: &mut dyn FnMut(Progress),
-) -> Result<(Vec<BuiltChain>, f64)> {
-    let img = &scene.texture.image;
-    let t = Instant::now();
-    let measure = crate::pipeline::measure_surface(
-        Path::new(&scene.mesh_name),
-        &scene.mesh,
-        img.width,
-        img.height,
-        scene.edges,
-        methods.iter().any(|m| m.needs_moments()),
-    )?;
-    let measure_s = t.elapsed().as_secs_f64();
-    let builder = crate::pipeline::builder(&scene.texture, scene.edges, &measure, solve);
-    let mut out: Vec<BuiltChain> = Vec::new();
-    for &m in methods {
-        if out.iter().any(|c| c.0 == m) {
-            continue;
+) -> Result<(Vec<MadeChain>, f64)> {
+    let name = Path::new(&scene.mesh_name);
+    let request = ChainRequest {
+        process,
+        ..ChainRequest::new(name, &scene.mesh, scene.edges, methods)
+    };
+    let mut texture = scene.texture.clone();
+    let made = make_chains(&request, &mut texture, &mut |stage| {
+        if let crate::pipeline::Stage::Method(m) = stage {
+            progress(Progress::Chain(m))
         }
-        progress(Progress::Chain(m));
-        let t = Instant::now();
-        let chain = builder.build(m)?;
-        out.push((m, chain, t.elapsed().as_secs_f64()));
-    }
-    Ok((out, measure_s))
+    })?;
+    let seconds = made.measure_seconds;
+    Ok((made.all_or_error()?, seconds))
 }
 
 /// Every file an evaluation of `scene` with `opts` may write into `out`: `report.json`,
@@ -473,29 +429,13 @@ enum TestRenderer {
     Gpu(Box<render::gpu::GpuRenderer>, Vec<render::gpu::GpuTexture>),
 }
 
-/// Runs the evaluation of `scene` and writes everything into `out`: `report.json`,
-/// `plots/*.svg`, `images/*.png` and `index.html`, all together at the end (nothing is
-/// replaced if it fails). [`evaluate_into`] with a plan of its own and the default solver
-/// options.
+/// Runs the evaluation of `scene` and stages everything it writes into `out` in `plan`:
+/// `report.json`, `plots/*.svg`, `images/*.png` and `index.html`. `plan` must hold the scene's
+/// inputs and [`plan_outputs`]' files; the caller commits them together (nothing is replaced if
+/// the evaluation fails).
 pub fn evaluate(
     scene: &Scene,
     opts: &Options,
-    out: &Path,
-    progress: &mut dyn FnMut(Progress),
-) -> Result<Report> {
-    let plan = OutputPlan::new().with_hint("choose another output directory");
-    plan_outputs(scene, opts, out, &plan)?;
-    let report = evaluate_into(scene, opts, SolveOptions::default(), out, &plan, progress)?;
-    plan.commit()?;
-    Ok(report)
-}
-
-/// Runs the evaluation of `scene` and stages every file of `out` in `plan` (see
-/// [`plan_outputs`]); the caller commits. The least-squares methods solve per `solve`.
-pub fn evaluate_into(
-    scene: &Scene,
-    opts: &Options,
-    solve: SolveOptions,
     out: &Path,
     plan: &OutputPlan,
     progress: &mut dyn FnMut(Progress),
@@ -510,7 +450,8 @@ pub fn evaluate_into(
     }
     crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
-    let (chains, measure_s) = build_chains_with(scene, &opts.methods, solve, progress)?;
+    opts.process.check()?;
+    let (chains, measure_s) = make_scene_chains(scene, &opts.methods, opts.process, progress)?;
     let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];
 
@@ -573,7 +514,7 @@ pub fn evaluate_into(
             truth_s += t.elapsed().as_secs_f64();
             progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
             let mut renders = Vec::new();
-            for (k, (m, _, _)) in chains.iter().enumerate() {
+            for (k, m) in chains.iter().map(|c| c.method).enumerate() {
                 let t = Instant::now();
                 let test = match &mut tr {
                     TestRenderer::Software => {
@@ -625,7 +566,7 @@ pub fn evaluate_into(
     timings.insert("measure".into(), measure_s.into());
     timings.insert(
         "chains".into(),
-        chains.iter().map(|(_, _, s)| s).sum::<f64>().into(),
+        chains.iter().map(|c| c.seconds).sum::<f64>().into(),
     );
     timings.insert("truth".into(), truth_s.into());
     timings.insert("render".into(), render_s.into());
@@ -639,7 +580,7 @@ pub fn evaluate_into(
         "triangles": scene.mesh.triangles.len(),
         "color": scene.texture.color,
         "edges": scene.edges,
-        "methods": chains.iter().map(|c| c.0.name()).collect::<Vec<_>>(),
+        "methods": chains.iter().map(|c| c.method.name()).collect::<Vec<_>>(),
         "views": scene.views.iter().map(|v| serde_json::json!({
             "name": v.name,
             "direction": [v.direction.x, v.direction.y, v.direction.z],
@@ -657,9 +598,9 @@ pub fn evaluate_into(
         "samples": opts.samples,
         "renderer": opts.renderer,
         "stored_as": format!("{:?}", scene.texture.format.depth).to_lowercase(),
-        "gutter": opts.gutter,
-        "codec": opts.codec,
-        "codec_settings": opts.codec.map(|_| format!("{:?}", opts.codec_settings)),
+        "gutter": opts.process.gutter,
+        "codec": opts.codec.codec,
+        "codec_settings": opts.codec.codec.map(|_| format!("{:?}", opts.codec.settings)),
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
                    channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \
@@ -692,7 +633,7 @@ pub fn evaluate_into(
 }
 
 /// Per-method means over the rows, ranked by mean RMSE.
-pub fn summarize(rows: &[Row], chains: &[BuiltChain]) -> Vec<MethodSummary> {
+pub fn summarize(rows: &[Row], chains: &[MadeChain]) -> Vec<MethodSummary> {
     use std::collections::HashMap;
     let key = |r: &Row| (r.view.clone(), r.distance.to_bits());
     let box_rmse: HashMap<_, f64> = rows
@@ -709,7 +650,8 @@ pub fn summarize(rows: &[Row], chains: &[BuiltChain]) -> Vec<MethodSummary> {
     }
     let mut out: Vec<MethodSummary> = chains
         .iter()
-        .map(|(m, _, secs)| {
+        .map(|c| {
+            let (m, secs) = (c.method, &c.seconds);
             let mine: Vec<&Row> = rows.iter().filter(|r| r.method == m.name()).collect();
             let n = mine.len().max(1) as f64;
             let has_box = !box_rmse.is_empty();

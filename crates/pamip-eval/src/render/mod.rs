@@ -1,5 +1,5 @@
 //! A software renderer that samples textures exactly as a GPU does, and the supersampled truth
-//! (DESIGN.md section 7).
+//! (docs/design.md section 7).
 //!
 //! ```text
 //! Mesh + Camera --Frame::new--> Frame (pixel centres: triangle, UV, exact Jacobian)

@@ -1,4 +1,4 @@
-//! Texture sampling exactly as the GPU defines it (DESIGN.md sections 2 and 7).
+//! Texture sampling exactly as the GPU defines it (docs/design.md sections 2 and 7).
 //!
 //! * **Bilinear** (`GL_LINEAR` within a level): at `x = u W - 1/2`, `y = v H - 1/2` the four
 //!   texels `floor(x) + {0, 1}` x `floor(y) + {0, 1}` are blended with the fractional parts as
@@ -114,7 +114,7 @@ pub fn trilinear(levels: &[Image], edges: Edges, t: DVec2, lambda: f64) -> [f32;
     acc
 }
 
-/// The unclamped level of detail of DESIGN.md section 7 for a `w x h` level 0:
+/// The unclamped level of detail of docs/design.md section 7 for a `w x h` level 0:
 /// `log2(max(|dt/dx|, |dt/dy|))` in texels (`-inf` for a zero footprint).
 pub fn lod(j: &Jacobian, w: usize, h: usize) -> f64 {
     let (px, py) = j.lengths(w, h);

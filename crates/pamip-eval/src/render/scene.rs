@@ -1,4 +1,4 @@
-//! The views of DESIGN.md section 7: an orbit around the asset's bounding sphere (directions on a
+//! The views of docs/design.md section 7: an orbit around the asset's bounding sphere (directions on a
 //! Fibonacci sphere, distances doubling so the screen size halves) and the built-in
 //! *nonuniform plane* of the slides.
 

@@ -30,22 +30,24 @@
 //! and writes; all of them go into one [`OutputPlan`], which refuses an output that would land
 //! on an input or on another output (after symlinks, `..` and hard links) before any chain is
 //! made. [`AssetPlan::make`] makes the chains through the functions of every command
-//! (`pipeline::check_run_memory` before each texture is decoded, `pipeline::measure_surface`,
-//! `pipeline::builder`, `encode::encode_levels`); the files are staged and renamed into place
-//! together, so a failure or an interrupt leaves no output of the run.
+//! ([`ChainRequest::check_memory`] before each texture is decoded, [`pipeline::make_chains`],
+//! [`crate::write::encode_chain`]); the files are staged and renamed into place together, so a
+//! failure or an interrupt leaves no output of the run.
 //!
 //! ```no_run
 //! use pamip_io::asset::{process_gltf, GltfOptions};
+//! use pamip_io::limits::Limits;
 //! use std::path::Path;
 //!
-//! let report = process_gltf(Path::new("scene.glb"), Path::new("scene.pamip.glb"), &GltfOptions::default())?;
+//! let (input, output) = (Path::new("scene.glb"), Path::new("scene.pamip.glb"));
+//! let report = process_gltf(input, output, &GltfOptions::default(), &Limits::default(), &mut |_, _, _| {})?;
 //! for image in &report.images {
 //!     println!("textures {:?}: {} {}x{}, {} levels", image.textures, image.role, image.width, image.height, image.levels);
 //! }
 //! # Ok::<(), pamip_io::Error>(())
 //! ```
 
-pub mod container;
+pub mod document;
 pub mod roles;
 pub mod sample;
 pub mod verify;
@@ -56,32 +58,30 @@ use std::time::Instant;
 
 use serde_json::Value;
 
-use crate::cancel::Cancel;
 use crate::channels::{AlphaMode, Channels};
 use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
-use crate::encode::uastc::UastcOptions;
-use crate::encode::{self, Codec, CodecSettings, EncodeOptions, Sampling};
+use crate::encode::{Codec, CodecOptions, CodecSettings, Sampling};
 use crate::error::{Error, Result};
-use crate::image::Image;
 use crate::limits::Limits;
 use crate::mesh::{LoadOptions, Mesh, TextureRef};
-use crate::method::{Method, MipBuilder, SolveOptions};
-use crate::pipeline::{self, Format};
+use crate::method::Method;
+use crate::pipeline::{self, ChainRequest, ProcessOptions};
 use crate::texture::load::load_texture_checked;
-use crate::write::OutputPlan;
-use container::array;
+use crate::write::{FileFormat, OutputPlan};
+use document::array;
 use roles::{Class, Role};
 
 /// The glTF extension of each codec.
 pub const KHR_TEXTURE_BASISU: &str = "KHR_texture_basisu";
 pub const MSFT_TEXTURE_DDS: &str = "MSFT_texture_dds";
 
-/// How `pamip gltf` processes an asset.
+/// How `pamip gltf` processes an asset. In JSON (a batch manifest's `options`, the stamps)
+/// its fields are flat: `method`, `codec`, `normal_codec`, `alpha`, `alpha_coverage`,
+/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance` and `gutter`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(from = "wire::Options", into = "wire::Options")]
 pub struct GltfOptions {
-    #[serde(with = "method_name")]
     pub method: Method,
     /// The codec of every texture but normal maps (`--codec`).
     pub codec: Codec,
@@ -89,6 +89,8 @@ pub struct GltfOptions {
     /// whose shared endpoint codebooks blur the direction vectors, leaves normal maps in
     /// UASTC unless named here too. Only the Basis codecs mix (one container, KTX2).
     pub normal_codec: Option<Codec>,
+    /// The encoders' settings (`--uastc-*`, `--etc1s-*`, `--zstd-level`).
+    pub settings: CodecSettings,
     /// For colour textures with alpha.
     pub alpha: AlphaMode,
     /// Alpha-coverage reference for base-colour textures with alpha, for every material
@@ -97,25 +99,9 @@ pub struct GltfOptions {
     /// Base-colour textures of `MASK` materials keep the alpha-test coverage of level 0 at
     /// every level, with the material's `alphaCutoff` as the reference.
     pub mask_coverage: bool,
-    pub uastc: UastcOptions,
-    pub etc1s: crate::encode::etc1s::Etc1sOptions,
-    /// zstd level of the UASTC supercompression (1 to 22).
-    pub zstd_level: i32,
-    /// Relative residual at which the least-squares methods stop (`--tolerance`; DESIGN.md
-    /// section 5). Left out of the JSON when it is the default, so that the stamps of `pamip
-    /// batch` made before this option existed still match.
-    #[serde(skip_serializing_if = "is_default_tolerance")]
-    pub tolerance: f64,
-    /// Cancels the run (a binding's Ctrl-C): the solves stop and nothing is written.
-    #[serde(skip)]
-    pub cancel: Cancel,
-    /// How far the gutter colours reach at levels `1..L` (`--gutter`: texels of each level,
-    /// or `"full"`).
-    pub gutter: crate::gutter::Gutter,
-}
-
-fn is_default_tolerance(t: &f64) -> bool {
-    *t == SolveOptions::default().tolerance
+    /// The solver (`--tolerance`; its cancel token stops the run, a binding's Ctrl-C) and the
+    /// gutter policy (`--gutter`).
+    pub process: ProcessOptions,
 }
 
 impl Default for GltfOptions {
@@ -124,15 +110,11 @@ impl Default for GltfOptions {
             method: crate::method::DEFAULT_METHOD,
             codec: Codec::Uastc,
             normal_codec: None,
+            settings: CodecSettings::default(),
             alpha: AlphaMode::Straight,
             alpha_coverage: None,
             mask_coverage: true,
-            uastc: UastcOptions::default(),
-            etc1s: Default::default(),
-            zstd_level: encode::DEFAULT_ZSTD_LEVEL,
-            tolerance: SolveOptions::default().tolerance,
-            cancel: Cancel::NEVER,
-            gutter: crate::gutter::Gutter::default(),
+            process: ProcessOptions::default(),
         }
     }
 }
@@ -140,7 +122,13 @@ impl Default for GltfOptions {
 impl GltfOptions {
     /// Refuses settings out of range ([`Error::Usage`] naming the option).
     pub fn check(&self) -> Result<()> {
-        self.codec_settings().check()?;
+        self.settings.check()?;
+        self.process.check()?;
+        Channels {
+            alpha_coverage: self.alpha_coverage,
+            ..Channels::default()
+        }
+        .check()?;
         if let Some(n) = self.normal_codec {
             if !(n.is_basis() && self.codec.is_basis()) {
                 return Err(Error::Usage(format!(
@@ -149,22 +137,7 @@ impl GltfOptions {
                 )));
             }
         }
-        if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
-            return Err(Error::Usage(format!(
-                "--tolerance {} is not between 0 and 1 (such as 1e-6)",
-                self.tolerance
-            )));
-        }
         Ok(())
-    }
-
-    /// The encoders' settings of these options.
-    pub fn codec_settings(&self) -> CodecSettings {
-        CodecSettings {
-            uastc: self.uastc,
-            etc1s: self.etc1s,
-            zstd_level: self.zstd_level,
-        }
     }
 
     /// The codec of a texture processed as `class`: [`GltfOptions::normal_codec`] for normal
@@ -178,27 +151,107 @@ impl GltfOptions {
     }
 
     /// The file each chain is encoded into: KTX2 for the Basis codecs, else DDS.
-    pub fn container(&self) -> encode::Container {
+    pub fn file_format(&self) -> FileFormat {
         if self.codec.is_basis() {
-            encode::Container::Ktx2
+            FileFormat::Ktx2
         } else {
-            encode::Container::Dds
+            FileFormat::Dds
         }
     }
 }
 
-/// A [`Method`] in JSON: its command-line name.
-mod method_name {
+/// [`GltfOptions`] as JSON: the flat fields of the manifest format (and of the stamps, whose
+/// hashes they enter: a stamp made before the options were grouped still matches).
+mod wire {
     use serde::{de::Error as _, Deserialize, Deserializer, Serializer};
 
-    use crate::method::Method;
+    use crate::channels::AlphaMode;
+    use crate::encode::{etc1s::Etc1sOptions, uastc::UastcOptions, Codec, CodecSettings};
+    use crate::gutter::Gutter;
+    use crate::method::{Method, SolveOptions};
+    use crate::pipeline::ProcessOptions;
 
-    pub fn serialize<S: Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(m.name())
+    #[derive(serde::Serialize, serde::Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct Options {
+        #[serde(with = "method_name")]
+        method: Method,
+        codec: Codec,
+        normal_codec: Option<Codec>,
+        alpha: AlphaMode,
+        alpha_coverage: Option<f32>,
+        mask_coverage: bool,
+        uastc: UastcOptions,
+        etc1s: Etc1sOptions,
+        zstd_level: i32,
+        /// Left out when it is the default, so that the stamps of `pamip batch` made before
+        /// this option existed still match.
+        #[serde(skip_serializing_if = "is_default_tolerance")]
+        tolerance: f64,
+        gutter: Gutter,
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
-        String::deserialize(d)?.parse().map_err(D::Error::custom)
+    fn is_default_tolerance(t: &f64) -> bool {
+        *t == SolveOptions::DEFAULT_TOLERANCE
+    }
+
+    impl Default for Options {
+        fn default() -> Self {
+            super::GltfOptions::default().into()
+        }
+    }
+
+    impl From<super::GltfOptions> for Options {
+        fn from(o: super::GltfOptions) -> Self {
+            Options {
+                method: o.method,
+                codec: o.codec,
+                normal_codec: o.normal_codec,
+                alpha: o.alpha,
+                alpha_coverage: o.alpha_coverage,
+                mask_coverage: o.mask_coverage,
+                uastc: o.settings.uastc,
+                etc1s: o.settings.etc1s,
+                zstd_level: o.settings.zstd_level,
+                tolerance: o.process.solve.tolerance,
+                gutter: o.process.gutter,
+            }
+        }
+    }
+
+    impl From<Options> for super::GltfOptions {
+        fn from(w: Options) -> Self {
+            let mut process = ProcessOptions::default();
+            process.solve.tolerance = w.tolerance;
+            process.gutter = w.gutter;
+            super::GltfOptions {
+                method: w.method,
+                codec: w.codec,
+                normal_codec: w.normal_codec,
+                settings: CodecSettings {
+                    uastc: w.uastc,
+                    etc1s: w.etc1s,
+                    zstd_level: w.zstd_level,
+                },
+                alpha: w.alpha,
+                alpha_coverage: w.alpha_coverage,
+                mask_coverage: w.mask_coverage,
+                process,
+            }
+        }
+    }
+
+    /// A [`Method`] in JSON: its command-line name.
+    mod method_name {
+        use super::*;
+
+        pub fn serialize<S: Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
+            s.serialize_str(m.name())
+        }
+
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
+            String::deserialize(d)?.parse().map_err(D::Error::custom)
+        }
     }
 }
 
@@ -257,29 +310,15 @@ struct Group {
 }
 
 /// Processes every texture of the asset at `input` and writes the new asset to `output`
-/// (`.glb` or `.gltf`, by extension). Nothing is written unless every texture succeeded.
-pub fn process_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<GltfReport> {
-    process_gltf_with(input, output, opts, &mut |_, _, _| {})
-}
-
-/// [`process_gltf`], telling `progress(done, total, what)` before each chain.
-pub fn process_gltf_with(
-    input: &Path,
-    output: &Path,
-    opts: &GltfOptions,
-    progress: &mut dyn FnMut(usize, usize, &str),
-) -> Result<GltfReport> {
-    process_gltf_within(input, output, opts, &Limits::default(), progress)
-}
-
-/// [`process_gltf_with`] within `limits` (each texture's run is checked against the memory
-/// budget before the texture is decoded).
+/// (`.glb` or `.gltf`, by extension), telling `progress(done, total, what)` before each
+/// chain. Each texture's run is checked against `limits` before the texture is decoded.
+/// Nothing is written unless every texture succeeded.
 ///
 /// The plan comes first ([`plan_gltf`]): the asset is read and checked, and every file it
 /// reads and every file it will write is put in one [`OutputPlan`], which refuses an output
 /// that would land on an input or on another output before any chain is made. Then the
 /// chains ([`AssetPlan::make`]); every file is staged and all are renamed into place together.
-pub fn process_gltf_within(
+pub fn process_gltf(
     input: &Path,
     output: &Path,
     opts: &GltfOptions,
@@ -292,7 +331,7 @@ pub fn process_gltf_within(
     asset.register(&plan)?;
     let made = asset.make(limits, progress)?;
     made.stage(&plan)?;
-    opts.cancel.check()?;
+    opts.process.solve.cancel.check()?;
     plan.commit()?;
     let mut report = made.report;
     report.seconds = start.elapsed().as_secs_f64();
@@ -306,7 +345,7 @@ pub struct AssetPlan {
     output: PathBuf,
     opts: GltfOptions,
     bytes: Vec<u8>,
-    container: container::Container,
+    container: document::Document,
     groups: Vec<Group>,
     /// Each group's new image file beside a `.gltf` output (`None`: in a GLB's binary chunk).
     image_names: Vec<Option<String>>,
@@ -348,21 +387,21 @@ impl MadeAsset {
 pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<AssetPlan> {
     let start = Instant::now();
     opts.check()?;
-    let bytes = crate::limits::read_input(input)?;
+    let bytes = crate::input::read_input(input)?;
     crate::mesh::gltf::check_document(input, &bytes)?;
-    let c = container::read(input, &bytes)?;
+    let c = document::read(input, &bytes)?;
     let in_dir = parent(input);
     let out_dir = parent(output);
-    let glb_out = container::is_glb(output);
+    let glb_out = document::is_glb(output);
     let extension = if opts.codec.is_basis() {
         KHR_TEXTURE_BASISU
     } else {
         MSFT_TEXTURE_DDS
     };
-    let external = container::external_files(&c.json);
+    let external = document::external_files(&c.json);
     let mut inputs: Vec<PathBuf> = vec![input.to_path_buf()];
     inputs.extend(external.iter().map(|(_, p)| in_dir.join(p)));
-    inputs.extend(container::scheme_files(&c.json, &in_dir));
+    inputs.extend(document::scheme_files(&c.json, &in_dir));
 
     let mut warnings = Vec::new();
     let groups = groups(&c.json, opts, extension, &mut warnings);
@@ -373,10 +412,7 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
 
     // The new images' names beside a .gltf output: unique, and none an input's.
     let mut names: BTreeSet<String> = BTreeSet::new();
-    let ext = match opts.container() {
-        encode::Container::Ktx2 => "ktx2",
-        encode::Container::Dds => "dds",
-    };
+    let ext = opts.file_format().extension();
     let image_names: Vec<Option<String>> = groups
         .iter()
         .map(|group| {
@@ -419,7 +455,7 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
                 continue;
             }
             let src = in_dir.join(rel);
-            if container::stays_inside(rel) {
+            if document::stays_inside(rel) {
                 let dst = out_dir.join(rel);
                 if !written.contains(&dst) {
                     written.push(dst.clone());
@@ -427,7 +463,7 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
                 }
             } else {
                 let target = relative_to(&out_dir, &src).unwrap_or_else(|| src.clone());
-                let new_uri = uri_encode(&target.to_string_lossy().replace('\\', "/"));
+                let new_uri = crate::uri::encode(&target.to_string_lossy().replace('\\', "/"));
                 rewrite_warnings.push(format!(
                     "'{uri}' lies outside the input's directory; the output refers to it as '{new_uri}'"
                 ));
@@ -476,6 +512,27 @@ impl AssetPlan {
         out
     }
 
+    /// The memory the largest of the asset's chains needs
+    /// ([`ChainRequest::estimate_memory`] of each texture's run, from its mesh and its image's
+    /// header): what `pamip batch` schedules assets by. Reads the images' headers, decodes
+    /// nothing.
+    pub fn memory_estimate(&self) -> Result<u64> {
+        let methods = [self.opts.method];
+        let file = self.opts.file_format();
+        let mut most = 0;
+        for group in &self.groups {
+            let (mesh, source) = group_surface(&self.input, &self.bytes, group)?;
+            let info = crate::texture::load::read_info(&source)?;
+            let request = ChainRequest {
+                process: self.opts.process,
+                measure_always: false,
+                ..ChainRequest::new(&self.input, &mesh, group.edges, &methods)
+            };
+            most = most.max(request.estimate_memory(&info, &[file])?.0.bytes);
+        }
+        Ok(most)
+    }
+
     /// Puts the inputs and the outputs in `plan`, which refuses (nothing written) an output
     /// that would land on an input or on another output.
     pub fn register(&self, plan: &OutputPlan) -> Result<()> {
@@ -520,8 +577,8 @@ impl AssetPlan {
             let t0 = Instant::now();
             let made = make_chain(&input, &bytes, group, &opts, limits, &mut warnings)?;
             let image = array(&mut c.json, "images").len();
-            let mime = match opts.container() {
-                encode::Container::Ktx2 => "image/ktx2",
+            let mime = match opts.file_format() {
+                FileFormat::Ktx2 => "image/ktx2",
                 _ => "image/vnd-ms.dds",
             };
             let size = made.bytes.len();
@@ -533,7 +590,7 @@ impl AssetPlan {
                     None
                 }
                 Some(name) => {
-                    let uri = uri_encode(name);
+                    let uri = crate::uri::encode(name);
                     array(&mut c.json, "images")
                         .push(serde_json::json!({"uri": uri, "mimeType": mime}));
                     files.push((out_dir.join(name), made.bytes));
@@ -577,11 +634,11 @@ impl AssetPlan {
         }
         if let Some(name) = &bin_name {
             let bin = c.bin.take().unwrap_or_default();
-            c.json["buffers"][0]["uri"] = Value::from(uri_encode(name));
+            c.json["buffers"][0]["uri"] = Value::from(crate::uri::encode(name));
             files.push((out_dir.join(name), bin));
         }
         for (from, to) in copies {
-            let data = crate::limits::read_input(&from)?;
+            let data = crate::input::read_input(&from)?;
             files.push((to, data));
         }
         for (uri, new_uri) in &rewrites {
@@ -594,7 +651,7 @@ impl AssetPlan {
             }
         }
         warnings.extend(rewrite_warnings);
-        let main = if container::is_glb(&output) {
+        let main = if document::is_glb(&output) {
             c.to_glb()?
         } else {
             c.to_gltf_text()?
@@ -721,9 +778,9 @@ struct Made {
     method: Method,
 }
 
-/// One group's chain, encoded: loaded, checked, measured, built and encoded through the
-/// functions every command uses (`pipeline::check_run_memory`, `pipeline::measure_surface`,
-/// `pipeline::builder`, `encode::encode_levels`).
+/// One group's chain, encoded: the texture loaded (checked against `limits` before it is
+/// decoded), its chain made by the chain stage ([`pipeline::make_chains`], with `box` where
+/// no triangle that uses it carries surface) and encoded ([`crate::write::encode_chain`]).
 fn make_chain(
     input: &Path,
     bytes: &[u8],
@@ -732,13 +789,79 @@ fn make_chain(
     limits: &Limits,
     warnings: &mut Vec<String>,
 ) -> Result<Made> {
+    let (mesh, source) = group_surface(input, bytes, group)?;
+    let class = group.role.class();
+    let file = opts.file_format();
+    let methods = [opts.method];
+    let mut request = ChainRequest {
+        process: opts.process,
+        measure_always: false,
+        box_fallback: true,
+        ..ChainRequest::new(input, &mesh, group.edges, &methods)
+    };
+    // The UV and cell-visit limits and the memory budget, from the texture's header.
+    let mut texture = load_texture_checked(&source, Some(group.role.color_space()), &mut |info| {
+        request.check_memory(info, &[file], limits).map(|_| ())
+    })?;
+    let coverage = group
+        .coverage
+        .map(f32::from_bits)
+        .filter(|_| texture.format.has_alpha());
+    request.channels = Channels {
+        normal_map: class == Class::Normal,
+        alpha: if class == Class::Color {
+            opts.alpha
+        } else {
+            AlphaMode::Straight
+        },
+        alpha_coverage: coverage,
+    };
+    let made = pipeline::make_chains(&request, &mut texture, &mut |_| {})?;
+    if let Some(m) = made.fell_back {
+        warnings.push(format!(
+            "image {}: no triangle that uses it has both a 3-D and a UV area; made with box instead of {m}",
+            group.source
+        ));
+    }
+    let chain = made
+        .all_or_error()?
+        .pop()
+        .ok_or_else(|| Error::Internal("the chain stage made no chain".into()))?;
+    let codec = CodecOptions {
+        codec: Some(opts.codec_for(class)),
+        settings: opts.settings,
+    };
+    let sampling = Sampling::Gltf {
+        red_only: group.role == Role::Occlusion,
+    };
+    let (w, h) = (texture.image.width, texture.image.height);
+    let encoded = crate::write::encode_chain(
+        &chain.levels,
+        texture.format,
+        texture.color,
+        file,
+        &codec,
+        sampling,
+    )?;
+    Ok(Made {
+        bytes: encoded.bytes,
+        format: encoded.format,
+        width: w,
+        height: h,
+        levels: chain.levels.len(),
+        triangles: mesh.triangles.len(),
+        coverage,
+        method: chain.method,
+    })
+}
+
+/// The triangles of every use of a group's textures (one mesh), and the image they map.
+fn group_surface(input: &Path, bytes: &[u8], group: &Group) -> Result<(Mesh, TextureRef)> {
     let mut triangles = Vec::new();
     let mut source: Option<TextureRef> = None;
     for &t in &group.textures {
-        #[allow(clippy::needless_update)]
         let lo = LoadOptions {
             texture_index: Some(t),
-            ..Default::default()
         };
         let loaded = crate::mesh::gltf::load_gltf_slice(input, bytes, &lo)?;
         triangles.extend(loaded.mesh.triangles);
@@ -748,104 +871,7 @@ fn make_chain(
     }
     let source =
         source.ok_or_else(|| Error::input(input, format!("image {} has no data", group.source)))?;
-    let mesh = Mesh { triangles };
-    let class = group.role.class();
-    let container = opts.container();
-    let file_format = match container {
-        encode::Container::Ktx2 => Format::Ktx2,
-        encode::Container::Dds => Format::Dds,
-    };
-    // The UV and cell-visit limits and the memory budget, from the texture's header.
-    let mut texture = load_texture_checked(&source, Some(group.role.color_space()), &mut |info| {
-        pipeline::check_run_memory(
-            limits,
-            input,
-            &mesh,
-            group.edges,
-            info,
-            &[opts.method],
-            &[file_format],
-            false,
-        )
-        .map(|_| ())
-    })?;
-    let coverage = group
-        .coverage
-        .map(f32::from_bits)
-        .filter(|_| texture.format.has_alpha());
-    let channels = Channels {
-        normal_map: class == Class::Normal,
-        alpha: if class == Class::Color {
-            opts.alpha
-        } else {
-            AlphaMode::Straight
-        },
-        alpha_coverage: coverage,
-    };
-    let level0 = channels.before(&mut texture)?;
-    let (w, h) = (texture.image.width, texture.image.height);
-    let solve = SolveOptions {
-        tolerance: opts.tolerance,
-        cancel: opts.cancel,
-        ..SolveOptions::default()
-    };
-    let mut method = opts.method;
-    let measure = if method.uses_surface() {
-        match pipeline::measure_surface(input, &mesh, w, h, group.edges, method.needs_moments()) {
-            Ok(m) => Some(m),
-            // Its one input error: no triangle has both a 3-D and a UV area (its limits are
-            // `Error::Limit`). An asset may map a texture that way; box needs no surface.
-            Err(Error::Input { .. }) => {
-                warnings.push(format!(
-                    "image {}: no triangle that uses it has both a 3-D and a UV area; made with box instead of {method}",
-                    group.source
-                ));
-                method = Method::Box;
-                None
-            }
-            Err(e) => return Err(e),
-        }
-    } else {
-        None
-    };
-    let builder = match &measure {
-        Some(m) => pipeline::builder(&texture, group.edges, m, solve),
-        None => {
-            let (lo, hi) = texture.storable_range();
-            MipBuilder::new(&texture.image, group.edges)
-                .with_solve_options(solve)
-                .with_bounds(f64::from(lo), f64::from(hi))
-        }
-    };
-    let mut chain = builder.build(method)?;
-    let reach = measure.as_ref().and_then(|m| opts.gutter.reach(m));
-    drop(measure);
-    channels.after(&mut chain, level0.as_ref(), &texture, group.edges);
-    if let (Some(r), true) = (&reach, method.uses_surface()) {
-        r.compact(&mut chain.levels);
-    }
-    drop(reach);
-    let stored: Vec<Image> = chain.levels.iter().map(|l| texture.to_stored(l)).collect();
-    drop(chain);
-    let encode_opts = EncodeOptions {
-        container,
-        codec: Some(opts.codec_for(class)),
-        settings: opts.codec_settings(),
-        sampling: Sampling::Gltf {
-            red_only: group.role == Role::Occlusion,
-        },
-    };
-    let encoded = encode::encode_levels(&stored, texture.format, texture.color, &encode_opts)?;
-    Ok(Made {
-        bytes: encoded.bytes,
-        format: encoded.format,
-        width: w,
-        height: h,
-        levels: stored.len(),
-        triangles: mesh.triangles.len(),
-        coverage,
-        method,
-    })
+    Ok((Mesh { triangles }, source))
 }
 
 /// `to` relative to directory `from` (both made absolute), if they share a root.
@@ -880,7 +906,7 @@ fn image_label(json: &Value, i: usize) -> String {
     let img = &json["images"][i];
     let from_uri = img["uri"]
         .as_str()
-        .and_then(container::file_uri)
+        .and_then(document::file_uri)
         .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()));
     let label = from_uri
         .or_else(|| img["name"].as_str().map(str::to_string))
@@ -901,19 +927,6 @@ fn sanitize(s: &str) -> String {
         .collect()
 }
 
-/// Percent-encodes what a relative URI reference cannot hold as it is.
-fn uri_encode(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for b in s.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~/!$&'()*+,;=:@".contains(&b) {
-            out.push(b as char);
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -924,7 +937,6 @@ mod tests {
             relative_to(Path::new("/a/b/out"), Path::new("/a/c/x.png")),
             Some(PathBuf::from("../../c/x.png"))
         );
-        assert_eq!(uri_encode("my tex.png"), "my%20tex.png");
         assert_eq!(sanitize("a b/c"), "a_b_c");
     }
 }

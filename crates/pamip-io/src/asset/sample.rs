@@ -183,7 +183,7 @@ pub fn write_sample(dir: &Path, size: usize, glb: bool) -> Result<PathBuf> {
         "buffers": [buffer]
     });
     std::fs::create_dir_all(dir).map_err(|e| crate::Error::output(dir, e))?;
-    let c = super::container::Container {
+    let c = super::document::Document {
         json: doc,
         bin: glb.then_some(bin.clone()),
     };

@@ -8,7 +8,7 @@ use std::path::Path;
 use crate::encode::uastc::{self, UastcLevel};
 use crate::error::{Error, Result};
 
-use super::container::{self, Container};
+use super::document::{self, Document};
 
 /// One level decoded to RGBA8.
 #[derive(Clone, Debug, PartialEq)]
@@ -138,8 +138,8 @@ pub fn decode_uastc_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
 /// # Ok::<(), pamip_io::Error>(())
 /// ```
 pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
-    let bytes = crate::limits::read_input(path)?;
-    let c = container::read(path, &bytes)?;
+    let bytes = crate::input::read_input(path)?;
+    let c = document::read(path, &bytes)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut out = Vec::new();
     for (t, tex) in c.json["textures"]
@@ -196,17 +196,16 @@ pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
 
 /// The bytes of image `i`: a file beside the asset, a data URI, or a buffer view of the GLB
 /// binary chunk.
-pub fn image_bytes(c: &Container, dir: &Path, i: usize) -> std::result::Result<Vec<u8>, String> {
+pub fn image_bytes(c: &Document, dir: &Path, i: usize) -> std::result::Result<Vec<u8>, String> {
     let img = &c.json["images"][i];
     if let Some(uri) = img["uri"].as_str() {
         if let Some(rest) = uri.strip_prefix("data:") {
-            let (_, data) = rest.split_once(',').ok_or("malformed data URI")?;
-            return base64(data).ok_or_else(|| format!("image {i}: bad base64"));
+            return crate::uri::decode_data_uri(rest).map_err(|e| format!("image {i}: {e}"));
         }
-        let p = container::file_uri(uri)
+        let p = document::file_uri(uri)
             .ok_or_else(|| format!("image {i}: URI '{uri}' is not a file"))?;
         let file = dir.join(p);
-        return crate::limits::read_bounded(&file).map_err(|e| format!("{}: {e}", file.display()));
+        return crate::input::read_bounded(&file).map_err(|e| format!("{}: {e}", file.display()));
     }
     let v = img["bufferView"]
         .as_u64()
@@ -224,28 +223,4 @@ pub fn image_bytes(c: &Container, dir: &Path, i: usize) -> std::result::Result<V
         .and_then(|b| b.get(off..off + len))
         .map(<[u8]>::to_vec)
         .ok_or_else(|| format!("image {i}: buffer view {v} out of range"))
-}
-
-fn base64(s: &str) -> Option<Vec<u8>> {
-    let mut out = Vec::new();
-    let (mut acc, mut bits) = (0u32, 0);
-    for c in s.bytes() {
-        let v = match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' | b'-' => 62,
-            b'/' | b'_' => 63,
-            b'=' | b'\n' | b'\r' | b' ' => continue,
-            _ => return None,
-        };
-        acc = (acc << 6) | u32::from(v);
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            out.push((acc >> bits) as u8);
-            acc &= (1 << bits) - 1;
-        }
-    }
-    Some(out)
 }

@@ -66,6 +66,26 @@ const SGD_HEADER: usize = 20;
 const SGD_IMAGE: usize = 20;
 
 impl Etc1sChain {
+    /// The chain an ETC1S `.basis` file holds: its levels as one image's mip levels, or
+    /// (`basisu -tex_array` of one file per level) as images `0..n`.
+    pub fn from_basis_file(basis_file: &[u8]) -> Result<Etc1sChain> {
+        let f = basis::parse_with(basis_file, true)
+            .map_err(|m| Error::encode("ETC1S", format!("unreadable .basis file: {m}")))?;
+        if f.tex_format != basis::TEX_FORMAT_ETC1S {
+            return Err(Error::encode("ETC1S", "the .basis file is not ETC1S"));
+        }
+        let first = f
+            .slices
+            .first()
+            .ok_or_else(|| Error::encode("ETC1S", "the .basis file has no slice"))?;
+        Ok(Etc1sChain {
+            width: first.width,
+            height: first.height,
+            alpha: f.flags & basis::FLAG_HAS_ALPHA_SLICES != 0,
+            file: f,
+        })
+    }
+
     /// Levels in the chain.
     pub fn levels(&self) -> usize {
         self.file.slices.iter().filter(|s| !s.alpha).count()
@@ -291,32 +311,4 @@ pub fn decode(chain: &Etc1sChain) -> Result<Vec<Vec<u8>>> {
         }
     }
     Ok(levels.into_iter().map(|(_, _, rgba)| rgba).collect())
-}
-
-/// The KTX2 file (as [`crate::write::ktx2_block::encode_ktx2_etc1s`] writes it) of an ETC1S
-/// `.basis` file that holds a chain: its levels as one image's mip levels, or (`basisu
-/// -tex_array` of one file per level) as images `0..n`. What the comparison with the Basis
-/// Universal CLI measures basisu's ETC1S output with.
-pub fn ktx2_of_basis_file(basis_file: &[u8], srgb: bool) -> Result<Vec<u8>> {
-    let f = basis::parse_with(basis_file, true)
-        .map_err(|m| Error::encode("ETC1S", format!("unreadable .basis file: {m}")))?;
-    if f.tex_format != basis::TEX_FORMAT_ETC1S {
-        return Err(Error::encode("ETC1S", "the .basis file is not ETC1S"));
-    }
-    let first = f
-        .slices
-        .first()
-        .ok_or_else(|| Error::encode("ETC1S", "the .basis file has no slice"))?;
-    let chain = Etc1sChain {
-        width: first.width,
-        height: first.height,
-        alpha: f.flags & basis::FLAG_HAS_ALPHA_SLICES != 0,
-        file: f,
-    };
-    let color = if srgb {
-        ColorSpace::Srgb
-    } else {
-        ColorSpace::Linear
-    };
-    crate::write::ktx2_block::encode_ktx2_etc1s(&chain, color)
 }

@@ -1,5 +1,8 @@
-//! GPU texture encodings of a mip chain: block compression (BC4, BC5, BC7 through
-//! `intel_tex_2`), Basis Universal UASTC (through `basis-universal`), or none.
+//! GPU texture encodings of a mip chain's texels: block compression (BC4, BC5, BC7 through
+//! `intel_tex_2`), Basis Universal UASTC and ETC1S (through `basis-universal`), or none.
+//!
+//! Block data only: the containers that carry the blocks (KTX2, DDS) are [`crate::write`]'s,
+//! which calls this module, never the other way round.
 //!
 //! Every encoder takes the chain's *stored* levels (sRGB-encoded where the texture is sRGB, in
 //! `[0, 1]`; see [`crate::texture::Texture::to_stored`]), quantised to 8 bits per channel, and
@@ -26,7 +29,7 @@ use std::str::FromStr;
 
 use crate::color::ColorSpace;
 use crate::image::Image;
-use crate::write::quantize_u8;
+use pamip_core::texture::quantize_u8;
 
 /// The GPU encoding of a chain in its container (`--codec`).
 #[derive(
@@ -138,15 +141,6 @@ impl BlockFormat {
 /// The zstd level of the UASTC supercompression unless one is given (`--zstd-level`).
 pub const DEFAULT_ZSTD_LEVEL: i32 = 18;
 
-/// The file a chain is encoded into.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Container {
-    /// KTX2: uncompressed texels (the default), BC or UASTC blocks.
-    Ktx2,
-    /// DDS with the DX10 header: BC blocks (the default) or uncompressed RGBA8.
-    Dds,
-}
-
 /// How the chain's texels will be sampled, which picks the block format of [`Codec::Bc7`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sampling {
@@ -206,173 +200,35 @@ impl CodecSettings {
     }
 }
 
-/// How to encode a chain: the one codec dispatch of every command.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EncodeOptions {
-    pub container: Container,
+/// The GPU encoding of a run's chains (`--codec` and the encoders' settings).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CodecOptions {
     /// `None`: the container's default (uncompressed for KTX2, BC for DDS).
     pub codec: Option<Codec>,
     pub settings: CodecSettings,
-    pub sampling: Sampling,
 }
 
-/// An encoded chain: the file's bytes and what its texels are (`UASTC`, `BC7_SRGB`,
-/// `R8G8B8A8_UNORM`, ...).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Encoded {
-    pub bytes: Vec<u8>,
-    pub format: &'static str,
+impl CodecOptions {
+    /// Refuses settings out of range, and a Basis codec when a DDS file is asked for (`dds`)
+    /// ([`crate::Error::Usage`] naming the option).
+    pub fn check(&self, dds: bool) -> crate::Result<()> {
+        self.settings.check()?;
+        match self.codec {
+            Some(c) if dds && c.is_basis() => Err(basis_needs_ktx2(c)),
+            _ => Ok(()),
+        }
+    }
 }
 
-fn basis_needs_ktx2(codec: Codec) -> crate::Error {
+/// A Basis codec asked for in a DDS file.
+pub(crate) fn basis_needs_ktx2(codec: Codec) -> crate::Error {
     crate::Error::Usage(format!(
         "--codec {codec} needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds"
     ))
 }
 
-/// Checks that `codec` can be written in the containers of a run (`dds`: a DDS output is
-/// asked for).
-pub fn check_codec(codec: Option<Codec>, dds: bool) -> crate::Result<()> {
-    match codec {
-        Some(c) if dds && c.is_basis() => Err(basis_needs_ktx2(c)),
-        _ => Ok(()),
-    }
-}
-
-/// Encodes a chain (stored values in `format` and `color`, level 0 first) as one file, as
-/// `opts` says. Block-compressed and UASTC outputs take 8 bits per channel; the block format
-/// of BC follows [`EncodeOptions::sampling`].
-///
-/// ```
-/// use pamip_io::encode::{encode_levels, CodecSettings, Codec, Container, EncodeOptions, Sampling};
-/// use pamip_io::texture::{BitDepth, StoredFormat};
-/// use pamip_io::{ColorSpace, Image};
-/// let chain = [Image::filled(4, 4, &[0.5]), Image::filled(2, 2, &[0.5]), Image::filled(1, 1, &[0.5])];
-/// let format = StoredFormat { depth: BitDepth::U8, channels: 1 };
-/// let opts = EncodeOptions {
-///     container: Container::Dds,
-///     codec: Some(Codec::Bc7),
-///     settings: CodecSettings::default(),
-///     sampling: Sampling::Gltf { red_only: true },
-/// };
-/// assert_eq!(encode_levels(&chain, format, ColorSpace::Linear, &opts).unwrap().format, "BC4_UNORM");
-/// ```
-pub fn encode_levels(
-    levels: &[Image],
-    format: crate::texture::StoredFormat,
-    color: ColorSpace,
-    opts: &EncodeOptions,
-) -> crate::Result<Encoded> {
-    use crate::write::{dds as wdds, ktx2_block};
-    let first = levels
-        .first()
-        .ok_or_else(|| crate::Error::Internal("empty mip chain given to the encoder".into()))?;
-    let (w, h) = (first.width, first.height);
-    let srgb = color == ColorSpace::Srgb;
-    let block = || opts.sampling.block_format(format.channels, color);
-    let codec = opts.codec.unwrap_or(match opts.container {
-        Container::Ktx2 => Codec::None,
-        Container::Dds => Codec::Bc7,
-    });
-    let (bytes, name) = match (opts.container, codec) {
-        (Container::Ktx2, Codec::None) => {
-            let name = match format.depth {
-                crate::texture::BitDepth::U8 if srgb => "R8G8B8A8_SRGB",
-                crate::texture::BitDepth::U8 => "R8G8B8A8_UNORM",
-                crate::texture::BitDepth::U16 => "R16G16B16A16_UNORM",
-                crate::texture::BitDepth::F32 => "R32G32B32A32_SFLOAT",
-            };
-            (crate::write::encode_ktx2(levels, format, color)?, name)
-        }
-        (Container::Ktx2, Codec::Bc7) => {
-            let f = block();
-            let blocks = bc::compress_chain(levels, f);
-            let kind = ktx2_block::BlockKind::Bc(f);
-            (
-                ktx2_block::encode_ktx2_blocks(kind, w, h, &blocks, None)?,
-                f.name(),
-            )
-        }
-        (Container::Ktx2, Codec::Uastc) => {
-            opts.settings.check()?;
-            let enc = uastc::encode(levels, color, &opts.settings.uastc)?;
-            let blocks: Vec<Vec<u8>> = enc.into_iter().map(|l| l.blocks).collect();
-            let kind = ktx2_block::BlockKind::Uastc {
-                color,
-                alpha: has_alpha(levels),
-            };
-            let zstd = Some(opts.settings.zstd_level);
-            (
-                ktx2_block::encode_ktx2_blocks(kind, w, h, &blocks, zstd)?,
-                "UASTC",
-            )
-        }
-        (Container::Dds, Codec::Bc7) => {
-            let f = block();
-            let blocks = bc::compress_chain(levels, f);
-            (
-                wdds::encode_dds(wdds::DdsFormat::Block(f), w, h, &blocks)?,
-                f.name(),
-            )
-        }
-        (Container::Dds, Codec::None) => {
-            let rgba = wdds::rgba8_levels(levels);
-            let name = if srgb {
-                "R8G8B8A8_SRGB"
-            } else {
-                "R8G8B8A8_UNORM"
-            };
-            (
-                wdds::encode_dds(wdds::DdsFormat::Rgba8 { srgb }, w, h, &rgba)?,
-                name,
-            )
-        }
-        (Container::Ktx2, Codec::Etc1s) => {
-            opts.settings.check()?;
-            let chain = etc1s::encode(levels, color, &opts.settings.etc1s)?;
-            (ktx2_block::encode_ktx2_etc1s(&chain, color)?, "ETC1S")
-        }
-        (Container::Dds, c @ (Codec::Uastc | Codec::Etc1s)) => return Err(basis_needs_ktx2(c)),
-    };
-    Ok(Encoded {
-        bytes,
-        format: name,
-    })
-}
-
-/// Encodes a chain (stored values, level 0 first) as one KTX2 file, or as one DDS file when
-/// `dds`, with `codec` (default: none for KTX2, BC for DDS) and the default
-/// [`CodecSettings`]: [`encode_levels`] with [`Sampling::Stored`]. BC5 is used for normal
-/// maps, BC4 for one channel, BC7 (sRGB when `color` is) otherwise.
-///
-/// ```
-/// use pamip_io::encode::{encode_chain, Codec};
-/// use pamip_io::texture::{BitDepth, StoredFormat};
-/// use pamip_io::{ColorSpace, Image};
-/// let chain = [Image::filled(4, 4, &[0.5, 0.5, 1.0]), Image::filled(2, 2, &[0.5, 0.5, 1.0]), Image::filled(1, 1, &[0.5, 0.5, 1.0])];
-/// let format = StoredFormat { depth: BitDepth::U8, channels: 3 };
-/// let dds = encode_chain(&chain, format, ColorSpace::Linear, true, None, true).unwrap();
-/// assert_eq!(u32::from_le_bytes(dds[128..132].try_into().unwrap()), 83); // BC5_UNORM
-/// ```
-pub fn encode_chain(
-    levels: &[Image],
-    format: crate::texture::StoredFormat,
-    color: ColorSpace,
-    normal_map: bool,
-    codec: Option<Codec>,
-    dds: bool,
-) -> crate::Result<Vec<u8>> {
-    let opts = EncodeOptions {
-        container: if dds { Container::Dds } else { Container::Ktx2 },
-        codec,
-        settings: CodecSettings::default(),
-        sampling: Sampling::Stored { normal_map },
-    };
-    encode_levels(levels, format, color, &opts).map(|e| e.bytes)
-}
-
 /// The chain `levels` (stored values, level 0 first) as a GPU reads it once encoded with
-/// `codec`: every level encoded as [`encode_levels`] would (block format by `sampling`,
+/// `codec`: every level encoded as [`crate::write::encode_chain`] would (block format by `sampling`,
 /// `settings` for UASTC and ETC1S) and decoded back, with `levels`' channel count (BC5's Z
 /// rebuilt from X and Y). [`Codec::None`] quantises to 8 bits. What `pamip eval --codec`
 /// renders, and how the comparison with the Basis Universal CLI measures each level's error.

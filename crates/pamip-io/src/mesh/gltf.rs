@@ -4,7 +4,7 @@
 //! One texture is processed (see [`load_gltf`] for which); the triangles are those of the
 //! primitives whose material uses that texture, with the UV set the material names, placed by
 //! the node transforms of the scene. glTF UVs already have `v = 0` at the first image row
-//! (DESIGN.md section 2): no flip.
+//! (docs/design.md section 2): no flip.
 //!
 //! Everything read from the file is checked before the `gltf` crate's readers see it (accessor
 //! types and byte ranges, index ranges, node cycles), because those readers assume valid data.
@@ -40,7 +40,7 @@ const MAX_VIEWLESS_COUNT: usize = 1 << 26;
 /// contributes, with UVs from the `TEXCOORD_n` set that slot names; if none uses it (or there
 /// is no texture), every triangle primitive with `TEXCOORD_0` does.
 pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<LoadedMesh> {
-    let bytes = crate::limits::read_input(path)?;
+    let bytes = crate::input::read_input(path)?;
     load_gltf_slice(path, &bytes, opts)
 }
 
@@ -272,7 +272,7 @@ fn load_buffers(
             }
             gl::buffer::Source::Uri(uri) => {
                 // The gltf crate unwraps the percent-decoding of relative URIs.
-                let decoded = percent_decode(uri);
+                let decoded = crate::uri::percent_decode(uri);
                 if String::from_utf8(decoded.clone()).is_err() {
                     return Err(Error::input(
                         path,
@@ -293,7 +293,7 @@ fn load_buffers(
         };
         let data = match external {
             Some(file) => {
-                let mut bytes = crate::limits::read_bounded(&file)
+                let mut bytes = crate::input::read_bounded(&file)
                     .map_err(|m| Error::input(path, format!("{what}: {m}")))?;
                 files.push(file);
                 bytes.resize(bytes.len().next_multiple_of(4), 0);
@@ -338,7 +338,7 @@ fn external_file(base: &Path, uri: &str) -> std::result::Result<PathBuf, String>
         }
         return Err("unsupported URI scheme (expected a file or data URI)".to_string());
     }
-    Ok(base.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref()))
+    Ok(base.join(String::from_utf8_lossy(&crate::uri::percent_decode(uri)).as_ref()))
 }
 
 /// Which texture to process (an index into `textures`), or none if the file has none.
@@ -764,119 +764,24 @@ fn texture_source(
         return Err(fail("has neither a uri nor a bufferView".to_string()));
     };
     if let Some(rest) = uri.strip_prefix("data:") {
-        let bytes = decode_data_uri(rest).map_err(fail)?;
+        let bytes = crate::uri::decode_data_uri(rest).map_err(fail)?;
         return Ok(TextureRef::Embedded { name, bytes });
     }
     let file = if let Some(rest) = uri.strip_prefix("file://") {
-        PathBuf::from(String::from_utf8_lossy(&percent_decode(rest)).as_ref())
+        PathBuf::from(String::from_utf8_lossy(&crate::uri::percent_decode(rest)).as_ref())
     } else if uri.contains("://") {
         return Err(fail(format!(
             "URI '{uri}' is not a file or data URI; download the image next to the glTF file"
         )));
     } else {
-        base.join(String::from_utf8_lossy(&percent_decode(uri)).as_ref())
+        base.join(String::from_utf8_lossy(&crate::uri::percent_decode(uri)).as_ref())
     };
     Ok(TextureRef::File(file))
-}
-
-/// The bytes of a data URI (after `data:`): base64 or percent-encoded.
-fn decode_data_uri(rest: &str) -> std::result::Result<Vec<u8>, String> {
-    let (meta, data) = rest
-        .split_once(',')
-        .ok_or_else(|| "malformed data URI (no ',')".to_string())?;
-    if meta.ends_with(";base64") {
-        base64_decode(data).map_err(|e| format!("the data URI does not decode as base64: {e}"))
-    } else {
-        Ok(percent_decode(data))
-    }
-}
-
-/// `%XX` sequences to bytes; anything else as it is.
-fn percent_decode(s: &str) -> Vec<u8> {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    out
-}
-
-/// Standard or URL-safe base64, padding optional; whitespace is skipped.
-fn base64_decode(s: &str) -> std::result::Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(s.len() / 4 * 3 + 3);
-    let mut acc = 0u32;
-    let mut bits = 0u32;
-    let mut padding = 0usize;
-    for (pos, c) in s.bytes().enumerate() {
-        let v = match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' | b'-' => 62,
-            b'/' | b'_' => 63,
-            b'=' => {
-                padding += 1;
-                continue;
-            }
-            b' ' | b'\t' | b'\r' | b'\n' => continue,
-            _ => {
-                return Err(format!(
-                    "invalid character '{}' at offset {pos}",
-                    c.escape_ascii()
-                ))
-            }
-        };
-        if padding > 0 {
-            return Err(format!("data after '=' padding at offset {pos}"));
-        }
-        acc = (acc << 6) | v as u32;
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            out.push((acc >> bits) as u8);
-            acc &= (1 << bits) - 1;
-        }
-    }
-    if bits >= 6 {
-        return Err("truncated data (a single character left over)".to_string());
-    }
-    Ok(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_round_trip() {
-        assert_eq!(base64_decode("aGVsbG8=").unwrap(), b"hello");
-        assert_eq!(base64_decode("aGVsbG8").unwrap(), b"hello");
-        assert_eq!(base64_decode("aGVsbG8h").unwrap(), b"hello!");
-        assert_eq!(base64_decode("").unwrap(), b"");
-        assert_eq!(base64_decode("/+8=").unwrap(), [0xff, 0xef]);
-        assert!(base64_decode("a").is_err());
-        assert!(base64_decode("aGV*").is_err());
-        assert!(base64_decode("aG==VsbG8").is_err());
-    }
-
-    #[test]
-    fn percent_decoding() {
-        assert_eq!(percent_decode("a%20b.png"), b"a b.png");
-        assert_eq!(percent_decode("100%"), b"100%");
-        assert_eq!(percent_decode("%4"), b"%4");
-        assert_eq!(percent_decode("%zz"), b"%zz");
-        assert_eq!(percent_decode("%41"), b"A");
-    }
 
     #[test]
     fn strips_and_fans() {

@@ -13,7 +13,7 @@ use crate::image::Image;
 use crate::mesh::TextureRef;
 
 /// The largest width and height accepted.
-pub const MAX_TEXTURE_SIZE: usize = 16384;
+pub use crate::limits::MAX_TEXTURE_SIZE;
 
 /// What the header of a texture says, before it is decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,10 +42,26 @@ pub fn load_texture_checked(
 ) -> Result<Texture> {
     match source {
         TextureRef::File(path) => {
-            let bytes = crate::limits::read_input(path)?;
+            let bytes = crate::input::read_input(path)?;
             decode(path, &bytes, color, check)
         }
         TextureRef::Embedded { name, bytes } => decode(&PathBuf::from(name), bytes, color, check),
+    }
+}
+
+/// What the header of the texture `source` says (size, stored format, encoded bytes), without
+/// decoding it; the size limits are checked.
+pub fn read_info(source: &TextureRef) -> Result<TextureInfo> {
+    let mut info = None;
+    let stop = || Error::Internal("header read".into());
+    let r = load_texture_checked(source, None, &mut |i| {
+        info = Some(*i);
+        Err(stop())
+    });
+    match (r, info) {
+        (_, Some(i)) => Ok(i),
+        (Err(e), None) => Err(e),
+        (Ok(_), None) => Err(Error::Internal("the decoder gave no header".into())),
     }
 }
 

@@ -29,7 +29,7 @@ use super::{atomic_write, check_level, quantize_u16, quantize_u8};
 use crate::color::ColorSpace;
 use crate::error::{Error, Result};
 use crate::image::{level_count, level_size, Image};
-use crate::texture::{BitDepth, StoredFormat};
+use pamip_core::texture::{BitDepth, StoredFormat};
 
 /// The 12-byte KTX 2.0 file identifier `«KTX 20»\r\n\x1A\n`.
 pub const IDENTIFIER: [u8; 12] = [

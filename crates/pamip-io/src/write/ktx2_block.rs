@@ -258,3 +258,17 @@ fn dfd_of(model: u8, bytes_plane0: u8, srgb: bool, samples: &[(u16, u8, u8)]) ->
     }
     out
 }
+
+/// The KTX2 file (as [`encode_ktx2_etc1s`] writes it) of an ETC1S
+/// `.basis` file that holds a chain: its levels as one image's mip levels, or (`basisu
+/// -tex_array` of one file per level) as images `0..n`. What the comparison with the Basis
+/// Universal CLI measures basisu's ETC1S output with.
+pub fn ktx2_of_basis_file(basis_file: &[u8], srgb: bool) -> Result<Vec<u8>> {
+    let chain = crate::encode::etc1s::Etc1sChain::from_basis_file(basis_file)?;
+    let color = if srgb {
+        ColorSpace::Srgb
+    } else {
+        ColorSpace::Linear
+    };
+    encode_ktx2_etc1s(&chain, color)
+}

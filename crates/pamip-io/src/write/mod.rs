@@ -1,4 +1,9 @@
-//! Output writers: PNG (one file per level) and KTX2 (the whole chain in one file).
+//! The files a chain becomes ([`FileFormat`]): PNG (one file per level), KTX2 and DDS (the
+//! whole chain in one file, its texels as [`encode_chain`] encodes them), and the one output
+//! stage every command writes through ([`OutputPlan`]).
+//!
+//! The last layer of the output side: texel formats and block encoders ([`crate::encode`])
+//! come first, containers here take their blocks.
 //!
 //! Writers receive *stored* values: already sRGB-encoded where the texture is sRGB, in `[0, 1]`
 //! for the normalised formats (any float for [`BitDepth::F32`](crate::texture::BitDepth)).
@@ -8,6 +13,7 @@
 //! Every file is written with [`atomic_write`]: a reader never sees a half-written output, and
 //! an existing file is either replaced whole or left untouched.
 
+mod chain;
 pub mod dds;
 pub mod ktx2;
 pub mod ktx2_block;
@@ -15,17 +21,19 @@ mod plan;
 pub mod png;
 mod staging;
 
+pub use self::chain::{encode_chain, Encoded};
 pub use self::ktx2::{encode_ktx2, write_ktx2};
 pub use self::plan::{resolve_path, OutputPlan};
 pub use self::png::{encode_png, write_png};
 pub use self::staging::{exit_interrupted, Batch};
+pub use pamip_core::texture::{quantize_u16, quantize_u8};
 
 use std::io;
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::texture::StoredFormat;
+use pamip_core::texture::StoredFormat;
 
 /// Writes `bytes` to `path` atomically.
 ///
@@ -64,14 +72,39 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     }
 }
 
-/// `round(clamp(x, 0, 1) * 255)`; NaN maps to 0.
-pub fn quantize_u8(x: f32) -> u8 {
-    (x.clamp(0.0, 1.0) * 255.0).round() as u8
+/// The files a chain is written as (`--format`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FileFormat {
+    /// Every level as its own PNG: `<stem>.<method>.mip<l>.png`.
+    Png,
+    /// The whole chain in one KTX2 file: `<stem>.<method>.ktx2`.
+    Ktx2,
+    /// The whole chain in one DDS file (DX10 header): `<stem>.<method>.dds`.
+    Dds,
 }
 
-/// `round(clamp(x, 0, 1) * 65535)`; NaN maps to 0.
-pub fn quantize_u16(x: f32) -> u16 {
-    (x.clamp(0.0, 1.0) * 65535.0).round() as u16
+impl FileFormat {
+    /// The file name extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            FileFormat::Png => "png",
+            FileFormat::Ktx2 => "ktx2",
+            FileFormat::Dds => "dds",
+        }
+    }
+}
+
+impl std::str::FromStr for FileFormat {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "png" => Ok(FileFormat::Png),
+            "ktx2" => Ok(FileFormat::Ktx2),
+            "dds" => Ok(FileFormat::Dds),
+            _ => Err(format!("unknown format '{s}' (expected png, ktx2 or dds)")),
+        }
+    }
 }
 
 /// Checks that `image` is a non-empty image whose channels match `format`.

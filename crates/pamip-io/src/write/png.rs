@@ -13,7 +13,7 @@ use image::{ExtendedColorType, ImageEncoder};
 use super::{atomic_write, check_level, quantize_u16, quantize_u8};
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::texture::{BitDepth, StoredFormat};
+use pamip_core::texture::{BitDepth, StoredFormat};
 
 /// Encodes one level (stored values) as a PNG file in memory.
 pub fn encode_png(level: &Image, format: StoredFormat) -> Result<Vec<u8>> {

@@ -1,4 +1,4 @@
-//! The footprint target of `pam-render` (DESIGN.md section 9): what a view at a level of detail
+//! The footprint target of `pam-render` (docs/design.md section 9): what a view at a level of detail
 //! sees, `K_lambda f`, the surface-weighted mean of level 0 over a pixel's footprint.
 //!
 //! At level of detail `lambda` a pixel covers `2^lambda` level-0 texels along the most
@@ -63,7 +63,7 @@ pub(crate) struct Footprint<'a> {
     min_mass: f64,
     /// The quadrature over levels of detail ([`NODES`]).
     nodes: &'static [(f64, f64)],
-    /// Box sides relative to a pixel's footprint: `1` for the method (see DESIGN.md section 9
+    /// Box sides relative to a pixel's footprint: `1` for the method (see docs/design.md section 9
     /// for the measurements behind it); `0` leaves `f` itself wherever a grid texel can hold it.
     pub scale: f64,
 }

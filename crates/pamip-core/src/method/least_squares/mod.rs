@@ -1,5 +1,5 @@
-//! The least-squares methods (DESIGN.md sections 3 and 5): `pam-bilinear`, `pam-trilinear` and
-//! their range-constrained forms, and `pam-render` (DESIGN.md section 9, [`render`]): the
+//! The least-squares methods (docs/design.md sections 3 and 5): `pam-bilinear`, `pam-trilinear` and
+//! their range-constrained forms, and `pam-render` (docs/design.md section 9, [`render`]): the
 //! constrained per-level fit with a footprint-filtered target instead of level 0.
 //!
 //! * **Systems.** [`system::assemble`] builds, exactly, `M_ll`, `M_l,l+1` and `b_l` for every
@@ -49,7 +49,7 @@
 //!
 //! | file | job |
 //! | --- | --- |
-//! | [`system`] | exact assembly of `M_ll`, `M_l,l+1` and `b_l` (DESIGN.md section 4) |
+//! | [`system`] | exact assembly of `M_ll`, `M_l,l+1` and `b_l` (docs/design.md section 4) |
 //! | [`operator`] | products of the assembled matrices with multi-level vectors |
 //! | [`precond`] | the additive Schwarz preconditioner over 2 x 2 texel patches |
 //! | [`problem`] | one solve's SPD system: levels, regularisation, Jacobi weights, warm start |
@@ -71,6 +71,7 @@ pub(crate) mod operator;
 mod pcg;
 mod precond;
 mod problem;
+pub mod profile;
 mod render;
 pub(crate) mod system;
 
@@ -92,7 +93,8 @@ use system::Assembly;
 /// How the least-squares methods solve their systems.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveOptions {
-    /// Stop at this relative residual (see the module docs for the norm). Default `1e-6`.
+    /// Stop at this relative residual (see the module docs for the norm). Default
+    /// [`SolveOptions::DEFAULT_TOLERANCE`].
     pub tolerance: f64,
     /// Give up after this many iterations per solve (the report says what was reached).
     pub max_iterations: usize,
@@ -106,10 +108,34 @@ pub struct SolveOptions {
     pub cancel: Cancel,
 }
 
+impl SolveOptions {
+    /// The relative residual at which the least-squares methods stop unless told
+    /// (`--tolerance`; docs/design.md section 5).
+    pub const DEFAULT_TOLERANCE: f64 = 1e-6;
+
+    /// Refuses a tolerance outside `(0, 1)` ([`crate::Error::Usage`]): the one check of
+    /// `--tolerance` and of every binding's `tolerance`.
+    pub fn check_tolerance(tolerance: f64) -> crate::Result<()> {
+        if tolerance > 0.0 && tolerance < 1.0 {
+            Ok(())
+        } else {
+            Err(crate::Error::Usage(format!(
+                "--tolerance {tolerance} is not between 0 and 1 (such as {})",
+                Self::DEFAULT_TOLERANCE
+            )))
+        }
+    }
+
+    /// Refuses settings out of range ([`crate::Error::Usage`] naming the option).
+    pub fn check(&self) -> crate::Result<()> {
+        Self::check_tolerance(self.tolerance)
+    }
+}
+
 impl Default for SolveOptions {
     fn default() -> Self {
         SolveOptions {
-            tolerance: 1e-6,
+            tolerance: Self::DEFAULT_TOLERANCE,
             max_iterations: 2000,
             bounds: None,
             regularization: 1e-6,

@@ -1,4 +1,4 @@
-//! MPRGP for the range-constrained methods (DESIGN.md section 5): `pam-bilinear-constrained`
+//! MPRGP for the range-constrained methods (docs/design.md section 5): `pam-bilinear-constrained`
 //! and `pam-trilinear-constrained` minimise the objectives of section 3 with every coefficient
 //! in the storable range `[lo, hi]`.
 //!

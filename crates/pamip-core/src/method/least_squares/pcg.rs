@@ -1,4 +1,4 @@
-//! Preconditioned conjugate gradients for the unconstrained methods (DESIGN.md section 5):
+//! Preconditioned conjugate gradients for the unconstrained methods (docs/design.md section 5):
 //! `pam-bilinear` and `pam-trilinear`.
 //!
 //! All channels of a group iterate together (the matrix is shared; each channel has its own

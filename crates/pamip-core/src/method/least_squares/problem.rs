@@ -1,4 +1,4 @@
-//! The problem one solve works on (DESIGN.md sections 3 and 5): the assembled matrices of some
+//! The problem one solve works on (docs/design.md sections 3 and 5): the assembled matrices of some
 //! levels ([`super::system`]) combined into one symmetric positive definite system, with its
 //! Tikhonov regularisation, its Jacobi weights and its preconditioner.
 //!

@@ -1,4 +1,4 @@
-//! `pam-render` (DESIGN.md section 9): each level fitted, within the stored range, to what the
+//! `pam-render` (docs/design.md section 9): each level fitted, within the stored range, to what the
 //! views that show it see.
 //!
 //! Level `l` minimises `integral (g_l - T_l)^2 rho` subject to the range bounds, where `T_l` is
@@ -8,7 +8,7 @@
 //! `b_l[j] = integral phi_lj T_l rho`. The targets are represented exactly by bilinear
 //! interpolation, so the integrals stay exact:
 //!
-//! * `T_1` on level 0's texels: the assembly takes it in place of level 0 (DESIGN.md section 4),
+//! * `T_1` on level 0's texels: the assembly takes it in place of level 0 (docs/design.md section 4),
 //! * `T_l`, `l >= 2`, on level `l - 1`'s texels: `b_l = M_l,l-1 T_l`, the coupling matrix the
 //!   assembly already holds (a footprint of `2^(l-1)` texels or more is sampled by that grid
 //!   without aliasing; narrower boxes are widened to its texel, see [`super::footprint`]).
@@ -98,7 +98,7 @@ pub(super) fn assembly(
         drop(areas);
         fp.scale = scale;
         // T_1 on level 0's grid; where no box meets the surface, level 0 itself (the bilinear
-        // level 0 of the truth, DESIGN.md section 7, reads it there too).
+        // level 0 of the truth, docs/design.md section 7, reads it there too).
         let t1 = fp.level_target(1, count, w, h, false, |x, y, o| {
             for (o, v) in o.iter_mut().zip(level0.texel(x, y)) {
                 *o = f64::from(*v);

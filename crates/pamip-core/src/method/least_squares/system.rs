@@ -1,4 +1,4 @@
-//! Exact assembly of the least-squares systems (DESIGN.md sections 3 and 4).
+//! Exact assembly of the least-squares systems (docs/design.md sections 3 and 4).
 //!
 //! For every level `l >= 1` the grid `G_l` (where the hats of levels `l` and `l + 1` are
 //! polynomial) is streamed in row bands ([`CellGrid::stream`]); each band's cells contribute

@@ -123,7 +123,7 @@ fn alphabet(rng: &mut SplitMix64) -> Vec<[bool; GLYPH_W * GLYPH_H]> {
 /// laid out as a page of words. The alphabet, the words (1 to 9 glyphs, one blank cell between
 /// words) and the paragraphs (a blank line with probability 1/8 after each line; lines end
 /// early with probability 1/6, as a paragraph's last line does) all come from `seed`. No font
-/// file: every glyph is made of [`segments`].
+/// file: every glyph is made of `segments`.
 pub fn text(width: usize, height: usize, seed: u64) -> Image {
     let mut rng = SplitMix64::new(seed);
     let glyphs = alphabet(&mut rng);

@@ -31,7 +31,7 @@
 //! rows are summarised apart: tune on the other rows only, and read the held-out ones to see
 //! whether a change generalises.
 //!
-//! Each scene is evaluated by [`crate::eval::evaluate_into`] (its own `report.json`,
+//! Each scene is evaluated by [`crate::eval::evaluate`] (its own `report.json`,
 //! `index.html` and plots under `scenes/<name>/`; no render strips), and the corpus report
 //! ([`CorpusReport`]: `corpus.json`, `corpus.md`, `index.html`) summarises all rows
 //! ([`summary`]). Every file is planned before anything is built and renamed into place
@@ -285,6 +285,10 @@ impl CorpusOptions {
             size: self.size,
             samples: self.samples,
             image_views: 0,
+            process: crate::pipeline::ProcessOptions {
+                solve: self.solve,
+                ..Default::default()
+            },
             ..Options::default()
         }
     }
@@ -357,19 +361,9 @@ pub fn load(specs: &[SceneSpec], opts: &CorpusOptions, plan: &OutputPlan) -> Res
             CorpusMesh::Plane => (&plane, super::PLANE_MESH.to_string(), plane_views()),
         };
         let file = Path::new(&mesh_name);
-        let mut check = |info: &TextureInfo| {
-            crate::pipeline::check_run_memory(
-                &opts.limits,
-                file,
-                mesh,
-                edges,
-                info,
-                &methods,
-                &[],
-                false,
-            )
-            .map(|_| ())
-        };
+        let request = crate::pipeline::ChainRequest::new(file, mesh, edges, &methods);
+        let mut check =
+            |info: &TextureInfo| request.check_memory(info, &[], &opts.limits).map(|_| ());
         let source = match (spec.content, spec.mesh) {
             (Content::Own, CorpusMesh::Spot) => spot.as_ref().and_then(|m| m.texture.clone()),
             (Content::Asset(f), _) => Some(TextureRef::File(opts.assets.join(f))),
@@ -560,7 +554,7 @@ pub fn evaluate_into(
         });
         let t = Instant::now();
         let dir = scene_dir(out, &s.spec.name);
-        let report = super::evaluate_into(&s.scene, &eo, opts.solve, &dir, plan, &mut |p| {
+        let report = super::evaluate(&s.scene, &eo, &dir, plan, &mut |p| {
             progress(CorpusProgress::Eval(p))
         })?;
         rows.extend(report.results.into_iter().map(|row| CorpusRow {

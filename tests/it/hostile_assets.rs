@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
-mod common;
+use crate::common;
 use common::inputs::{
     encode, run_with_deadline, snapshot, square_bin, square_gltf, statuses, Run, SQUARE_UV,
 };

@@ -26,7 +26,16 @@ fn small_plane() -> (Scene, Options) {
 
 fn small_plane_eval(dir: &Path) -> eval::Report {
     let (scene, opts) = small_plane();
-    eval::evaluate(&scene, &opts, dir, &mut |_| {}).unwrap()
+    evaluate(&scene, &opts, dir)
+}
+
+/// An evaluation written into `dir` with a plan of its own, committed.
+pub fn evaluate(scene: &eval::Scene, opts: &Options, dir: &Path) -> eval::Report {
+    let plan = pamip::write::OutputPlan::new();
+    eval::plan_outputs(scene, opts, dir, &plan).unwrap();
+    let report = eval::evaluate(scene, opts, dir, &plan, &mut |_| {}).unwrap();
+    plan.commit().unwrap();
+    report
 }
 
 #[test]
@@ -239,7 +248,7 @@ fn surface_methods_beat_box_where_background_lies_between_charts() {
         ..Options::default()
     };
     let dir = tempfile::tempdir().unwrap();
-    let r = eval::evaluate(&scene, &opts, dir.path(), &mut |_| {}).unwrap();
+    let r = evaluate(&scene, &opts, dir.path());
     let get = |m: &str| r.summary.iter().find(|s| s.method == m).unwrap();
     for s in &r.summary {
         println!(

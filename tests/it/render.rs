@@ -1,7 +1,7 @@
 //! The renderer against hand-computed values: GPU sampling rules, the level of detail, the
 //! truth's convergence, and the wgpu sampler against the software one.
 
-mod common;
+use crate::common;
 
 use glam::{DVec2, DVec3};
 use pamip::method::{Method, MipBuilder};
@@ -383,7 +383,12 @@ fn gpu_and_software_renders_agree() {
     let (mut tri_mean, mut tri_max): (f64, f64) = (0.0, 0.0);
     for (mi, &m) in methods.iter().enumerate() {
         let chain = builder.build(m).unwrap();
-        let stored = pamip::eval::as_stored(&tex, &chain);
+        let stored = chain
+            .levels
+            .iter()
+            .map(|l| tex.to_stored(l))
+            .collect::<Vec<_>>();
+        let stored = pamip::eval::as_stored(&tex, &stored);
         let gt = g
             .upload(&stored, Edges::default(), tex.format, tex.color)
             .unwrap();

@@ -479,7 +479,7 @@ fn plane_own_is_pamip_eval_on_the_plane_and_shares_truths_exactly() {
         40.0,
     );
     let eo = opts.eval_options();
-    let single = eval::evaluate(&scene, &eo, &tmp.path().join("e"), &mut |_| {}).unwrap();
+    let single = crate::eval::evaluate(&scene, &eo, &tmp.path().join("e"));
     let corpus_rows: Vec<&eval::Row> = r
         .rows
         .iter()
@@ -491,7 +491,7 @@ fn plane_own_is_pamip_eval_on_the_plane_and_shares_truths_exactly() {
     // truth it reuses) gives the same rows, bit for bit.
     let mut alone = scene.clone();
     alone.views.retain(|v| v.name == "grazing-aniso16");
-    let a = eval::evaluate(&alone, &eo, &tmp.path().join("a"), &mut |_| {}).unwrap();
+    let a = crate::eval::evaluate(&alone, &eo, &tmp.path().join("a"));
     let shared: Vec<&eval::Row> = single
         .results
         .iter()

@@ -12,7 +12,7 @@ use std::process::{Command, Output};
 
 use serde_json::{json, Value};
 
-mod common;
+use crate::common;
 use common::inputs::{
     base64, data_uri_square, encode, interrupt_after, png, square_bin, SQUARE_UV,
 };

@@ -4,13 +4,14 @@
 //! range. And the fuzz targets' seeds and every crash input they found (`fuzz/regressions/`),
 //! through the same code as the fuzz targets (`fuzz/harness.rs`).
 
-#[path = "../fuzz/harness.rs"]
+#[path = "../../fuzz/harness.rs"]
 mod harness;
 
 use std::cell::Cell;
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
+use pamip::measure::Needs;
 use pamip::method::MipBuilder;
 use pamip::{EdgeMode, Edges, Mesh, Method, SurfaceMeasure, Triangle};
 
@@ -206,8 +207,8 @@ fn limits_of_the_measurement() {
         triangles: vec![flat(1.0, [[-5e5, -5e5], [5e5, -5e5], [-5e5, 5e5]])],
     };
     let t = std::time::Instant::now();
-    for moments in [true, false] {
-        let e = SurfaceMeasure::plan(&huge, 16, 16, edges, moments).unwrap_err();
+    for needs in [Needs::FOOTPRINT, Needs::AREAS] {
+        let e = SurfaceMeasure::plan(&huge, 16, 16, edges, needs).unwrap_err();
         assert!(e.to_string().contains("would visit more than"), "{e}");
     }
     let e = SurfaceMeasure::try_areas(&huge, 16, 16, edges).unwrap_err();
@@ -217,7 +218,7 @@ fn limits_of_the_measurement() {
     let sliver = Mesh {
         triangles: vec![flat(1.0, [[0.0, 0.0], [300.0, 300.0], [0.0, 0.01]])],
     };
-    let plan = SurfaceMeasure::plan(&sliver, 16, 16, edges, true).unwrap();
+    let plan = SurfaceMeasure::plan(&sliver, 16, 16, edges, Needs::MOMENTS).unwrap();
     assert!(plan.cell_visits < 100_000_000, "{plan:?}");
     assert!(plan.cell_visits as f64 <= plan.max_cell_visits as f64);
     let m = SurfaceMeasure::try_new(&sliver, 16, 16, edges).unwrap();

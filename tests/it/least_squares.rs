@@ -1,4 +1,4 @@
-//! The least-squares methods and the objective (DESIGN.md sections 3 and 5), checked through
+//! The least-squares methods and the objective (docs/design.md sections 3 and 5), checked through
 //! the public API only: gradients come from finite differences of the exact objective, the
 //! dual-basis prefilter from a dense solve, the objective from quadrature.
 
@@ -6,7 +6,7 @@
 // loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use pamip::method::objective::Objective;
 use pamip::method::{Method, MipBuilder, SolveOptions};

@@ -9,7 +9,7 @@ use std::process::Command;
 use pamip::asset::sample;
 use serde_json::Value;
 
-mod common;
+use crate::common;
 use common::inputs::{interrupt_after, statuses};
 
 /// A library of three assets: `a/sample.gltf` and `b/sample.gltf` (each with its own PNGs and
@@ -163,7 +163,7 @@ fn manifest_with_outputs_and_options() {
     let build = dir.path().join("build");
     assert!(build.join("lib/a/sample.gltf").is_file());
     let glb = std::fs::read(build.join("c.glb")).unwrap();
-    let c = pamip::asset::container::read(Path::new("c.glb"), &glb).unwrap();
+    let c = pamip::asset::document::read(Path::new("c.glb"), &glb).unwrap();
     assert_eq!(
         c.json["extensionsUsed"],
         serde_json::json!(["MSFT_texture_dds"])

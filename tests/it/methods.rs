@@ -1,6 +1,6 @@
-//! Properties every mip method must have (DESIGN.md section 3).
+//! Properties every mip method must have (docs/design.md section 3).
 
-mod common;
+use crate::common;
 
 use pamip::gutter::Gutter;
 use pamip::method::{Method, MipBuilder};
@@ -190,8 +190,10 @@ fn the_method_table_answers_every_question_about_a_method() {
         assert_eq!(m.to_string(), row.name);
         assert_eq!(row.name.parse::<Method>(), Ok(m));
         assert!(!m.description().is_empty() && !m.description().contains('\n'));
-        assert_eq!(m.uses_surface(), row.needs != Needs::Nothing, "{m}");
-        assert_eq!(m.needs_moments(), row.needs == Needs::Moments, "{m}");
+        assert_eq!(m.uses_surface(), row.needs != Needs::NOTHING, "{m}");
+        assert_eq!(m.needs_moments(), row.needs.moments, "{m}");
+        // Only pam-render shapes its targets by the stretch.
+        assert_eq!(row.needs.stretch, m == Method::PamRender, "{m}");
         // The image-space baselines ignore the mesh; every `pam-*` method reads it.
         assert_eq!(
             m.uses_surface(),

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-mod common;
+use crate::common;
 use common::inputs::{
     data_uri_square, png, run_with_deadline, snapshot, square_bin, Entry, Run, SQUARE_UV,
 };

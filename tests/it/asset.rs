@@ -3,20 +3,26 @@
 
 use std::path::Path;
 
-use pamip::asset::{process_gltf, sample, verify, GltfOptions};
+use pamip::asset::{sample, verify, GltfOptions, GltfReport};
 use pamip::color::{linear_to_srgb, srgb_to_linear};
 use pamip::encode::Codec;
 use pamip::{EdgeMode, Method};
 use serde_json::Value;
 
-mod common;
+use crate::common;
 use common::inputs::{data_uri_square, encode, square_bin};
+
+/// `pamip gltf`'s library call with the default limits and no progress.
+fn run_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> pamip::Result<GltfReport> {
+    let limits = pamip::limits::Limits::default();
+    pamip::asset::process_gltf(input, output, opts, &limits, &mut |_, _, _| {})
+}
 
 const SIZE: usize = 32;
 
 fn json_of(path: &Path) -> Value {
     let bytes = std::fs::read(path).unwrap();
-    pamip::asset::container::read(path, &bytes).unwrap().json
+    pamip::asset::document::read(path, &bytes).unwrap().json
 }
 
 /// The levels of an uncompressed RGBA8 DDS file, as `(w, h, texels)`.
@@ -81,7 +87,7 @@ fn process(
         codec,
         ..GltfOptions::default()
     };
-    (process_gltf(&input, &out, &opts).unwrap(), out)
+    (run_gltf(&input, &out, &opts).unwrap(), out)
 }
 
 #[test]
@@ -272,7 +278,7 @@ fn conflicting_roles_are_reported_and_the_first_wins() {
         codec: Codec::None,
         ..GltfOptions::default()
     };
-    let r = process_gltf(&input, &dir.path().join("c.gltf"), &opts).unwrap();
+    let r = run_gltf(&input, &dir.path().join("c.gltf"), &opts).unwrap();
     assert!(
         r.warnings
             .iter()
@@ -290,7 +296,7 @@ fn never_overwrites_its_input() {
     let dir = tempfile::tempdir().unwrap();
     let input = sample::write_sample(dir.path(), SIZE, true).unwrap();
     let before = std::fs::read(&input).unwrap();
-    let err = process_gltf(&input, &input, &GltfOptions::default()).unwrap_err();
+    let err = run_gltf(&input, &input, &GltfOptions::default()).unwrap_err();
     assert!(err.to_string().contains("overwrite an input"), "{err}");
     assert_eq!(std::fs::read(&input).unwrap(), before);
 }
@@ -358,7 +364,7 @@ fn an_output_on_an_input_is_refused_before_any_work() {
     std::os::unix::fs::symlink("../sample.bin", dir.path().join("s/sample.bin")).unwrap();
     // The normal map is gone: the work would fail on it, but the refusal comes before any.
     std::fs::remove_file(dir.path().join("sample_normal.png")).unwrap();
-    let err = process_gltf(
+    let err = run_gltf(
         &input,
         &dir.path().join("s/o.gltf"),
         &GltfOptions::default(),
@@ -369,7 +375,7 @@ fn an_output_on_an_input_is_refused_before_any_work() {
         err.contains("s/sample.bin: output would overwrite an input"),
         "{err}"
     );
-    let err = process_gltf(
+    let err = run_gltf(
         &input,
         &dir.path().join("sample_orm.png"),
         &GltfOptions::default(),
@@ -391,8 +397,7 @@ fn whole_document_checks_run_even_without_textures() {
     for (name, text) in [("a.gltf", "{}"), ("b.gltf", "[]"), ("c.gltf", "null")] {
         let p = dir.path().join(name);
         std::fs::write(&p, text).unwrap();
-        let err =
-            process_gltf(&p, &dir.path().join("o.gltf"), &GltfOptions::default()).unwrap_err();
+        let err = run_gltf(&p, &dir.path().join("o.gltf"), &GltfOptions::default()).unwrap_err();
         assert!(matches!(err, pamip::Error::Input { .. }), "{err}");
         assert!(err.to_string().contains(name), "{err}");
     }
@@ -420,7 +425,7 @@ fn nothing_to_measure_falls_back_to_box_with_a_warning() {
         codec: Codec::None,
         ..GltfOptions::default()
     };
-    let r = process_gltf(&input, &dir.path().join("o.glb"), &opts).unwrap();
+    let r = run_gltf(&input, &dir.path().join("o.glb"), &opts).unwrap();
     assert_eq!(r.images[0].method, "box");
     assert!(
         r.warnings
@@ -439,7 +444,7 @@ fn the_memory_budget_holds_for_each_texture() {
     let limits = pamip::limits::Limits {
         max_memory: Some(1 << 20),
     };
-    let err = pamip::asset::process_gltf_within(
+    let err = pamip::asset::process_gltf(
         &input,
         &out,
         &GltfOptions::default(),
@@ -479,7 +484,7 @@ fn etc1s_leaves_normal_maps_in_uastc_unless_the_normal_codec_names_it() {
             normal_codec,
             ..GltfOptions::default()
         };
-        process_gltf(&input, &out, &opts).unwrap();
+        run_gltf(&input, &out, &opts).unwrap();
         (basisu_scheme_of(&out, 0), basisu_scheme_of(&out, 1))
     };
     use ktx2::SupercompressionScheme as S;

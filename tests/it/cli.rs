@@ -1,7 +1,7 @@
 //! The `pamip` binary end to end: outputs, JSON report, and bad input (exit status 2, one line
 //! naming the file, nothing written).
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -209,111 +209,122 @@ fn uastc_keeps_our_levels_and_transcodes_back() {
     assert_eq!(r.color_model(), Some(ktx2::ColorModel::UASTC));
 }
 
-/// The one codec dispatch: the block format follows how the chain is sampled, the settings
-/// reach the encoder, `encode_chain` (generate's defaults) is `encode_levels`.
+/// The one codec dispatch: the block format follows how the chain is sampled and the settings
+/// reach the encoder.
 #[test]
 fn one_dispatch_chooses_blocks_by_sampling_and_takes_the_settings() {
-    use pamip::encode::{
-        encode_chain, encode_levels, Codec, CodecSettings, Container, EncodeOptions, Sampling,
-    };
+    use pamip::encode::{Codec, CodecOptions, Sampling};
     use pamip::texture::{BitDepth, StoredFormat};
+    use pamip::write::{encode_chain, FileFormat};
     let u8s = |channels| StoredFormat {
         depth: BitDepth::U8,
         channels,
     };
-    let opts = |container, codec, sampling| EncodeOptions {
-        container,
+    let codec = |codec| CodecOptions {
         codec,
-        settings: CodecSettings::default(),
-        sampling,
+        ..Default::default()
     };
     let normal = Sampling::Stored { normal_map: true };
     let stored = Sampling::Stored { normal_map: false };
     let gltf = |red_only| Sampling::Gltf { red_only };
-    for (channels, color, o, format) in [
+    for (channels, color, file, c, sampling, format) in [
         (
             3,
             ColorSpace::Linear,
-            opts(Container::Dds, None, normal),
+            FileFormat::Dds,
+            None,
+            normal,
             "BC5_UNORM",
         ),
         (
             1,
             ColorSpace::Linear,
-            opts(Container::Dds, Some(Codec::Bc7), stored),
+            FileFormat::Dds,
+            Some(Codec::Bc7),
+            stored,
             "BC4_UNORM",
         ),
         (
             3,
             ColorSpace::Srgb,
-            opts(Container::Ktx2, Some(Codec::Bc7), stored),
+            FileFormat::Ktx2,
+            Some(Codec::Bc7),
+            stored,
             "BC7_SRGB",
         ),
         // glTF samples normal maps as RGB, and one-channel images as grey unless only red is read.
         (
             3,
             ColorSpace::Linear,
-            opts(Container::Dds, Some(Codec::Bc7), gltf(false)),
+            FileFormat::Dds,
+            Some(Codec::Bc7),
+            gltf(false),
             "BC7_UNORM",
         ),
         (
             1,
             ColorSpace::Srgb,
-            opts(Container::Dds, Some(Codec::Bc7), gltf(false)),
+            FileFormat::Dds,
+            Some(Codec::Bc7),
+            gltf(false),
             "BC7_SRGB",
         ),
         (
             1,
             ColorSpace::Linear,
-            opts(Container::Dds, Some(Codec::Bc7), gltf(true)),
+            FileFormat::Dds,
+            Some(Codec::Bc7),
+            gltf(true),
             "BC4_UNORM",
         ),
         (
             4,
             ColorSpace::Linear,
-            opts(Container::Dds, Some(Codec::None), gltf(false)),
+            FileFormat::Dds,
+            Some(Codec::None),
+            gltf(false),
             "R8G8B8A8_UNORM",
         ),
         (
             3,
             ColorSpace::Srgb,
-            opts(Container::Ktx2, None, stored),
+            FileFormat::Ktx2,
+            None,
+            stored,
             "R8G8B8A8_SRGB",
         ),
         (
             4,
             ColorSpace::Srgb,
-            opts(Container::Ktx2, Some(Codec::Uastc), gltf(false)),
+            FileFormat::Ktx2,
+            Some(Codec::Uastc),
+            gltf(false),
             "UASTC",
         ),
     ] {
         let levels = chain(8, 8, channels);
-        let e = encode_levels(&levels, u8s(channels), color, &o).unwrap();
-        assert_eq!(e.format, format, "{o:?}");
-        if let (Sampling::Stored { normal_map }, false) =
-            (o.sampling, o.codec == Some(Codec::Uastc))
-        {
-            let dds = o.container == Container::Dds;
-            let old =
-                encode_chain(&levels, u8s(channels), color, normal_map, o.codec, dds).unwrap();
-            assert_eq!(old, e.bytes, "{o:?}");
-        }
+        let e = encode_chain(&levels, u8s(channels), color, file, &codec(c), sampling).unwrap();
+        assert_eq!(e.format, format, "{file:?} {c:?} {sampling:?}");
     }
-    // DDS holds no UASTC; settings out of range are refused.
+    // DDS holds no UASTC, a PNG holds one level; settings out of range are refused.
     let levels = chain(64, 64, 4);
     let uastc = |zstd_level, quality| {
-        let mut o = opts(Container::Ktx2, Some(Codec::Uastc), stored);
+        let mut o = codec(Some(Codec::Uastc));
         o.settings.zstd_level = zstd_level;
         o.settings.uastc.quality = quality;
-        encode_levels(&levels, u8s(4), ColorSpace::Srgb, &o)
+        encode_chain(
+            &levels,
+            u8s(4),
+            ColorSpace::Srgb,
+            FileFormat::Ktx2,
+            &o,
+            stored,
+        )
     };
-    assert!(encode_levels(
-        &levels,
-        u8s(4),
-        ColorSpace::Srgb,
-        &opts(Container::Dds, Some(Codec::Uastc), stored)
-    )
-    .is_err());
+    for file in [FileFormat::Dds, FileFormat::Png] {
+        let o = codec(Some(Codec::Uastc));
+        assert!(encode_chain(&levels, u8s(4), ColorSpace::Srgb, file, &o, stored).is_err());
+    }
     for (z, q) in [(0, 2), (23, 2), (18, 5)] {
         let e = uastc(z, q).unwrap_err().to_string();
         assert!(e.contains("out of range"), "{e}");
@@ -326,19 +337,6 @@ fn one_dispatch_chooses_blocks_by_sampling_and_takes_the_settings() {
     assert_eq!(
         da.0.iter().map(|l| &l.rgba).collect::<Vec<_>>(),
         db.0.iter().map(|l| &l.rgba).collect::<Vec<_>>()
-    );
-    // generate's default is encode_chain's.
-    assert_eq!(
-        a,
-        encode_chain(
-            &levels,
-            u8s(4),
-            ColorSpace::Srgb,
-            false,
-            Some(Codec::Uastc),
-            false
-        )
-        .unwrap()
     );
 }
 

@@ -1,5 +1,5 @@
-//! glTF containers as JSON plus an optional binary chunk: reading `.gltf` and `.glb`, writing
-//! either, and the external files an asset refers to.
+//! glTF documents as stored: the JSON plus an optional binary chunk. Reading `.gltf` and
+//! `.glb`, writing either, and the external files an asset refers to.
 
 use std::path::{Component, Path, PathBuf};
 
@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 
 /// A glTF asset as stored: its JSON and, for GLB, the binary chunk.
 #[derive(Clone, Debug)]
-pub struct Container {
+pub struct Document {
     pub json: Value,
     /// The GLB `BIN` chunk (the data of `buffers[0]` when that buffer has no `uri`).
     pub bin: Option<Vec<u8>>,
@@ -23,24 +23,24 @@ pub fn is_glb(path: &Path) -> bool {
 }
 
 /// Reads a `.gltf` (JSON) or `.glb` (binary) asset from its bytes (recognised by content).
-pub fn read(path: &Path, bytes: &[u8]) -> Result<Container> {
+pub fn read(path: &Path, bytes: &[u8]) -> Result<Document> {
     if bytes.starts_with(b"glTF") {
         let glb = ::gltf::binary::Glb::from_slice(bytes)
             .map_err(|e| Error::input(path, format!("malformed GLB: {e}")))?;
         let json: Value = serde_json::from_slice(&glb.json)
             .map_err(|e| Error::input(path, format!("GLB JSON chunk: {e}")))?;
-        Ok(Container {
+        Ok(Document {
             json,
             bin: glb.bin.map(|b| b.into_owned()),
         })
     } else {
         let json: Value = serde_json::from_slice(bytes)
             .map_err(|e| Error::input(path, format!("not glTF JSON: {e}")))?;
-        Ok(Container { json, bin: None })
+        Ok(Document { json, bin: None })
     }
 }
 
-impl Container {
+impl Document {
     /// The asset as GLB bytes (the JSON compact, chunks padded as the format requires).
     pub fn to_glb(&self) -> Result<Vec<u8>> {
         let json = serde_json::to_vec(&self.json)
@@ -124,21 +124,7 @@ pub fn file_uri(uri: &str) -> Option<PathBuf> {
 }
 
 fn percent_decode(uri: &str) -> String {
-    let b = uri.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16) {
-                out.push(v);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
+    String::from_utf8_lossy(&crate::uri::percent_decode(uri)).into_owned()
 }
 
 /// The files an asset refers to (buffers and images with relative or file URIs), as

@@ -1,0 +1,113 @@
+//! What a run is told, grouped by concern, each group with its `Default` (the CLI's defaults)
+//! and one check: what to read ([`InputOptions`]), how chains are made ([`ProcessOptions`],
+//! with the core's [`SolveOptions`]), what to write ([`OutputOptions`]) and how it is encoded
+//! ([`CodecOptions`]). [`Job`] is `pamip generate`'s whole run.
+
+use std::path::PathBuf;
+
+use crate::channels::Channels;
+use crate::color::ColorSpace;
+use crate::edge::EdgeMode;
+use crate::encode::CodecOptions;
+use crate::error::{Error, Result};
+use crate::gutter::Gutter;
+use crate::limits::Limits;
+use crate::method::{Method, SolveOptions};
+use crate::write::FileFormat;
+
+/// What to read: a mesh file and its texture.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InputOptions {
+    /// The mesh: Wavefront OBJ, glTF or GLB.
+    pub mesh: PathBuf,
+    /// Overrides the texture the mesh file names.
+    pub texture: Option<PathBuf>,
+    /// glTF texture index to process (default: the first base-colour texture).
+    pub texture_index: Option<usize>,
+    /// Used when the mesh file has no sampler for the texture (default `repeat`).
+    pub edge: Option<EdgeMode>,
+    /// Default: sRGB for 8-bit images, linear otherwise.
+    pub color: Option<ColorSpace>,
+}
+
+/// How every chain is made, whatever the command: the least-squares solves and the gutter
+/// policy at levels `1..L`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ProcessOptions {
+    /// How the least-squares methods solve (tolerance, iteration cap, cancel token); the
+    /// bounds of the constrained ones always come from the texture's storable range.
+    pub solve: SolveOptions,
+    /// How far the surface methods' gutter colours reach at levels `1..L` (`--gutter`).
+    pub gutter: Gutter,
+}
+
+impl ProcessOptions {
+    /// Refuses settings out of range ([`Error::Usage`] naming the option).
+    pub fn check(&self) -> Result<()> {
+        self.solve.check()
+    }
+}
+
+/// Where the chains go and as what.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputOptions {
+    /// Directory of the outputs (created when missing).
+    pub out: PathBuf,
+    /// File formats of every chain (each listed once; repeats are ignored).
+    pub formats: Vec<FileFormat>,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        OutputOptions {
+            out: PathBuf::from("pamip-out"),
+            formats: vec![FileFormat::Png, FileFormat::Ktx2],
+        }
+    }
+}
+
+/// `pamip generate`: one texture's chains, one per method, written as files.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Job {
+    pub input: InputOptions,
+    /// The methods (each made once; they share one surface measurement).
+    pub methods: Vec<Method>,
+    /// Normal-map renormalisation, premultiplied alpha, alpha coverage.
+    pub channels: Channels,
+    pub process: ProcessOptions,
+    /// Evaluate every chain's trilinear objective `E` (docs/design.md section 3) for the report.
+    /// Needs the moments; a run of area-only methods then measures them too.
+    pub objective: bool,
+    pub output: OutputOptions,
+    pub codec: CodecOptions,
+    pub limits: Limits,
+}
+
+impl Default for Job {
+    fn default() -> Self {
+        Job {
+            input: InputOptions::default(),
+            methods: vec![crate::method::DEFAULT_METHOD],
+            channels: Channels::default(),
+            process: ProcessOptions::default(),
+            objective: false,
+            output: OutputOptions::default(),
+            codec: CodecOptions::default(),
+            limits: Limits::default(),
+        }
+    }
+}
+
+impl Job {
+    /// The one check of a job's options, before anything is read: methods, solver, channels,
+    /// and codec against the formats ([`Error::Usage`] naming the option).
+    pub fn check(&self) -> Result<()> {
+        if self.methods.is_empty() {
+            return Err(Error::Usage("no method given".into()));
+        }
+        self.process.check()?;
+        self.channels.check()?;
+        self.codec
+            .check(self.output.formats.contains(&FileFormat::Dds))
+    }
+}
