@@ -6,7 +6,6 @@ import os
 import shutil
 import struct
 import subprocess
-from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -55,35 +54,26 @@ def demo(cli, tmp_path_factory):
 # --------------------------------------------------------------------------------------------
 # Readers and writers
 
-def parse_f32(s):
-    """The float32 nearest to the decimal `s` (ties to even), as Rust's parser gives it:
-    rounding through float64 first can land on the other neighbour."""
-    x = np.float32(float(s))
-    q = Fraction(s)
-    near = [np.nextafter(x, np.float32(-np.inf)), x, np.nextafter(x, np.float32(np.inf))]
-    return min(near, key=lambda c: (abs(Fraction(float(c)) - q), int(c.view(np.uint32)) & 1))
-
-
 def read_obj(path):
-    """Per-corner positions (3T, 3) and UVs (3T, 2) of a triangulated OBJ with v/vt faces,
-    parsed as float32 exactly as the library's OBJ loader (tobj) parses them; v as stored
-    (pass v_up=True)."""
+    """Per-corner positions (3T, 3) and UVs (3T, 2) of a triangulated OBJ with v/vt faces, read
+    the natural way (Python floats: float64, correctly rounded, as the library's OBJ loader
+    reads them); v as stored (pass v_up=True)."""
     v, vt, corners = [], [], []
     for line in Path(path).read_text().splitlines():
         f = line.split()
         if not f:
             continue
         if f[0] == "v":
-            v.append([parse_f32(x) for x in f[1:4]])
+            v.append([float(x) for x in f[1:4]])
         elif f[0] == "vt":
-            vt.append([parse_f32(x) for x in f[1:3]])
+            vt.append([float(x) for x in f[1:3]])
         elif f[0] == "f":
             assert len(f) == 4, "triangles only"
             for c in f[1:]:
                 i, t = c.split("/")[:2]
                 corners.append((int(i) - 1, int(t) - 1))
-    v = np.array(v, np.float32)
-    vt = np.array(vt, np.float32)
+    v = np.array(v, np.float64)
+    vt = np.array(vt, np.float64)
     ci = np.array(corners)
     return v[ci[:, 0]], vt[ci[:, 1]]
 

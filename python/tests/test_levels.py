@@ -122,6 +122,51 @@ def test_generate_and_mip_chain_agree_without_the_cli(tmp_path):
         assert_levels(levels, png_levels(tmp_path / m, "atlas", m), f"atlas {m}")
 
 
+def test_float64_obj_values_give_the_cli_bytes_on_a_large_mesh(cli, tmp_path):
+    """A mesh of the size of real assets (40,328 triangles, a 1024^2 texture) written with
+    decimals that float32 cannot hold: its values read as Python floats give `pamip
+    generate`'s bytes on the same OBJ, for an area method and a moment one."""
+    n = 142
+    rng = np.random.default_rng(7)
+    gu, gv = np.meshgrid(np.linspace(0.0, 1.0, n + 1), np.linspace(0.0, 1.0, n + 1))
+    uv = np.stack([gu, gv], -1).reshape(-1, 2)
+    # A bumpy sheet, UVs warped so that texel density varies across it; 15 significant digits.
+    uv = 0.02 + 0.96 * (uv + 0.004 * np.sin(9.0 * uv[:, ::-1]))
+    pos = np.column_stack([gu.ravel() * 2.0, gv.ravel() * 1.3, 0.05 * np.sin(7.0 * gu.ravel()) * np.cos(5.0 * gv.ravel())])
+    q = lambda x: np.array([float(f"{v:.15g}") for v in x.ravel()]).reshape(x.shape)
+    pos, uv = q(pos + 1e-9 * rng.standard_normal(pos.shape)), q(uv)
+    faces = []
+    for y in range(n):
+        for x in range(n):
+            a = y * (n + 1) + x
+            faces += [[a, a + 1, a + n + 2], [a, a + n + 2, a + n + 1]]
+    faces = np.array(faces)
+    texture = noise((1024, 1024, 3), np.uint8, seed=3)
+    write_png(tmp_path / "big.png", texture)
+    obj = tmp_path / "big.obj"
+    (tmp_path / "big.mtl").write_text("newmtl m\nmap_Kd big.png\n")
+    lines = ["mtllib big.mtl", "usemtl m"]
+    lines += [f"v {p[0]:.15g} {p[1]:.15g} {p[2]:.15g}" for p in pos]
+    lines += [f"vt {t[0]:.15g} {t[1]:.15g}" for t in uv]
+    lines += ["f " + " ".join(f"{i + 1}/{i + 1}" for i in t) for t in faces]
+    obj.write_text("\n".join(lines) + "\n")
+    assert len(faces) == 40328
+    positions, uvs = read_obj(obj)
+    assert positions.dtype == np.float64
+    # The values need float64: float32 would round them.
+    assert np.any(positions.astype(np.float32).astype(np.float64) != positions)
+    sensitive = False
+    for m in ["pam-box", "pam-tent"]:
+        levels = pamip.mip_chain(positions, uvs, texture, method=m, v_up=True)
+        d = cli_levels(cli, tmp_path, obj, m, "--format", "png")
+        assert_levels(levels, png_levels(d, "big", m), f"40k-triangle mesh {m}")
+        # The same values rounded to float32 (what the loader used to read) give other bytes:
+        # the comparison above can tell the two apart.
+        f32 = pamip.mip_chain(positions.astype(np.float32), uvs.astype(np.float32), texture, method=m, v_up=True)
+        sensitive |= any(not np.array_equal(a, b) for a, b in zip(levels, f32))
+    assert sensitive, "float32-rounded coordinates gave the same chains: the mesh cannot tell"
+
+
 def test_write_ktx2_and_dds_equal_the_cli_files(demo, cli, tmp_path):
     positions, uvs = read_obj(demo / "demo.obj")
     texture = read_png(demo / "demo_texture.png")

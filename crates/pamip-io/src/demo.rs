@@ -1,7 +1,7 @@
 //! The built-in example of `pamip demo`: a procedural scene with a real UV atlas and a procedural
 //! texture, fully deterministic.
 //!
-//! The atlas (internal convention, `v = 0` at the first image row, DESIGN.md section 2) holds
+//! The atlas (internal convention, `v = 0` at the first image row, docs/design.md section 2) holds
 //! charts at clearly different texel densities `rho = A_3D / A_uv`:
 //!
 //! * a finely tessellated open cylinder (radius 1, height 2, 64 x 8 quads) unwrapped to the large
@@ -696,14 +696,11 @@ mod tests {
             for k in 0..3 {
                 let i = m.indices[3 * t + k] as usize;
                 let p = DVec3::new(
-                    m.positions[3 * i] as f64,
-                    m.positions[3 * i + 1] as f64,
-                    m.positions[3 * i + 2] as f64,
+                    m.positions[3 * i],
+                    m.positions[3 * i + 1],
+                    m.positions[3 * i + 2],
                 );
-                let uv = DVec2::new(
-                    m.texcoords[2 * i] as f64,
-                    1.0 - m.texcoords[2 * i + 1] as f64,
-                );
+                let uv = DVec2::new(m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]);
                 assert!((p - tri.pos[k]).length() < 1e-5);
                 assert!((uv - tri.uv[k]).length() < 1e-5);
             }

@@ -7,7 +7,10 @@
 //! libraries are read here too, for `map_Kd` only, so that a malformed or missing MTL never
 //! stops the mesh from loading.
 //!
-//! UVs follow DESIGN.md section 2: OBJ has `v = 0` at the bottom row, so `v` is flipped.
+//! UVs follow docs/design.md section 2: OBJ has `v = 0` at the bottom row, so `v` is flipped.
+//! Coordinates are read as `f64` (tobj's `use_f64`), the decimal's nearest double: the values
+//! a numpy or Python reader gets from the same text, so that `pamip.mip_chain` on them gives
+//! `generate`'s bytes.
 
 use std::borrow::Cow;
 use std::cell::RefCell;
@@ -23,7 +26,7 @@ use crate::error::{Error, Result};
 /// Loads an OBJ file: all faces of all objects, triangulated, with the `map_Kd` texture of the
 /// first material that has one (resolved relative to its MTL file, then to the OBJ file).
 pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
-    let bytes = crate::limits::read_input(path)?;
+    let bytes = crate::input::read_input(path)?;
     load_obj_bytes(path, &bytes)
 }
 
@@ -69,10 +72,7 @@ pub fn load_obj_bytes(path: &Path, bytes: &[u8]) -> Result<LoadedMesh> {
             let i = i as usize;
             let p = m.positions.get(3 * i..3 * i + 3)?;
             let t = m.texcoords.get(2 * i..2 * i + 2)?;
-            Some((
-                DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64),
-                DVec2::new(t[0] as f64, 1.0 - t[1] as f64),
-            ))
+            Some((DVec3::new(p[0], p[1], p[2]), DVec2::new(t[0], 1.0 - t[1])))
         };
         for tri in m.indices.chunks_exact(3) {
             let mut pos = [DVec3::ZERO; 3];
@@ -370,7 +370,7 @@ fn load_mtl_libs(dir: &Path, mtl: &Path, libs: &RefCell<Vec<MtlLib>>) -> tobj::M
     };
     let mut materials = Vec::new();
     for file in files {
-        let Ok(bytes) = crate::limits::read_bounded(&file) else {
+        let Ok(bytes) = crate::input::read_bounded(&file) else {
             continue; // a missing MTL is not an error: there is just no texture from it
         };
         let parsed = parse_mtl(&String::from_utf8_lossy(&bytes));
