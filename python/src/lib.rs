@@ -372,6 +372,7 @@ fn channels(
         normal_map,
         alpha: parse::<AlphaMode>(py, "alpha", alpha)?,
         alpha_coverage,
+        ..Channels::default()
     })
 }
 

@@ -293,6 +293,7 @@ fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -
             normal_map: c.normal_map,
             alpha: c.alpha,
             alpha_coverage: c.alpha_coverage,
+            ..Default::default()
         },
         process: c.process.options(),
         objective: c.json,

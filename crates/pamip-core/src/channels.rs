@@ -84,6 +84,11 @@ pub struct Channels {
     /// (linear) and renormalised per texel after. Two-channel input (X, Y) gets Z rebuilt,
     /// `z = sqrt(1 - x^2 - y^2)`, before filtering, and the chain has three channels.
     pub normal_map: bool,
+    /// A direction map (glTF `KHR_materials_anisotropy`: R and G hold a 2-D direction,
+    /// `c = (d + 1) / 2`, B its strength): filtered as stored (linear) and R, G renormalised
+    /// to a unit 2-D vector per texel after; the other channels as filtered.
+    #[serde(default)]
+    pub direction_map: bool,
     pub alpha: AlphaMode,
     /// Alpha-test reference (glTF `alphaCutoff`): every level's alpha is scaled so that the
     /// fraction of texels with `alpha >= REF` (stored values) is level 0's, to within one
@@ -95,6 +100,11 @@ impl Channels {
     /// Refuses settings out of range, whatever the texture ([`Error::Usage`] naming the
     /// option): an alpha-coverage reference outside `[0, 1]`.
     pub fn check(&self) -> Result<()> {
+        if self.normal_map && self.direction_map {
+            return Err(Error::Usage(
+                "a texture is either a normal map or a direction map, not both".into(),
+            ));
+        }
         match self.alpha_coverage {
             Some(r) if !(r.is_finite() && (0.0..=1.0).contains(&r)) => Err(Error::Usage(format!(
                 "--alpha-coverage {r}: the reference must be in [0, 1]"
@@ -134,6 +144,18 @@ impl Channels {
                 tex.format.channels = 3;
             }
         }
+        if self.direction_map {
+            if tex.format.channels < 2 {
+                return Err(Error::Usage(
+                    "a direction map needs two (X, Y) or more channels; this texture has one"
+                        .into(),
+                ));
+            }
+            if tex.color == ColorSpace::Srgb {
+                tex.image = tex.to_stored(&tex.image);
+                tex.color = ColorSpace::Linear;
+            }
+        }
         if self.alpha == AlphaMode::Premultiplied && has_alpha(tex) {
             let original = tex.image.clone();
             let ch = tex.image.channels;
@@ -167,6 +189,9 @@ impl Channels {
             }
             if self.normal_map {
                 renormalize(level);
+            }
+            if self.direction_map {
+                renormalize_direction(level);
             }
             if let Some((r, c0)) = coverage0 {
                 match_coverage(level, r, c0, q);
@@ -228,6 +253,27 @@ pub fn renormalize(level: &mut Image) {
         };
         for k in 0..3 {
             t[k] = 0.5 * (n[k] + 1.0);
+        }
+    });
+}
+
+/// Each texel's `d = 2c - 1` (R, G) scaled to unit length; a direction that filtered to
+/// (almost) nothing becomes `+X` (`KHR_materials_anisotropy`'s default, the tangent).
+pub fn renormalize_direction(level: &mut Image) {
+    let ch = level.channels;
+    if ch < 2 {
+        return;
+    }
+    level.data.par_chunks_mut(ch).for_each(|t| {
+        let d = [2.0 * t[0] - 1.0, 2.0 * t[1] - 1.0];
+        let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        let d = if len > 1e-6 {
+            d.map(|x| x / len)
+        } else {
+            [1.0, 0.0]
+        };
+        for k in 0..2 {
+            t[k] = 0.5 * (d[k] + 1.0);
         }
     });
 }

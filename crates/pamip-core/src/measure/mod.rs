@@ -13,6 +13,7 @@
 //! Both lists are sorted by row with a row index.
 
 mod clip;
+pub mod density;
 pub(crate) mod grid;
 mod plan;
 mod pyramid;

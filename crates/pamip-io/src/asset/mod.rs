@@ -809,6 +809,7 @@ fn make_chain(
         .filter(|_| texture.format.has_alpha());
     request.channels = Channels {
         normal_map: class == Class::Normal,
+        direction_map: false,
         alpha: if class == Class::Color {
             opts.alpha
         } else {
