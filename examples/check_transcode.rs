@@ -8,7 +8,8 @@
 //!
 //! Prints one line per texture and "N passed, M failed"; exits 1 when a texture fails (a
 //! level does not transcode, or level 0 differs from the fallback by an RMSE above 10 steps of
-//! 255 for UASTC, 40 for ETC1S).
+//! 255 for UASTC, 40 for ETC1S; a chain written without its top levels, `--max-texel-density`,
+//! is checked for its levels only).
 
 use std::path::PathBuf;
 
@@ -41,14 +42,19 @@ fn main() {
             }
             Ok(checks) => {
                 for c in checks {
-                    let ok = c.level0_rmse <= if c.etc1s { MAX_RMSE_ETC1S } else { MAX_RMSE };
+                    let bound = if c.etc1s { MAX_RMSE_ETC1S } else { MAX_RMSE };
+                    let ok = c.level0_rmse.is_none_or(|r| r <= bound);
                     if ok {
                         passed += 1;
                     } else {
                         failed += 1;
                     }
+                    let against = match (c.level0_rmse, c.level0_max) {
+                        (Some(r), Some(m)) => format!("level 0 vs fallback RMSE {r:.2}, max {m}"),
+                        _ => format!("{} top levels dropped", c.dropped),
+                    };
                     println!(
-                        "{} {} texture {}: {} levels transcoded to RGBA ({}x{} .. 1x1, {}), {} bytes; level 0 vs fallback RMSE {:.2}, max {}",
+                        "{} {} texture {}: {} levels transcoded to RGBA ({}x{} .. 1x1, {}), {} bytes; {against}",
                         if ok { "ok  " } else { "FAIL" },
                         f.display(),
                         c.texture,
@@ -57,8 +63,6 @@ fn main() {
                         c.levels[0][1],
                         if c.srgb { "sRGB" } else { "linear" },
                         c.bytes,
-                        c.level0_rmse,
-                        c.level0_max
                     );
                 }
             }

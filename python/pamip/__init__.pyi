@@ -154,11 +154,28 @@ def process_gltf(
     uastc_quality: int = 2,
     zstd_level: int = 18,
     gutter: Union[int, Literal["full"], None] = None,
+    max_texel_density: Optional[float] = None,
 ) -> Dict[str, Any]:
     """`pamip gltf INPUT --out OUTPUT`: every texture of a glTF asset gets its chain (by
     `method`, default `DEFAULT_METHOD`) as KTX2 (UASTC, KHR_texture_basisu) or DDS
-    ("bc7" or "none", MSFT_texture_dds). Nothing is written unless every texture succeeds.
+    ("bc7" or "none", MSFT_texture_dds). With `max_texel_density` (texels per metre), a
+    texture whose median density over its surface exceeds it is written without its top
+    levels (`--max-texel-density`). Nothing is written unless every texture succeeds.
     Returns the report."""
+
+def inspect(
+    asset: Path,
+    *,
+    texel_density: Optional[float] = None,
+    texture: Optional[Path] = None,
+    edge: Optional[EdgeMode] = None,
+    max_memory: Optional[Size] = None,
+) -> Dict[str, Any]:
+    """`pamip inspect ASSET --json`: per texture of an OBJ, glTF or GLB asset its uses,
+    size, the fraction of texels the surface touches, its UV charts and its texel density
+    over the surface (texels per metre: median, p5, p95, weighted by area); with
+    `texel_density`, the size at which the median would meet it. `texture` and `edge` are
+    for OBJ files."""
 
 def eval(
     mesh: Optional[Path] = None,

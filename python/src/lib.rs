@@ -673,11 +673,12 @@ fn generate<'py>(
 
 /// `pamip gltf`: every texture of a glTF asset gets its chain, as KTX2 (UASTC,
 /// KHR_texture_basisu) or DDS (codec "bc7" or "none", MSFT_texture_dds); the new asset is
-/// written to `output`. Returns the report as a dict.
+/// written to `output`. `max_texel_density` (texels per metre) drops the top levels of
+/// textures denser than that. Returns the report as a dict.
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec="uastc", alpha="straight",
     alpha_coverage=None, mask_coverage=true, tolerance=None, max_memory=None, uastc_quality=2,
-    zstd_level=18, gutter=None))]
+    zstd_level=18, gutter=None, max_texel_density=None))]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
@@ -693,6 +694,7 @@ fn process_gltf<'py>(
     uastc_quality: u32,
     zstd_level: i32,
     gutter: Option<&Bound<'py, PyAny>>,
+    max_texel_density: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let mut opts = pamip_io::asset::GltfOptions {
         method: self::method(py, method)?,
@@ -702,6 +704,7 @@ fn process_gltf<'py>(
         alpha_coverage,
         mask_coverage,
         process: process(py, tolerance, gutter)?,
+        max_texel_density,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
@@ -709,6 +712,32 @@ fn process_gltf<'py>(
     let report = run(py, |cancel| {
         opts.process.solve.cancel = cancel;
         pamip_io::asset::process_gltf(&input, &output, &opts, &limits, &mut |_, _, _| {})
+    })?;
+    to_python(py, &report)
+}
+
+/// `pamip inspect`: every texture of an asset (OBJ, glTF, GLB) with its uses, size, texels
+/// touched, UV charts and texel density over the surface (texels per metre); with
+/// `texel_density`, the size at which each median would meet it. Returns the report as a
+/// dict.
+#[pyfunction]
+#[pyo3(signature = (asset, *, texel_density=None, texture=None, edge=None, max_memory=None))]
+fn inspect<'py>(
+    py: Python<'py>,
+    asset: PathBuf,
+    texel_density: Option<f64>,
+    texture: Option<PathBuf>,
+    edge: Option<&str>,
+    max_memory: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let opts = pamip_io::asset::inspect::InspectOptions {
+        texture,
+        edge: edge.map(|e| parse(py, "edge", e)).transpose()?,
+        texel_density,
+    };
+    let limits = limits(py, max_memory)?;
+    let report = run(py, |_| {
+        pamip_io::asset::inspect::inspect(&asset, &opts, &limits)
     })?;
     to_python(py, &report)
 }
@@ -794,6 +823,7 @@ fn _pamip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(process_gltf, m)?)?;
+    m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(eval, m)?)?;
     Ok(())
 }

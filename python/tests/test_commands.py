@@ -106,6 +106,26 @@ def test_process_gltf(tmp_path):
         pamip.process_gltf(tmp_path / "base.png", tmp_path / "x.glb")
 
 
+def test_inspect_and_max_texel_density(tmp_path):
+    src = gltf(tmp_path)
+    r = pamip.inspect(src, texel_density=1.0)
+    (t,) = r["textures"]
+    d = t["density"]
+    assert t["width"] == 32 and t["uses"][0]["role"] == "baseColor"
+    assert 0 < d["p5"] <= d["median"] <= d["p95"] and d["charts"] >= 1
+    assert 0 < t["touched"] <= 1
+    k = t["target"]["levels_to_drop"]
+    assert k >= 1
+    # The chain written under that target starts at level k.
+    g = pamip.process_gltf(src, tmp_path / "d" / "a.gltf", codec="none", max_texel_density=1.0)
+    (img,) = g["images"]
+    assert img["levels_dropped"] == k and img["width"] == 32 >> k and img["gpu_bytes_saved"] > 0
+    with pytest.raises(pamip.UsageError, match="max-texel-density"):
+        pamip.process_gltf(src, tmp_path / "x.glb", max_texel_density=-1.0)
+    with pytest.raises(pamip.UsageError, match="texel-density"):
+        pamip.inspect(src, texel_density=0.0)
+
+
 def test_eval_plane(tmp_path):
     r = pamip.eval(scene="plane", out=tmp_path / "ev", methods=["box", "pam-box"], size=32,
                    distances=2, samples=2, plane_texture_size=64, images=1)

@@ -59,6 +59,11 @@ pub struct GltfSettings {
     /// Do not adjust the alpha of MASK materials' base-colour textures.
     #[arg(long)]
     pub no_mask_coverage: bool,
+    /// Texels per metre that a texture's median density over its surface may reach (see
+    /// `pamip inspect`): a denser texture is written without its top levels (level k becomes
+    /// level 0), as few as bring the median to at most T. The PNG/JPEG fallback stays whole.
+    #[arg(long, value_name = "T")]
+    pub max_texel_density: Option<f64>,
     #[command(flatten)]
     pub process: super::ProcessArgs,
     #[command(flatten)]
@@ -76,6 +81,7 @@ impl GltfSettings {
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
             process: self.process.options(),
+            max_texel_density: self.max_texel_density,
         }
     }
 }
@@ -151,8 +157,17 @@ pub fn print_report(r: &GltfReport) {
     );
     for i in &r.images {
         let textures: Vec<String> = i.textures.iter().map(|t| t.to_string()).collect();
+        let dropped = match i.levels_dropped {
+            0 => String::new(),
+            k => format!(
+                "  {k} top level{} dropped (median {:.0} texels/m), {} bytes of GPU memory saved",
+                if k == 1 { "" } else { "s" },
+                i.texel_density.median,
+                i.gpu_bytes_saved
+            ),
+        };
         println!(
-            "  texture {:<5} {:<18} {:>5}x{:<5} {:>2} levels  {:<7} {:<10} edges u={} v={}  {:>9} bytes  {:.2} s",
+            "  texture {:<5} {:<18} {:>5}x{:<5} {:>2} levels  {:<7} {:<10} edges u={} v={}  {:>9} bytes  {:.2} s{dropped}",
             textures.join(","),
             i.role,
             i.width,

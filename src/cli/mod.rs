@@ -4,6 +4,7 @@ mod batch;
 mod bench;
 mod eval;
 mod gltf;
+mod inspect;
 mod progress;
 
 use std::path::PathBuf;
@@ -47,6 +48,10 @@ enum Command {
     /// Process many glTF assets (a manifest or a directory) in parallel, skipping up-to-date
     /// outputs; --shard I/N splits the list for job schedulers.
     Batch(batch::BatchArgs),
+    /// What the surface says about each texture of an asset (OBJ, glTF, GLB): its uses, size,
+    /// texels touched, UV charts and texel density (texels per metre: median, 5th and 95th
+    /// percentiles, weighted by area), and the size that meets --texel-density T.
+    Inspect(inspect::InspectArgs),
 }
 
 #[derive(Args, Debug)]
@@ -277,6 +282,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => eval::run_render(a),
         Command::Gltf(a) => gltf::run(a),
         Command::Batch(a) => batch::run(a),
+        Command::Inspect(a) => inspect::run(a),
     }
 }
 

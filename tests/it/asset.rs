@@ -3,75 +3,15 @@
 
 use std::path::Path;
 
-use pamip::asset::{sample, verify, GltfOptions, GltfReport};
-use pamip::color::{linear_to_srgb, srgb_to_linear};
+use pamip::asset::{sample, verify, GltfOptions};
 use pamip::encode::Codec;
 use pamip::{EdgeMode, Method};
-use serde_json::Value;
 
 use crate::common;
+use common::gltf::{box_level1, dds_of, json_of, run_gltf};
 use common::inputs::{data_uri_square, encode, square_bin};
 
-/// `pamip gltf`'s library call with the default limits and no progress.
-fn run_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> pamip::Result<GltfReport> {
-    let limits = pamip::limits::Limits::default();
-    pamip::asset::process_gltf(input, output, opts, &limits, &mut |_, _, _| {})
-}
-
 const SIZE: usize = 32;
-
-fn json_of(path: &Path) -> Value {
-    let bytes = std::fs::read(path).unwrap();
-    pamip::asset::document::read(path, &bytes).unwrap().json
-}
-
-/// The levels of an uncompressed RGBA8 DDS file, as `(w, h, texels)`.
-fn dds_levels(bytes: &[u8]) -> Vec<(usize, usize, Vec<u8>)> {
-    let u = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap()) as usize;
-    assert_eq!(&bytes[..4], b"DDS ");
-    assert!(matches!(u(128), 28 | 29), "RGBA8 DDS expected");
-    let (h, w, n) = (u(12), u(16), u(28));
-    let mut at = 148;
-    (0..n)
-        .map(|l| {
-            let (lw, lh) = ((w >> l).max(1), (h >> l).max(1));
-            let d = bytes[at..at + lw * lh * 4].to_vec();
-            at += lw * lh * 4;
-            (lw, lh, d)
-        })
-        .collect()
-}
-
-/// The DDS of texture `t` in a .gltf output.
-fn dds_of(out: &Path, t: usize) -> Vec<(usize, usize, Vec<u8>)> {
-    let json = json_of(out);
-    let img = json["textures"][t]["extensions"]["MSFT_texture_dds"]["source"]
-        .as_u64()
-        .unwrap();
-    let uri = json["images"][img as usize]["uri"].as_str().unwrap();
-    dds_levels(&std::fs::read(out.parent().unwrap().join(uri)).unwrap())
-}
-
-/// Level 1 of a 2x box filter of RGBA8 texels `src` (w x h), in linear light (`srgb`) or on
-/// the stored values; alpha always on stored values.
-fn box_level1(src: &[u8], w: usize, h: usize, srgb: bool) -> Vec<u8> {
-    let mut out = Vec::new();
-    for y in 0..h / 2 {
-        for x in 0..w / 2 {
-            for k in 0..4 {
-                let mut s = 0.0;
-                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                    let v = src[((2 * y + dy) * w + 2 * x + dx) * 4 + k] as f32 / 255.0;
-                    s += if srgb && k < 3 { srgb_to_linear(v) } else { v };
-                }
-                let m = s / 4.0;
-                let m = if srgb && k < 3 { linear_to_srgb(m) } else { m };
-                out.push((m * 255.0).round() as u8);
-            }
-        }
-    }
-    out
-}
 
 fn process(
     dir: &Path,
@@ -251,12 +191,8 @@ fn surfaces_of_all_uses_texcoords_and_samplers() {
         // At 32x32 the sample is dense (the demo atlas with holes; a 5x3-wave normal map): hard
         // for 4x4 blocks. At 128x128 the RMSEs are about 6.5 (colour) and 2.6 (normal).
         let bound = if c.srgb { 25.0 } else { 12.0 };
-        assert!(
-            c.level0_rmse < bound,
-            "texture {}: RMSE {}",
-            c.texture,
-            c.level0_rmse
-        );
+        let rmse = c.level0_rmse.unwrap();
+        assert!(rmse < bound, "texture {}: RMSE {rmse}", c.texture);
     }
     let json = json_of(&out);
     assert_eq!(

@@ -9,6 +9,7 @@
 //! | `load`, `write`, `encode`, `codec_options` | loaders, writers, encoders and their options |
 //! | `cli`, `determinism`, `limits` | the binary's commands, byte-identical outputs for any thread count, the memory model against the real heap |
 //! | `asset`, `batch` | `pamip gltf` and `pamip batch` |
+//! | `texture_transform`, `material_extensions`, `texel_density` | real glTF assets: `KHR_texture_transform` against twins, every material extension's texture, `pamip inspect` and `--max-texel-density` |
 //! | `eval`, `render`, `eval_corpus` | the evaluation, the renderers, the frozen content corpus |
 //! | `hostile_inputs`, `hostile_assets`, `hostile_eval` | hostile inputs through the binary: one-line errors, nothing written, inputs untouched |
 
@@ -34,7 +35,10 @@ mod hostile_inputs;
 mod least_squares;
 mod limits;
 mod load;
+mod material_extensions;
 mod methods;
 mod render;
 mod robustness;
+mod texel_density;
+mod texture_transform;
 mod write;

@@ -1,6 +1,7 @@
 //! Meshes and textures the tests make themselves.
 #![allow(dead_code)]
 
+pub mod gltf;
 pub mod inputs;
 
 use glam::{DVec2, DVec3};

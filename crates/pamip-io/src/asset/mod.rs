@@ -1,11 +1,15 @@
 //! A glTF asset in, a glTF asset out: every texture's mip chain made over the surface it is
 //! mapped onto, and stored in a container that carries the chain to the GPU (`pamip gltf`).
 //!
-//! For each texture the materials use, [`roles`] says how to process it (sRGB colour, linear
-//! data, normal map); its sampler gives the edge modes (`wrapS` and `wrapT` apart); the mesh
+//! For each texture the materials use, in the core slots and those of the material
+//! extensions, [`roles`] says how to process it (sRGB colour, linear data, normal map,
+//! direction map); its sampler gives the edge modes (`wrapS` and `wrapT` apart); the mesh
 //! loader ([`crate::mesh::gltf`]) gathers the triangles of every primitive, in every node,
-//! whose material uses it, through the `TEXCOORD_n` its texture info names. Textures that share
-//! an image, edge modes and processing share one chain, made over all their surfaces.
+//! whose material uses it, through the `TEXCOORD_n` its texture info names, with its
+//! `KHR_texture_transform` applied. Textures that share an image, edge modes and processing
+//! share one chain, made over all their surfaces. [`inspect`] reports the texel density of
+//! each; with [`GltfOptions::max_texel_density`] a texture denser than that loses its top
+//! levels.
 //!
 //! The output is a new asset: each processed texture gets an extension naming the new image,
 //! and keeps its PNG/JPEG `source` as the fallback; nothing else changes.
@@ -48,6 +52,7 @@
 //! ```
 
 pub mod document;
+pub mod inspect;
 pub mod roles;
 pub mod sample;
 pub mod verify;
@@ -63,14 +68,16 @@ use crate::color::ColorSpace;
 use crate::edge::{EdgeMode, Edges};
 use crate::encode::{Codec, CodecOptions, CodecSettings, Sampling};
 use crate::error::{Error, Result};
+use crate::image::Image;
 use crate::limits::Limits;
+use crate::measure::density::{levels_to_drop, TexelDensity};
 use crate::mesh::{LoadOptions, Mesh, TextureRef};
 use crate::method::Method;
 use crate::pipeline::{self, ChainRequest, ProcessOptions};
 use crate::texture::load::load_texture_checked;
 use crate::write::{FileFormat, OutputPlan};
 use document::array;
-use roles::{Class, Role};
+use roles::{Class, Role, Use};
 
 /// The glTF extension of each codec.
 pub const KHR_TEXTURE_BASISU: &str = "KHR_texture_basisu";
@@ -78,7 +85,8 @@ pub const MSFT_TEXTURE_DDS: &str = "MSFT_texture_dds";
 
 /// How `pamip gltf` processes an asset. In JSON (a batch manifest's `options`, the stamps)
 /// its fields are flat: `method`, `codec`, `normal_codec`, `alpha`, `alpha_coverage`,
-/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance` and `gutter`.
+/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance`, `gutter` and
+/// `max_texel_density`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(from = "wire::Options", into = "wire::Options")]
 pub struct GltfOptions {
@@ -102,6 +110,11 @@ pub struct GltfOptions {
     /// The solver (`--tolerance`; its cancel token stops the run, a binding's Ctrl-C) and the
     /// gutter policy (`--gutter`).
     pub process: ProcessOptions,
+    /// The most texels per metre a texture's median density over its surface may reach
+    /// (`--max-texel-density`): a denser texture is written without its top `k` levels (level
+    /// `k` of its chain becomes level 0), the least `k` that brings the median to at most this
+    /// ([`crate::measure::density::levels_to_drop`]).
+    pub max_texel_density: Option<f64>,
 }
 
 impl Default for GltfOptions {
@@ -115,6 +128,7 @@ impl Default for GltfOptions {
             alpha_coverage: None,
             mask_coverage: true,
             process: ProcessOptions::default(),
+            max_texel_density: None,
         }
     }
 }
@@ -129,6 +143,13 @@ impl GltfOptions {
             ..Channels::default()
         }
         .check()?;
+        if let Some(t) = self.max_texel_density {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Error::Usage(format!(
+                    "--max-texel-density {t}: give a positive number of texels per metre"
+                )));
+            }
+        }
         if let Some(n) = self.normal_codec {
             if !(n.is_basis() && self.codec.is_basis()) {
                 return Err(Error::Usage(format!(
@@ -189,6 +210,9 @@ mod wire {
         #[serde(skip_serializing_if = "is_default_tolerance")]
         tolerance: f64,
         gutter: Gutter,
+        /// Left out when unset, for the same reason.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        max_texel_density: Option<f64>,
     }
 
     fn is_default_tolerance(t: &f64) -> bool {
@@ -215,6 +239,7 @@ mod wire {
                 zstd_level: o.settings.zstd_level,
                 tolerance: o.process.solve.tolerance,
                 gutter: o.process.gutter,
+                max_texel_density: o.max_texel_density,
             }
         }
     }
@@ -237,6 +262,7 @@ mod wire {
                 alpha_coverage: w.alpha_coverage,
                 mask_coverage: w.mask_coverage,
                 process,
+                max_texel_density: w.max_texel_density,
             }
         }
     }
@@ -262,15 +288,29 @@ pub struct ImageReport {
     pub textures: Vec<usize>,
     /// The source image (index into `images` of the input).
     pub source: usize,
-    /// The role it was processed for (the first use's).
+    /// The role it was processed for: the first use whose processing serves every use
+    /// ([`roles::processing`]), else the first use's.
     pub role: &'static str,
+    pub class: Class,
     pub color: ColorSpace,
     pub normal_map: bool,
     pub edges: Edges,
     pub tex_coords: Vec<u64>,
+    /// Every use of its textures: material, slot, role, the channels it reads, UV set and
+    /// transform.
+    pub uses: Vec<Use>,
+    /// Level 0 as written, and its levels (after [`ImageReport::levels_dropped`]).
     pub width: usize,
     pub height: usize,
     pub levels: usize,
+    /// Top levels left out for [`GltfOptions::max_texel_density`] (level `k` of the chain
+    /// became level 0), and the GPU memory they would have taken in the written format
+    /// (16 bytes per 4x4 block for UASTC, BC7 and BC5, 8 for BC4 and opaque ETC1S, 4 per
+    /// texel for RGBA8).
+    pub levels_dropped: usize,
+    pub gpu_bytes_saved: u64,
+    /// The texel density of the image over its surface, at its full size (texels per metre).
+    pub texel_density: TexelDensity,
     pub triangles: usize,
     /// Alpha-coverage reference used, if any.
     pub alpha_coverage: Option<f32>,
@@ -303,10 +343,15 @@ pub struct GltfReport {
 struct Group {
     source: usize,
     edges: Edges,
+    /// What it is processed as, and for which role ([`roles::processing`]).
+    class: Class,
     role: Role,
+    /// Every use reads only the red channel.
+    red_only: bool,
     coverage: Option<u32>,
     textures: Vec<usize>,
     tex_coords: BTreeSet<u64>,
+    uses: Vec<Use>,
 }
 
 /// Processes every texture of the asset at `input` and writes the new asset to `output`
@@ -404,7 +449,8 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     inputs.extend(document::scheme_files(&c.json, &in_dir));
 
     let mut warnings = Vec::new();
-    let groups = groups(&c.json, opts, extension, &mut warnings);
+    let groups =
+        groups(&c.json, opts, extension, &mut warnings).map_err(|m| Error::input(input, m))?;
     let out_stem = output
         .file_stem()
         .map(|s| sanitize(&s.to_string_lossy()))
@@ -608,13 +654,18 @@ impl AssetPlan {
                 textures: group.textures.clone(),
                 source: group.source,
                 role: group.role.name(),
-                color: group.role.color_space(),
-                normal_map: group.role.class() == Class::Normal,
+                class: group.class,
+                color: group.class.color_space(),
+                normal_map: group.class == Class::Normal,
                 edges: group.edges,
                 tex_coords: group.tex_coords.iter().copied().collect(),
+                uses: group.uses.clone(),
                 width: made.width,
                 height: made.height,
                 levels: made.levels,
+                levels_dropped: made.levels_dropped,
+                gpu_bytes_saved: made.gpu_bytes_saved,
+                texel_density: made.density,
                 triangles: made.triangles,
                 alpha_coverage: made.coverage,
                 method: made.method.name(),
@@ -673,17 +724,20 @@ impl AssetPlan {
     }
 }
 
-/// The textures to process, grouped; conflicts and skipped textures become warnings.
+/// The textures to process, grouped; conflicts and skipped textures become warnings. A
+/// malformed texture info is an error (the message names its slot).
 fn groups(
     json: &Value,
     opts: &GltfOptions,
     extension: &str,
     warnings: &mut Vec<String>,
-) -> Vec<Group> {
-    let uses = roles::uses(json);
+) -> std::result::Result<Vec<Group>, String> {
+    let uses = roles::uses(json)?;
     let mut out: Vec<Group> = Vec::new();
     for (t, us) in uses.iter().enumerate() {
-        let Some(first) = us.first() else { continue };
+        let Some(p) = roles::processing(us) else {
+            continue;
+        };
         let tex = &json["textures"][t];
         let Some(source) = tex["source"].as_u64().map(|s| s as usize) else {
             warnings.push(format!(
@@ -702,23 +756,22 @@ fn groups(
                 "texture {t} already has {extension}; its image is replaced by pamip's chain"
             ));
         }
-        for u in roles::conflicts(us) {
+        let chosen = us
+            .iter()
+            .find(|u| u.role == p.role)
+            .expect("the processing's role is a use's");
+        for u in &p.conflicts {
             warnings.push(format!(
-                "texture {t} is used as {} (material {}, {}) and as {} (material {}, {}), which need \
-                 other processing; processed as {}",
-                first.role.name(),
-                first.material,
-                first.slot,
+                "texture {t} is used as {} (material {}, {}) and as {} (material {}, {}: {}), which \
+                 need other processing; processed as {}",
+                chosen.role.name(),
+                chosen.material,
+                chosen.slot,
                 u.role.name(),
                 u.material,
                 u.slot,
-                first.role.name()
-            ));
-        }
-        if us.iter().any(|u| u.transformed) {
-            warnings.push(format!(
-                "texture {t}: KHR_texture_transform is not applied to the surface measure \
-                 (the chain is made over the untransformed UVs)"
+                u.reads,
+                p.role.name()
             ));
         }
         let sampler = tex["sampler"]
@@ -733,7 +786,7 @@ fn groups(
             u: wrap("wrapS"),
             v: wrap("wrapT"),
         };
-        let coverage = if first.role == Role::BaseColor {
+        let coverage = if p.role == Role::BaseColor {
             opts.alpha_coverage.or_else(|| {
                 opts.mask_coverage
                     .then(|| us.iter().find_map(|u| u.alpha_cutoff))
@@ -745,26 +798,28 @@ fn groups(
         let coverage = coverage.map(f32::to_bits);
         let tex_coords = us.iter().map(|u| u.tex_coord);
         match out.iter_mut().find(|g| {
-            g.source == source
-                && g.edges == edges
-                && g.role.class() == first.role.class()
-                && g.coverage == coverage
+            g.source == source && g.edges == edges && g.class == p.class && g.coverage == coverage
         }) {
             Some(g) => {
                 g.textures.push(t);
                 g.tex_coords.extend(tex_coords);
+                g.uses.extend(us.iter().cloned());
+                g.red_only &= p.red_only;
             }
             None => out.push(Group {
                 source,
                 edges,
-                role: first.role,
+                class: p.class,
+                role: p.role,
+                red_only: p.red_only,
                 coverage,
                 textures: vec![t],
                 tex_coords: tex_coords.collect(),
+                uses: us.clone(),
             }),
         }
     }
-    out
+    Ok(out)
 }
 
 struct Made {
@@ -773,6 +828,9 @@ struct Made {
     width: usize,
     height: usize,
     levels: usize,
+    levels_dropped: usize,
+    gpu_bytes_saved: u64,
+    density: TexelDensity,
     triangles: usize,
     coverage: Option<f32>,
     method: Method,
@@ -780,7 +838,8 @@ struct Made {
 
 /// One group's chain, encoded: the texture loaded (checked against `limits` before it is
 /// decoded), its chain made by the chain stage ([`pipeline::make_chains`], with `box` where
-/// no triangle that uses it carries surface) and encoded ([`crate::write::encode_chain`]).
+/// no triangle that uses it carries surface), its top levels dropped past
+/// [`GltfOptions::max_texel_density`], and encoded ([`crate::write::encode_chain`]).
 fn make_chain(
     input: &Path,
     bytes: &[u8],
@@ -790,7 +849,7 @@ fn make_chain(
     warnings: &mut Vec<String>,
 ) -> Result<Made> {
     let (mesh, source) = group_surface(input, bytes, group)?;
-    let class = group.role.class();
+    let class = group.class;
     let file = opts.file_format();
     let methods = [opts.method];
     let mut request = ChainRequest {
@@ -800,7 +859,7 @@ fn make_chain(
         ..ChainRequest::new(input, &mesh, group.edges, &methods)
     };
     // The UV and cell-visit limits and the memory budget, from the texture's header.
-    let mut texture = load_texture_checked(&source, Some(group.role.color_space()), &mut |info| {
+    let mut texture = load_texture_checked(&source, Some(class.color_space()), &mut |info| {
         request.check_memory(info, &[file], limits).map(|_| ())
     })?;
     let coverage = group
@@ -809,7 +868,7 @@ fn make_chain(
         .filter(|_| texture.format.has_alpha());
     request.channels = Channels {
         normal_map: class == Class::Normal,
-        direction_map: false,
+        direction_map: class == Class::Direction,
         alpha: if class == Class::Color {
             opts.alpha
         } else {
@@ -833,27 +892,55 @@ fn make_chain(
         settings: opts.settings,
     };
     let sampling = Sampling::Gltf {
-        red_only: group.role == Role::Occlusion,
+        red_only: group.red_only,
     };
     let (w, h) = (texture.image.width, texture.image.height);
+    let density = TexelDensity::of(&mesh, w, h);
+    let drop = match opts.max_texel_density {
+        Some(t) if density.median > 0.0 => levels_to_drop(density.median, w, h, t),
+        _ => 0,
+    };
+    let mut levels = chain.levels;
+    let dropped: Vec<Image> = levels.drain(..drop).collect();
     let encoded = crate::write::encode_chain(
-        &chain.levels,
+        &levels,
         texture.format,
         texture.color,
         file,
         &codec,
         sampling,
     )?;
+    let alpha = crate::encode::has_alpha(&levels);
+    let gpu_bytes_saved = dropped
+        .iter()
+        .map(|l| gpu_bytes(encoded.format, alpha, l.width, l.height))
+        .sum();
     Ok(Made {
         bytes: encoded.bytes,
         format: encoded.format,
-        width: w,
-        height: h,
-        levels: chain.levels.len(),
+        width: levels[0].width,
+        height: levels[0].height,
+        levels: levels.len(),
+        levels_dropped: drop,
+        gpu_bytes_saved,
+        density,
         triangles: mesh.triangles.len(),
         coverage,
         method: chain.method,
     })
+}
+
+/// The bytes a `w x h` level of texels `format` (as [`crate::write::encode_chain`] names
+/// them) takes in GPU memory: 4x4 blocks of 16 bytes (UASTC and ETC1S with alpha transcode
+/// to 16-byte formats, BC7, BC5) or 8 (BC4, opaque ETC1S), or 4 bytes per texel (RGBA8).
+fn gpu_bytes(format: &str, alpha: bool, w: usize, h: usize) -> u64 {
+    let blocks = (w.div_ceil(4) * h.div_ceil(4)) as u64;
+    match format {
+        "BC4_UNORM" => 8 * blocks,
+        "ETC1S" if !alpha => 8 * blocks,
+        f if f.starts_with("R8G8B8A8") => 4 * (w * h) as u64,
+        _ => 16 * blocks,
+    }
 }
 
 /// The triangles of every use of a group's textures (one mesh), and the image they map.

@@ -1,7 +1,8 @@
 //! Reading back what [`super::process_gltf`] wrote: every `KHR_texture_basisu` image of an
 //! asset (UASTC zstd-decoded, ETC1S from its BasisLZ global data and slices), transcoded to
 //! RGBA8 by Basis Universal's transcoder, level by level,
-//! with level 0 compared to the PNG/JPEG fallback it replaces.
+//! with level 0 compared to the PNG/JPEG fallback it replaces (when it has the fallback's
+//! size: a chain written without its top levels, `--max-texel-density`, starts smaller).
 
 use std::path::Path;
 
@@ -28,10 +29,14 @@ pub struct TextureCheck {
     /// ETC1S (else UASTC).
     pub etc1s: bool,
     pub bytes: usize,
+    /// Levels of the fallback's chain that the image leaves out: its level 0 is the
+    /// fallback's level `dropped` (`pamip gltf --max-texel-density`).
+    pub dropped: usize,
     /// Level 0 against the fallback image: RMSE and largest difference, in 8-bit steps, over
     /// the colour of the texels the fallback shows (alpha above 0) and every texel's alpha.
-    pub level0_rmse: f64,
-    pub level0_max: u8,
+    /// `None` when levels were dropped (the fallback is then larger than level 0).
+    pub level0_rmse: Option<f64>,
+    pub level0_max: Option<u8>,
 }
 
 /// Decodes every level of a Basis Universal KTX2 file to RGBA8: UASTC (zstd-supercompressed
@@ -133,7 +138,7 @@ pub fn decode_uastc_ktx2(bytes: &[u8]) -> Result<(Vec<Rgba8Level>, bool)> {
 ///
 /// ```no_run
 /// for t in pamip_io::asset::verify::check_asset(std::path::Path::new("scene.pamip.glb"))? {
-///     println!("texture {}: {} levels, level 0 RMSE {:.2}", t.texture, t.levels.len(), t.level0_rmse);
+///     println!("texture {}: {} levels, level 0 RMSE {:?}", t.texture, t.levels.len(), t.level0_rmse);
 /// }
 /// # Ok::<(), pamip_io::Error>(())
 /// ```
@@ -162,16 +167,27 @@ pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
             .map_err(|e| Error::input(path, format!("texture {t}: fallback: {e}")))?
             .to_rgba8();
         let l0 = &levels[0];
-        if (fb.width() as usize, fb.height() as usize) != (l0.width, l0.height) {
-            return Err(Error::input(
-                path,
-                format!("texture {t}: level 0 and fallback differ in size"),
-            ));
-        }
+        let (fw, fh) = (fb.width() as usize, fb.height() as usize);
+        let dropped = (0..crate::image::level_count(fw, fh))
+            .find(|&k| crate::image::level_size(fw, fh, k) == (l0.width, l0.height))
+            .ok_or_else(|| {
+                Error::input(
+                    path,
+                    format!(
+                        "texture {t}: level 0 ({}x{}) is no level of the {fw}x{fh} fallback's chain",
+                        l0.width, l0.height
+                    ),
+                )
+            })?;
         // Colour counts where the fallback is visible (alpha > 0): encoders may spend nothing
         // on the colour of fully transparent texels. Alpha counts everywhere.
         let (mut sq, mut n, mut max) = (0f64, 0usize, 0u8);
-        for (a, b) in l0.rgba.chunks_exact(4).zip(fb.as_raw().chunks_exact(4)) {
+        let same = if dropped == 0 { fb.as_raw().len() } else { 0 };
+        for (a, b) in l0
+            .rgba
+            .chunks_exact(4)
+            .zip(fb.as_raw()[..same].chunks_exact(4))
+        {
             let channels = if b[3] > 0 { 0..4 } else { 3..4 };
             for k in channels {
                 let d = a[k].abs_diff(b[k]);
@@ -187,8 +203,9 @@ pub fn check_asset(path: &Path) -> Result<Vec<TextureCheck>> {
             etc1s: ktx2::Reader::new(&ktx[..])
                 .is_ok_and(|r| r.color_model() == Some(ktx2::ColorModel::ETC1S)),
             bytes: ktx.len(),
-            level0_rmse: (sq / n.max(1) as f64).sqrt(),
-            level0_max: max,
+            dropped,
+            level0_rmse: (dropped == 0).then(|| (sq / n.max(1) as f64).sqrt()),
+            level0_max: (dropped == 0).then_some(max),
         });
     }
     Ok(out)

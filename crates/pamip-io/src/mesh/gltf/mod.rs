@@ -2,12 +2,15 @@
 //! parsed with the `gltf` crate.
 //!
 //! One texture is processed (see [`load_gltf`] for which); the triangles are those of the
-//! primitives whose material uses that texture, with the UV set the material names, placed by
-//! the node transforms of the scene. glTF UVs already have `v = 0` at the first image row
-//! (docs/design.md section 2): no flip.
+//! primitives whose material uses that texture, in any slot (core or material extension,
+//! [`texture_infos`]), with the UV set the slot names and its `KHR_texture_transform` applied,
+//! placed by the node transforms of the scene. glTF UVs already have `v = 0` at the first
+//! image row (docs/design.md section 2): no flip.
 //!
 //! Everything read from the file is checked before the `gltf` crate's readers see it (accessor
 //! types and byte ranges, index ranges, node cycles), because those readers assume valid data.
+
+mod texture_info;
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -23,6 +26,30 @@ use super::{LoadedMesh, Mesh, TextureRef, Triangle};
 use crate::edge::{EdgeMode, Edges};
 use crate::error::{Error, Result};
 
+pub use texture_info::{texture_infos, TextureInfo, TextureTransform, KHR_TEXTURE_TRANSFORM};
+
+/// Extensions an asset may list in `extensionsRequired`: what pamip applies
+/// (`KHR_texture_transform`) and what does not change the surface it measures (materials,
+/// lights). Any other required extension (mesh compression, quantized or instanced geometry,
+/// images only in another container) is refused, naming it.
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
+    KHR_TEXTURE_TRANSFORM,
+    "KHR_lights_punctual",
+    "KHR_materials_anisotropy",
+    "KHR_materials_clearcoat",
+    "KHR_materials_diffuse_transmission",
+    "KHR_materials_dispersion",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_iridescence",
+    "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_sheen",
+    "KHR_materials_specular",
+    "KHR_materials_transmission",
+    "KHR_materials_unlit",
+    "KHR_materials_volume",
+];
+
 /// The most node instances a scene may expand to (a node graph that shares children can
 /// otherwise grow exponentially).
 const MAX_NODE_INSTANCES: usize = 1 << 20;
@@ -37,8 +64,10 @@ const MAX_VIEWLESS_COUNT: usize = 1 << 26;
 /// The texture processed is `opts.texture_index` when given, else the base colour texture of
 /// the first material that has one, else texture 0 if there is any. Every triangle primitive
 /// (triangles, strips, fans) placed in the scene whose material uses that texture in any slot
-/// contributes, with UVs from the `TEXCOORD_n` set that slot names; if none uses it (or there
-/// is no texture), every triangle primitive with `TEXCOORD_0` does.
+/// contributes, with UVs from the `TEXCOORD_n` set that slot names and its
+/// `KHR_texture_transform` applied: once per distinct (set, transform) among the slots of its
+/// material that use the texture. If none uses it (or there is no texture), every triangle
+/// primitive with `TEXCOORD_0` does.
 pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<LoadedMesh> {
     let bytes = crate::input::read_input(path)?;
     load_gltf_slice(path, &bytes, opts)
@@ -64,23 +93,40 @@ fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
 }
 
 /// Checks a whole glTF document as [`load_gltf`] does before it reads any mesh: the GLB
-/// header, the JSON, and the glTF validation (indices in range, required fields, supported
-/// extensions). `path` names the file in errors. Reads no other file.
+/// header, the JSON, the glTF validation (indices in range, required fields), the required
+/// extensions ([`SUPPORTED_REQUIRED_EXTENSIONS`]) and every material's texture infos
+/// ([`texture_infos`]). `path` names the file in errors. Reads no other file.
 pub fn check_document(path: &Path, bytes: &[u8]) -> Result<()> {
     guarded(path, || parse_checked(path, bytes).map(|_| ()))
 }
 
-/// The document and its GLB binary chunk, once [`check_document`]'s checks have passed.
-fn parse_checked(path: &Path, bytes: &[u8]) -> Result<gl::Gltf> {
+/// The document, its GLB binary chunk and its texture infos, once [`check_document`]'s
+/// checks have passed.
+fn parse_checked(path: &Path, bytes: &[u8]) -> Result<(gl::Gltf, Vec<TextureInfo>)> {
     check_glb_header(path, bytes)?;
     let gltf = gl::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| Error::input(path, format!("not a valid glTF 2.0 file: {}", one_line(e))))?;
     validate(path, &gltf.document)?;
-    Ok(gltf)
+    let infos = texture_infos(&raw_json(path, bytes)?).map_err(|m| Error::input(path, m))?;
+    Ok((gltf, infos))
+}
+
+/// The document's JSON as it is (the `gltf` crate drops what it does not parse: the material
+/// extensions' textures, `KHR_texture_transform`).
+fn raw_json(path: &Path, bytes: &[u8]) -> Result<serde_json::Value> {
+    let json: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
+        gl::binary::Glb::from_slice(bytes)
+            .map_err(|e| Error::input(path, format!("malformed GLB: {}", one_line(e))))?
+            .json
+    } else {
+        bytes.into()
+    };
+    serde_json::from_slice(&json)
+        .map_err(|e| Error::input(path, format!("not glTF JSON: {}", one_line(e))))
 }
 
 fn load_inner(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMesh> {
-    let gl::Gltf { document, blob } = parse_checked(path, bytes)?;
+    let (gl::Gltf { document, blob }, infos) = parse_checked(path, bytes)?;
     let doc = &document;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let (buffers, files) = load_buffers(path, doc, &base, blob)?;
@@ -99,37 +145,50 @@ fn load_inner(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<LoadedMes
                 .map(move |(m, p)| (m, p, *world))
         })
     };
-    let uses = |p: &gl::Primitive| selected.and_then(|t| slot_tex_coord(&p.material(), t));
-    let any_uses = triangle_prims().any(|(_, p, _)| uses(&p).is_some());
+    // The distinct mappings (UV set, transform) through which a primitive's material reads
+    // the texture, in slot order.
+    let mappings = |p: &gl::Primitive| -> Vec<(u32, Option<TextureTransform>)> {
+        let (Some(t), Some(m)) = (selected, p.material().index()) else {
+            return Vec::new();
+        };
+        let mut out: Vec<(u32, Option<TextureTransform>)> = Vec::new();
+        for info in infos.iter().filter(|i| i.material == m && i.texture == t) {
+            if !out.contains(&info.mapping()) {
+                out.push(info.mapping());
+            }
+        }
+        out
+    };
+    let any_uses = triangle_prims().any(|(_, p, _)| !mappings(&p).is_empty());
 
     let mut triangles = Vec::new();
     let mut with_uv = 0usize;
     let mut prim_count = 0usize;
     for (mesh, prim, world) in triangle_prims() {
         prim_count += 1;
-        let set = if any_uses {
-            match uses(&prim) {
-                Some(set) => set,
-                None => continue,
-            }
+        let sets = if any_uses {
+            mappings(&prim)
         } else {
-            0
+            vec![(0, None)]
         };
         let label = prim_label(&mesh, &prim);
-        if prim.get(&Semantic::TexCoords(set)).is_none() {
-            if any_uses {
-                return Err(Error::input(
-                    path,
-                    format!(
-                        "{label}: its material reads the texture through TEXCOORD_{set}, which the \
-                         primitive does not have"
-                    ),
-                ));
+        for (set, transform) in sets {
+            if prim.get(&Semantic::TexCoords(set)).is_none() {
+                if any_uses {
+                    return Err(Error::input(
+                        path,
+                        format!(
+                            "{label}: its material reads the texture through TEXCOORD_{set}, which \
+                             the primitive does not have"
+                        ),
+                    ));
+                }
+                continue;
             }
-            continue;
+            with_uv += 1;
+            let uvs = UvSet { set, transform };
+            read_primitive(path, &buffers, &label, &prim, uvs, &world, &mut triangles)?;
         }
-        with_uv += 1;
-        read_primitive(path, &buffers, &label, &prim, set, &world, &mut triangles)?;
     }
 
     if with_uv == 0 {
@@ -189,8 +248,8 @@ fn prim_label(mesh: &gl::Mesh, prim: &gl::Primitive) -> String {
     }
 }
 
-/// The `gltf` crate's validation (indices in range, required fields, supported extensions),
-/// except that the `min` and `max` glTF requires on `POSITION` accessors may be missing or
+/// The `gltf` crate's validation (indices in range, required fields), with pamip's own check
+/// of the required extensions, except that the `min` and `max` glTF requires on `POSITION` accessors may be missing or
 /// malformed: they are not used here, and some exporters leave them out.
 fn validate(path: &Path, doc: &gl::Document) -> Result<()> {
     use gl::json::validation::{Checked, Validate};
@@ -213,10 +272,27 @@ fn validate(path: &Path, doc: &gl::Document) -> Result<()> {
             }
         }
     }
+    // The crate knows few extensions; which required ones pamip reads is its own list.
+    if let Some(ext) = root
+        .extensions_required
+        .iter()
+        .find(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(&e.as_str()))
+    {
+        return Err(Error::input(
+            path,
+            format!(
+                "the asset requires the extension {ext} (extensionsRequired), which pamip does not \
+                 support; it reads assets that require only {}",
+                SUPPORTED_REQUIRED_EXTENSIONS.join(", ")
+            ),
+        ));
+    }
     let mut errors = Vec::new();
     root.validate(root, gl::json::Path::new, &mut |p, e| {
         let p = p().to_string();
-        if !(p.ends_with("[\"POSITION\"].min") || p.ends_with("[\"POSITION\"].max")) {
+        let position_bounds =
+            p.ends_with("[\"POSITION\"].min") || p.ends_with("[\"POSITION\"].max");
+        if !(position_bounds || p.starts_with("extensionsRequired")) {
             errors.push(format!("{p}: {e}"));
         }
     });
@@ -359,30 +435,6 @@ fn select_texture(path: &Path, doc: &gl::Document, opts: &LoadOptions) -> Result
             .map(|info| info.texture().index())
     });
     Ok(base_color.or((count > 0).then_some(0)))
-}
-
-/// The UV set through which `material` reads texture `tex`, in any slot.
-fn slot_tex_coord(material: &gl::Material, tex: usize) -> Option<u32> {
-    let pbr = material.pbr_metallic_roughness();
-    let infos = [
-        pbr.base_color_texture(),
-        pbr.metallic_roughness_texture(),
-        material.emissive_texture(),
-    ];
-    if let Some(info) = infos.iter().flatten().find(|i| i.texture().index() == tex) {
-        return Some(info.tex_coord());
-    }
-    if let Some(n) = material.normal_texture() {
-        if n.texture().index() == tex {
-            return Some(n.tex_coord());
-        }
-    }
-    if let Some(o) = material.occlusion_texture() {
-        if o.texture().index() == tex {
-            return Some(o.tex_coord());
-        }
-    }
-    None
 }
 
 fn node_matrix(node: &gl::Node) -> DMat4 {
@@ -593,16 +645,24 @@ fn view_bytes<'b>(
         })
 }
 
-/// Appends the triangles of one primitive, placed by `world`, with UVs from `TEXCOORD_set`.
+/// The UVs a slot reads: `TEXCOORD_set`, then its transform.
+#[derive(Clone, Copy)]
+struct UvSet {
+    set: u32,
+    transform: Option<TextureTransform>,
+}
+
+/// Appends the triangles of one primitive, placed by `world`, with UVs from `uvs`.
 fn read_primitive(
     path: &Path,
     buffers: &[gl::buffer::Data],
     label: &str,
     prim: &gl::Primitive,
-    set: u32,
+    uvs: UvSet,
     world: &DMat4,
     out: &mut Vec<Triangle>,
 ) -> Result<()> {
+    let UvSet { set, transform } = uvs;
     let fail = |m: String| Error::input(path, format!("{label}: {m}"));
     let pos_acc = prim
         .get(&Semantic::Positions)
@@ -638,19 +698,19 @@ fn read_primitive(
         .read_positions()
         .ok_or_else(|| fail("cannot read POSITION".to_string()))?
         .collect();
-    let uvs: Vec<[f32; 2]> = reader
+    let uv_data: Vec<[f32; 2]> = reader
         .read_tex_coords(set)
         .ok_or_else(|| fail(format!("cannot read TEXCOORD_{set}")))?
         .into_f32()
         .collect();
-    if positions.len() != n || uvs.len() != n {
+    if positions.len() != n || uv_data.len() != n {
         return Err(fail(format!(
             "read {} positions and {} UVs, expected {n}",
             positions.len(),
-            uvs.len()
+            uv_data.len()
         )));
     }
-    for (i, (p, t)) in positions.iter().zip(&uvs).enumerate() {
+    for (i, (p, t)) in positions.iter().zip(&uv_data).enumerate() {
         if !p.iter().chain(t.iter()).all(|x| x.is_finite()) {
             return Err(fail(format!("non-finite coordinate at vertex {i}")));
         }
@@ -697,8 +757,9 @@ fn read_primitive(
         // In range: every index was checked above.
         let pos = tri.map(|i| placed[i as usize]);
         let uv = tri.map(|i| {
-            let t = uvs[i as usize];
-            DVec2::new(t[0] as f64, t[1] as f64)
+            let t = uv_data[i as usize];
+            let uv = DVec2::new(t[0] as f64, t[1] as f64);
+            transform.map_or(uv, |x| x.apply(uv))
         });
         out.push(Triangle { pos, uv });
     }
