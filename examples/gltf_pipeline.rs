@@ -1,15 +1,17 @@
 //! The asset-pipeline step from the library: make a glTF scene (the built-in sample: base
-//! colour, normal and ORM maps on one atlas), then run `pamip gltf`'s processing on it with
-//! every codec, and decode one chain back to check it.
+//! colour, normal and ORM maps on one atlas; and the transformed sample: `KHR_texture_transform`
+//! required, material extensions' textures), then run `pamip gltf`'s processing on them with
+//! every codec.
 //!
 //! ```sh
 //! cargo run --release --example gltf_pipeline -- OUT_DIR [SIZE]
 //! ```
 //!
-//! Writes `OUT_DIR/in/sample.gltf` (+ .bin, PNGs) and `OUT_DIR/in/sample.glb`, and in
+//! Writes `OUT_DIR/in/sample.gltf` (+ .bin, PNGs), `OUT_DIR/in/sample.glb`,
+//! `OUT_DIR/in/transformed.gltf` (+ .bin, PNGs) and `OUT_DIR/in/transformed.glb`, and in
 //! `OUT_DIR/out/`: `sample.uastc.gltf` (+ KTX2 files), `sample.uastc.glb`, `sample.bc7.glb`,
-//! `sample.etc1s.glb` (normal map in UASTC),
-//! `sample.none.gltf` (+ DDS files).
+//! `sample.etc1s.glb` (normal map in UASTC), `sample.none.gltf` (+ DDS files),
+//! `transformed.uastc.glb`, `transformed.bc7.gltf` (+ DDS files).
 
 use std::path::PathBuf;
 
@@ -24,7 +26,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let gltf = sample::write_sample(&dir.join("in"), size, false)?;
     let glb = sample::write_sample(&dir.join("in"), size, true)?;
-    println!("inputs: {} and {}", gltf.display(), glb.display());
+    let t_gltf = sample::write_transformed_sample(&dir.join("in"), size, false)?;
+    let t_glb = sample::write_transformed_sample(&dir.join("in"), size, true)?;
+    println!(
+        "inputs: {}, {}, {} and {}",
+        gltf.display(),
+        glb.display(),
+        t_gltf.display(),
+        t_glb.display()
+    );
 
     let out = dir.join("out");
     for (input, codec, name) in [
@@ -33,6 +43,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (&glb, Codec::Bc7, "sample.bc7.glb"),
         (&glb, Codec::Etc1s, "sample.etc1s.glb"),
         (&gltf, Codec::None, "sample.none.gltf"),
+        (&t_glb, Codec::Uastc, "transformed.uastc.glb"),
+        (&t_gltf, Codec::Bc7, "transformed.bc7.gltf"),
     ] {
         let opts = GltfOptions {
             method: Method::PamBox,

@@ -9,7 +9,8 @@
 // UASTC levels (VK_FORMAT_UNDEFINED, colour model UASTC, 4x4 blocks, zstd supercompression),
 // each level zstd-decoding (zstddec) to exactly its blocks, or of ETC1S levels (colour model
 // ETC1S, BasisLZ global data whose image descriptors locate every level's slices), the transfer function sRGB for
-// colour roles and linear for data, the PNG/JPEG fallback `source` kept. Every texture with
+// colour roles (core and material extensions) and linear for data, the PNG/JPEG fallback
+// `source` kept. Every texture with
 // MSFT_texture_dds must name a DDS image with a DX10 header and a full chain.
 //
 // Prints one line per asset and a final "N passed, M failed"; exits 1 on any failure, 2 when no
@@ -24,7 +25,11 @@ import { ZSTDDecoder } from 'zstddec';
 const zstd = new ZSTDDecoder();
 await zstd.init();
 
+// The slots whose textures hold sRGB colour: the core's and the material extensions'
+// (KHR_materials_sheen, _specular, _diffuse_transmission, _pbrSpecularGlossiness; other
+// extensions' ...ColorTexture), as pamip's asset::roles classifies them.
 const COLOR_SLOTS = ['baseColorTexture', 'emissiveTexture'];
+const EXTENSION_COLOR_SLOTS = ['diffuseTexture', 'specularGlossinessTexture'];
 
 function parseAsset(bytes) {
 	const magic = new TextDecoder().decode(bytes.subarray(0, 4));
@@ -62,6 +67,12 @@ function colorTextures(json) {
 	for (const m of json.materials ?? []) {
 		const slots = { ...m, ...(m.pbrMetallicRoughness ?? {}) };
 		for (const s of COLOR_SLOTS) if (slots[s]) color.add(slots[s].index);
+		for (const ext of Object.values(m.extensions ?? {})) {
+			for (const [key, info] of Object.entries(ext ?? {})) {
+				const colour = key.endsWith('ColorTexture') || EXTENSION_COLOR_SLOTS.includes(key);
+				if (colour && typeof info?.index === 'number') color.add(info.index);
+			}
+		}
 	}
 	return color;
 }
