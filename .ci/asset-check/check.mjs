@@ -16,11 +16,12 @@
 // Prints one line per asset and a final "N passed, M failed"; exits 1 on any failure, 2 when no
 // asset was found.
 
-import { readFileSync, readdirSync, statSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { basename, dirname, join } from 'node:path';
 import validator from 'gltf-validator';
 import { read } from 'ktx-parse';
 import { ZSTDDecoder } from 'zstddec';
+import { collect, imageBytes, parseAsset } from '../lib/files.mjs';
 
 const zstd = new ZSTDDecoder();
 await zstd.init();
@@ -30,36 +31,6 @@ await zstd.init();
 // extensions' ...ColorTexture), as pamip's asset::roles classifies them.
 const COLOR_SLOTS = ['baseColorTexture', 'emissiveTexture'];
 const EXTENSION_COLOR_SLOTS = ['diffuseTexture', 'specularGlossinessTexture'];
-
-function parseAsset(bytes) {
-	const magic = new TextDecoder().decode(bytes.subarray(0, 4));
-	if (magic !== 'glTF') return { json: JSON.parse(new TextDecoder().decode(bytes)), bin: null };
-	const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-	let at = 12;
-	let json = null;
-	let bin = null;
-	while (at + 8 <= bytes.byteLength) {
-		const len = view.getUint32(at, true);
-		const type = view.getUint32(at + 4, true);
-		const data = bytes.subarray(at + 8, at + 8 + len);
-		if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(data));
-		if (type === 0x004e4942) bin = data;
-		at += 8 + len;
-	}
-	return { json, bin };
-}
-
-function imageBytes(asset, dir, image) {
-	if (image.uri !== undefined) {
-		if (image.uri.startsWith('data:')) {
-			return new Uint8Array(Buffer.from(image.uri.split(',')[1], 'base64'));
-		}
-		return new Uint8Array(readFileSync(join(dir, decodeURIComponent(image.uri))));
-	}
-	const v = asset.json.bufferViews[image.bufferView];
-	if (v.buffer !== 0 || !asset.bin) throw new Error(`image in buffer ${v.buffer}, not the GLB chunk`);
-	return asset.bin.slice(v.byteOffset ?? 0, (v.byteOffset ?? 0) + v.byteLength);
-}
 
 // The roles' colour classes of each texture: true if some use is a colour slot.
 function colorTextures(json) {
@@ -207,26 +178,12 @@ async function checkAsset(file) {
 	return { problems, summary, lines };
 }
 
-function collect(paths) {
-	const files = [];
-	for (const p of paths) {
-		if (statSync(p).isDirectory()) {
-			for (const name of readdirSync(p).sort()) {
-				if (/\.(gltf|glb)$/i.test(name)) files.push(join(p, name));
-			}
-		} else {
-			files.push(p);
-		}
-	}
-	return files;
-}
-
 const args = process.argv.slice(2);
 if (args.length === 0) {
 	console.error('usage: node check.mjs PATH...');
 	process.exit(2);
 }
-const files = collect(args);
+const files = collect(args, /\.(gltf|glb)$/i);
 let passed = 0;
 let failed = 0;
 for (const file of files) {

@@ -8,9 +8,10 @@
 // Prints one line per file and a final "N passed, M failed"; exits 1 on any failure, 2 when no
 // file was found (an empty directory means the step that writes the files is broken).
 
-import { readFileSync, readdirSync, statSync } from 'node:fs';
-import { basename, join } from 'node:path';
+import { readFileSync } from 'node:fs';
+import { basename } from 'node:path';
 import { read, write } from 'ktx-parse';
+import { collect } from '../lib/files.mjs';
 
 const TRANSFER_LINEAR = 1;
 const TRANSFER_SRGB = 2;
@@ -141,20 +142,6 @@ function checkFile(path) {
 	return { problems, c, f };
 }
 
-function collect(paths) {
-	const files = [];
-	for (const p of paths) {
-		if (statSync(p).isDirectory()) {
-			for (const name of readdirSync(p).sort()) {
-				if (name.endsWith('.ktx2')) files.push(join(p, name));
-			}
-		} else {
-			files.push(p);
-		}
-	}
-	return files;
-}
-
 const args = process.argv.slice(2);
 if (args.length === 0) {
 	console.error('usage: node check.mjs PATH...');
@@ -162,7 +149,7 @@ if (args.length === 0) {
 }
 let files;
 try {
-	files = collect(args);
+	files = collect(args, /\.ktx2$/);
 } catch (e) {
 	console.error(`check.mjs: ${e.message}`);
 	process.exit(2);

@@ -17,43 +17,17 @@
 // with a KHR_texture_basisu texture was found or Chromium cannot be run.
 
 import { createServer } from 'node:http';
-import { readFileSync, readdirSync, statSync, existsSync } from 'node:fs';
+import { readFileSync, statSync, existsSync } from 'node:fs';
 import { basename, dirname, extname, join, normalize, resolve, sep } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { launch } from '../../tests/chromium/cdp.mjs';
+import { collect, imageBytes, parseAsset } from '../lib/files.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const three = join(here, 'node_modules', 'three');
 if (!existsSync(join(three, 'build', 'three.module.js'))) {
 	console.error(`three check: ${three} is missing; run npm ci in ${here}`);
 	process.exit(2);
-}
-
-function parseAsset(bytes) {
-	const magic = new TextDecoder().decode(bytes.subarray(0, 4));
-	if (magic !== 'glTF') return { json: JSON.parse(new TextDecoder().decode(bytes)), bin: null };
-	const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-	let at = 12;
-	let json = null;
-	let bin = null;
-	while (at + 8 <= bytes.byteLength) {
-		const len = view.getUint32(at, true);
-		const type = view.getUint32(at + 4, true);
-		const data = bytes.subarray(at + 8, at + 8 + len);
-		if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(data));
-		if (type === 0x004e4942) bin = data;
-		at += 8 + len;
-	}
-	return { json, bin };
-}
-
-function imageBytes(asset, dir, image) {
-	if (image.uri !== undefined) {
-		if (image.uri.startsWith('data:')) return new Uint8Array(Buffer.from(image.uri.split(',')[1], 'base64'));
-		return new Uint8Array(readFileSync(join(dir, decodeURIComponent(image.uri))));
-	}
-	const v = asset.json.bufferViews[image.bufferView];
-	return asset.bin.slice(v.byteOffset ?? 0, (v.byteOffset ?? 0) + v.byteLength);
 }
 
 // The level sizes of a full chain for a KTX2 file's level 0 (its header's pixelWidth and
@@ -79,25 +53,13 @@ function textureInfos(json) {
 	return out;
 }
 
-function collect(paths) {
-	const files = [];
-	for (const p of paths) {
-		if (statSync(p).isDirectory()) {
-			for (const name of readdirSync(p).sort()) if (/\.(gltf|glb)$/i.test(name)) files.push(join(p, name));
-		} else {
-			files.push(p);
-		}
-	}
-	return files;
-}
-
 const args = process.argv.slice(2);
 if (args.length === 0) {
 	console.error('usage: node check.mjs PATH...');
 	process.exit(2);
 }
 const assets = [];
-for (const file of collect(args)) {
+for (const file of collect(args, /\.(gltf|glb)$/i)) {
 	const asset = parseAsset(new Uint8Array(readFileSync(file)));
 	const levels = new Map();
 	(asset.json.textures ?? []).forEach((t, i) => {

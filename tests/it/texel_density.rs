@@ -75,10 +75,10 @@ fn densities_agree_with_brute_force() {
     }
 }
 
-/// A flat `side x side` square at `z`, mapped onto the UV square `uv0 .. uv0 + uv_side`.
-fn square(side: f64, uv0: DVec2, uv_side: f64, z: f64) -> Vec<Triangle> {
+/// A flat `side x side` square at `z`, mapped onto the UV rectangle `uv0 .. uv0 + uv_size`.
+fn square(side: f64, uv0: DVec2, uv_size: DVec2, z: f64) -> Vec<Triangle> {
     let p = |x: f64, y: f64| DVec3::new(side * x, side * y, z);
-    let t = |x: f64, y: f64| uv0 + uv_side * DVec2::new(x, y);
+    let t = |x: f64, y: f64| uv0 + uv_size * DVec2::new(x, y);
     vec![
         Triangle {
             pos: [p(0., 0.), p(1., 0.), p(1., 1.)],
@@ -96,8 +96,8 @@ fn known_densities_and_charts() {
     // 3 m^2 at 64 texels/m and 1 m^2 at 256 texels/m of a 256 x 256 texture: a square of side
     // sqrt(3) on a quarter of the texture's side... at 64 texels/m it spans sqrt(3) * 64 texels.
     let s3 = 3f64.sqrt();
-    let mut tris = square(s3, DVec2::new(0.0, 0.0), s3 * 64.0 / 256.0, 0.0);
-    tris.extend(square(1.0, DVec2::new(0.5, 0.5), 1.0, 1.0));
+    let mut tris = square(s3, DVec2::ZERO, DVec2::splat(s3 * 64.0 / 256.0), 0.0);
+    tris.extend(square(1.0, DVec2::splat(0.5), DVec2::ONE, 1.0));
     let d = TexelDensity::of(&Mesh { triangles: tris }, 256, 256);
     let near = |x: f64, y: f64| (x - y).abs() < 1e-9 * y;
     assert!(
@@ -125,18 +125,7 @@ fn inspect_reports_uses_size_touched_texels_charts_and_density() {
     let dir = tempfile::tempdir().unwrap();
     // A 2 m square over the left half of a 64 x 64 texture (32 x 64 texels: 16 texels/m
     // across, 32 along v): touched exactly half, one chart, sqrt(16 * 32) texels/m.
-    let p = |x: f64, y: f64| DVec3::new(2.0 * x, 2.0 * y, 0.0);
-    let t = |x: f64, y: f64| DVec2::new(0.5 * x, y);
-    let tris = vec![
-        Triangle {
-            pos: [p(0., 0.), p(1., 0.), p(1., 1.)],
-            uv: [t(0., 0.), t(1., 0.), t(1., 1.)],
-        },
-        Triangle {
-            pos: [p(0., 0.), p(1., 1.), p(0., 1.)],
-            uv: [t(0., 0.), t(1., 1.), t(0., 1.)],
-        },
-    ];
+    let tris = square(2.0, DVec2::ZERO, DVec2::new(0.5, 1.0), 0.0);
     let doc = asset(
         &[Prim::new(tris, 0)],
         one_texture(64, json!({"wrapS": 33071})),
@@ -200,7 +189,7 @@ fn inspect_reports_uses_size_touched_texels_charts_and_density() {
 fn max_texel_density_drops_top_levels() {
     let dir = tempfile::tempdir().unwrap();
     // A 1 m square over the whole 64 x 64 texture: 64 texels/m.
-    let tris = square(1.0, DVec2::ZERO, 1.0, 0.0);
+    let tris = square(1.0, DVec2::ZERO, DVec2::ONE, 0.0);
     let doc = asset(&[Prim::new(tris, 0)], one_texture(64, json!({})));
     let input = write(dir.path(), "s.gltf", &doc);
     let run = |name: &str, max: Option<f64>, codec: Codec| {

@@ -29,6 +29,12 @@ use crate::mesh::Triangle;
 use crate::texture::{BitDepth, StoredFormat};
 use crate::write::{atomic_write, encode_png};
 
+/// Every texel `(x, y)` of a `size x size` image with its centre `(u, v)`, row by row.
+fn texel_centres(size: usize) -> impl Iterator<Item = (usize, usize, f32, f32)> {
+    let c = move |i: usize| (i as f32 + 0.5) / size as f32;
+    (0..size).flat_map(move |y| (0..size).map(move |x| (x, y, c(x), c(y))))
+}
+
 /// The sample's three images (stored values): base colour RGBA, normal map RGB, ORM RGB.
 pub fn sample_images(size: usize) -> [Image; 3] {
     let ex = crate::demo::example(size);
@@ -36,32 +42,26 @@ pub fn sample_images(size: usize) -> [Image; 3] {
     let mut normal = Image::new(size, size, 3);
     let mut orm = Image::new(size, size, 3);
     let tau = std::f32::consts::TAU;
-    for y in 0..size {
-        for x in 0..size {
-            let (u, v) = (
-                (x as f32 + 0.5) / size as f32,
-                (y as f32 + 0.5) / size as f32,
-            );
-            let c = ex.texture.texel(x, y);
-            // Holes: discs on a 6x6 lattice.
-            let (fu, fv) = ((u * 6.0).fract() - 0.5, (v * 6.0).fract() - 0.5);
-            let hole = fu * fu + fv * fv < 0.09;
-            let a = if hole { 0.0 } else { 1.0 };
-            base.texel_mut(x, y).copy_from_slice(&[c[0], c[1], c[2], a]);
-            // Height h = 0.04 sin(2 pi 5u) sin(2 pi 3v): n = normalize(-dh/du, -dh/dv, 1).
-            let k = 0.04 * tau;
-            let dx = -k * 5.0 * (tau * 5.0 * u).cos() * (tau * 3.0 * v).sin();
-            let dy = -k * 3.0 * (tau * 5.0 * u).sin() * (tau * 3.0 * v).cos();
-            let len = (dx * dx + dy * dy + 1.0).sqrt();
-            let n = [dx / len, dy / len, 1.0 / len];
-            normal
-                .texel_mut(x, y)
-                .copy_from_slice(&n.map(|c| 0.5 * (c + 1.0)));
-            let o = 0.6 + 0.4 * (tau * 2.0 * u).cos().abs();
-            let r = if (x / 3 + y / 3) % 2 == 0 { 0.2 } else { 0.9 };
-            let m = if u > 0.5 { 1.0 } else { 0.0 };
-            orm.texel_mut(x, y).copy_from_slice(&[o, r, m]);
-        }
+    for (x, y, u, v) in texel_centres(size) {
+        let c = ex.texture.texel(x, y);
+        // Holes: discs on a 6x6 lattice.
+        let (fu, fv) = ((u * 6.0).fract() - 0.5, (v * 6.0).fract() - 0.5);
+        let hole = fu * fu + fv * fv < 0.09;
+        let a = if hole { 0.0 } else { 1.0 };
+        base.texel_mut(x, y).copy_from_slice(&[c[0], c[1], c[2], a]);
+        // Height h = 0.04 sin(2 pi 5u) sin(2 pi 3v): n = normalize(-dh/du, -dh/dv, 1).
+        let k = 0.04 * tau;
+        let dx = -k * 5.0 * (tau * 5.0 * u).cos() * (tau * 3.0 * v).sin();
+        let dy = -k * 3.0 * (tau * 5.0 * u).sin() * (tau * 3.0 * v).cos();
+        let len = (dx * dx + dy * dy + 1.0).sqrt();
+        let n = [dx / len, dy / len, 1.0 / len];
+        normal
+            .texel_mut(x, y)
+            .copy_from_slice(&n.map(|c| 0.5 * (c + 1.0)));
+        let o = 0.6 + 0.4 * (tau * 2.0 * u).cos().abs();
+        let r = if (x / 3 + y / 3) % 2 == 0 { 0.2 } else { 0.9 };
+        let m = if u > 0.5 { 1.0 } else { 0.0 };
+        orm.texel_mut(x, y).copy_from_slice(&[o, r, m]);
     }
     [base, normal, orm]
 }
@@ -259,47 +259,38 @@ pub fn transformed_images(size: usize) -> [Image; 6] {
     let mut occlusion = Image::new(size, size, 1);
     let mut sheen = Image::new(size, size, 4);
     let tau = std::f32::consts::TAU;
-    for y in 0..size {
-        for x in 0..size {
-            let (u, v) = (
-                (x as f32 + 0.5) / size as f32,
-                (y as f32 + 0.5) / size as f32,
-            );
-            let c = 0.5 + 0.5 * (tau * 3.0 * u).sin() * (tau * 2.0 * v).cos();
-            coat.texel_mut(x, y)
-                .copy_from_slice(&[c, 0.2 + 0.6 * v, 0.0]);
-            let a = tau * (u + 0.25 * v);
-            aniso.texel_mut(x, y).copy_from_slice(&[
-                0.5 + 0.5 * a.cos(),
-                0.5 + 0.5 * a.sin(),
-                0.3 + 0.7 * u,
-            ]);
-            // Warp and weft threads, 8 of each over the image.
-            let (wu, wv) = ((tau * 8.0 * u).sin(), (tau * 8.0 * v).sin());
-            let over = if wu * wv > 0.0 { 1.0 } else { 0.0 };
-            fabric.texel_mut(x, y).copy_from_slice(&[
-                0.2 + 0.5 * over,
-                0.15 + 0.2 * wv.abs(),
-                0.3 + 0.3 * wu.abs(),
-            ]);
-            let (dx, dy) = (
-                0.3 * (tau * 8.0 * u).cos() * over,
-                0.3 * (tau * 8.0 * v).cos() * (1.0 - over),
-            );
-            let len = (dx * dx + dy * dy + 1.0).sqrt();
-            weave.texel_mut(x, y).copy_from_slice(&[
-                0.5 * (dx / len + 1.0),
-                0.5 * (dy / len + 1.0),
-                0.5 * (1.0 / len + 1.0),
-            ]);
-            occlusion.texel_mut(x, y)[0] = 0.7 + 0.3 * (wu * wv).abs();
-            sheen.texel_mut(x, y).copy_from_slice(&[
-                0.9,
-                0.3 + 0.4 * over,
-                0.2,
-                0.3 + 0.5 * wu.abs(),
-            ]);
-        }
+    for (x, y, u, v) in texel_centres(size) {
+        let c = 0.5 + 0.5 * (tau * 3.0 * u).sin() * (tau * 2.0 * v).cos();
+        coat.texel_mut(x, y)
+            .copy_from_slice(&[c, 0.2 + 0.6 * v, 0.0]);
+        let a = tau * (u + 0.25 * v);
+        aniso.texel_mut(x, y).copy_from_slice(&[
+            0.5 + 0.5 * a.cos(),
+            0.5 + 0.5 * a.sin(),
+            0.3 + 0.7 * u,
+        ]);
+        // Warp and weft threads, 8 of each over the image.
+        let (wu, wv) = ((tau * 8.0 * u).sin(), (tau * 8.0 * v).sin());
+        let over = if wu * wv > 0.0 { 1.0 } else { 0.0 };
+        fabric.texel_mut(x, y).copy_from_slice(&[
+            0.2 + 0.5 * over,
+            0.15 + 0.2 * wv.abs(),
+            0.3 + 0.3 * wu.abs(),
+        ]);
+        let (dx, dy) = (
+            0.3 * (tau * 8.0 * u).cos() * over,
+            0.3 * (tau * 8.0 * v).cos() * (1.0 - over),
+        );
+        let len = (dx * dx + dy * dy + 1.0).sqrt();
+        weave.texel_mut(x, y).copy_from_slice(&[
+            0.5 * (dx / len + 1.0),
+            0.5 * (dy / len + 1.0),
+            0.5 * (1.0 / len + 1.0),
+        ]);
+        occlusion.texel_mut(x, y)[0] = 0.7 + 0.3 * (wu * wv).abs();
+        sheen
+            .texel_mut(x, y)
+            .copy_from_slice(&[0.9, 0.3 + 0.4 * over, 0.2, 0.3 + 0.5 * wu.abs()]);
     }
     [coat, aniso, fabric, weave, occlusion, sheen]
 }

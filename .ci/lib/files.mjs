@@ -1,0 +1,50 @@
+// What the .ci checks share: the files a check is given, and a glTF asset's JSON, binary chunk
+// and image bytes.
+import { readFileSync, readdirSync, statSync } from 'node:fs';
+import { join } from 'node:path';
+
+// Each path as it is, or (a directory) the files in it whose name matches `pattern`, sorted.
+export function collect(paths, pattern) {
+	const files = [];
+	for (const p of paths) {
+		if (statSync(p).isDirectory()) {
+			for (const name of readdirSync(p).sort()) if (pattern.test(name)) files.push(join(p, name));
+		} else {
+			files.push(p);
+		}
+	}
+	return files;
+}
+
+// A .gltf (JSON) or .glb asset's JSON and binary chunk (null for .gltf).
+export function parseAsset(bytes) {
+	const magic = new TextDecoder().decode(bytes.subarray(0, 4));
+	if (magic !== 'glTF') return { json: JSON.parse(new TextDecoder().decode(bytes)), bin: null };
+	const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+	let at = 12;
+	let json = null;
+	let bin = null;
+	while (at + 8 <= bytes.byteLength) {
+		const len = view.getUint32(at, true);
+		const type = view.getUint32(at + 4, true);
+		const data = bytes.subarray(at + 8, at + 8 + len);
+		if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(data));
+		if (type === 0x004e4942) bin = data;
+		at += 8 + len;
+	}
+	return { json, bin };
+}
+
+// The bytes of `image` (an entry of the asset's images): a data URI, a file beside the asset
+// (in `dir`), or a buffer view of the GLB binary chunk.
+export function imageBytes(asset, dir, image) {
+	if (image.uri !== undefined) {
+		if (image.uri.startsWith('data:')) {
+			return new Uint8Array(Buffer.from(image.uri.split(',')[1], 'base64'));
+		}
+		return new Uint8Array(readFileSync(join(dir, decodeURIComponent(image.uri))));
+	}
+	const v = asset.json.bufferViews[image.bufferView];
+	if (v.buffer !== 0 || !asset.bin) throw new Error(`image in buffer ${v.buffer}, not the GLB chunk`);
+	return asset.bin.slice(v.byteOffset ?? 0, (v.byteOffset ?? 0) + v.byteLength);
+}
