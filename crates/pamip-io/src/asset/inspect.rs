@@ -158,6 +158,7 @@ fn inspect_gltf(
     // `groups` warns that pamip would replace an image: not what inspect does.
     warnings.retain(|w| !w.contains("its image is replaced by pamip's chain"));
     let mut out = Vec::new();
+    let mut touched = Touched::default();
     for group in &groups {
         let t0 = Instant::now();
         let (mesh, source) = group_surface(path, &bytes, group)?;
@@ -169,7 +170,16 @@ fn inspect_gltf(
             class: group.class,
             edges: group.edges,
         };
-        out.push(measure(path, &mesh, &source, entry, opts, limits, t0)?);
+        out.push(measure(
+            path,
+            &mesh,
+            &source,
+            entry,
+            opts,
+            limits,
+            &mut touched,
+            t0,
+        )?);
     }
     Ok(out)
 }
@@ -209,8 +219,23 @@ fn inspect_obj(path: &Path, opts: &InspectOptions, limits: &Limits) -> Result<Te
         class: role.class(),
         edges: Edges::both(opts.edge.unwrap_or_default()),
     };
-    measure(path, &loaded.mesh, &source, entry, opts, limits, t0)
+    let mut touched = Touched::default();
+    measure(
+        path,
+        &loaded.mesh,
+        &source,
+        entry,
+        opts,
+        limits,
+        &mut touched,
+        t0,
+    )
 }
+
+/// The texels touched of the surfaces measured so far, by mesh, size and edge modes: the
+/// textures of one material share a surface (WaterBottle's four), measured once.
+#[derive(Default)]
+struct Touched(Vec<(Mesh, usize, usize, Edges, usize)>);
 
 /// What an entry is, before it is measured.
 struct Entry {
@@ -224,6 +249,7 @@ struct Entry {
 
 /// The texels touched, the charts and the density of `mesh` over the image `source` (its
 /// header only), measured through the guarded measurement of every command.
+#[allow(clippy::too_many_arguments)]
 fn measure(
     path: &Path,
     mesh: &Mesh,
@@ -231,18 +257,32 @@ fn measure(
     e: Entry,
     opts: &InspectOptions,
     limits: &Limits,
+    touched: &mut Touched,
     t0: Instant,
 ) -> Result<TextureInspect> {
     let info = crate::texture::load::read_info(source)?;
     let (w, h) = (info.width, info.height);
-    // The guards of a `box-ignore` chain's run, whose measurement (per-texel areas) this is.
-    let methods = [Method::BoxIgnore];
-    ChainRequest::new(path, mesh, e.edges, &methods).check_memory(&info, &[], limits)?;
-    let touched_texels = match pipeline::measure_surface(path, mesh, w, h, e.edges, Needs::AREAS) {
-        Ok(m) => m.texel_areas().iter().filter(|&&a| a > 0.0).count(),
-        // Nothing to measure: no triangle has both a 3-D and a UV area.
-        Err(Error::Input { .. }) => 0,
-        Err(err) => return Err(err),
+    let known = touched
+        .0
+        .iter()
+        .find(|t| (t.1, t.2, t.3) == (w, h, e.edges) && t.0 == *mesh)
+        .map(|t| t.4);
+    let touched_texels = match known {
+        Some(n) => n,
+        None => {
+            // The guards of a `box-ignore` chain's run, whose measurement (per-texel areas)
+            // this is.
+            let methods = [Method::BoxIgnore];
+            ChainRequest::new(path, mesh, e.edges, &methods).check_memory(&info, &[], limits)?;
+            let n = match pipeline::measure_surface(path, mesh, w, h, e.edges, Needs::AREAS) {
+                Ok(m) => m.texel_areas().iter().filter(|&&a| a > 0.0).count(),
+                // Nothing to measure: no triangle has both a 3-D and a UV area.
+                Err(Error::Input { .. }) => 0,
+                Err(err) => return Err(err),
+            };
+            touched.0.push((mesh.clone(), w, h, e.edges, n));
+            n
+        }
     };
     let density = TexelDensity::of(mesh, w, h);
     let target = opts.texel_density.map(|t| Target {
