@@ -389,6 +389,21 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
         &job.formats,
         job.objective,
     )?;
+    // Every file the run writes (the example, then every chain's) planned before the example
+    // is written: one that is a FIFO, socket or block device stops it with nothing written.
+    let check = pamip::write::OutputPlan::new().with_hint("choose another --out");
+    for f in ["demo.obj", "demo.mtl", "demo_texture.png"] {
+        check.output(a.out.join(f))?;
+    }
+    let levels = pamip::image::level_count(n, n);
+    for &m in &job.methods {
+        for &f in &job.formats {
+            for p in pipeline::output_paths(&a.out, "demo_texture", m, levels, f) {
+                check.output(&p)?;
+            }
+        }
+    }
+    drop(check);
     let ex = pamip::demo::example(n);
     pamip::demo::write_example(&ex, &a.out)?;
     drop(ex);

@@ -420,6 +420,11 @@ fn paint(charts: &[Chart], labels: &[Option<usize>], w: usize, h: usize) -> Imag
 /// (a file name relative to the OBJ). Vertices (position + UV pairs) are shared where identical;
 /// UVs are written in the OBJ convention (`v_obj = 1 - v`).
 pub fn write_obj(mesh: &Mesh, path: &Path, mtl_name: &str) -> crate::Result<()> {
+    crate::write::atomic_write(path, obj_text(mesh, mtl_name).as_bytes())
+}
+
+/// The text [`write_obj`] writes.
+fn obj_text(mesh: &Mesh, mtl_name: &str) -> String {
     let mut index: std::collections::HashMap<[u64; 5], usize> = Default::default();
     let mut verts = String::new();
     let mut uvs = String::new();
@@ -453,28 +458,44 @@ pub fn write_obj(mesh: &Mesh, path: &Path, mtl_name: &str) -> crate::Result<()> 
     out.push_str(&uvs);
     writeln!(out, "usemtl {MATERIAL}").unwrap();
     out.push_str(&faces);
-    crate::write::atomic_write(path, out.as_bytes())
+    out
 }
 
 /// Writes the MTL library defining [`MATERIAL`] with `map_Kd <texture_file_name>`.
 pub fn write_mtl(path: &Path, texture_file_name: &str) -> crate::Result<()> {
-    let text = format!(
+    crate::write::atomic_write(path, mtl_text(texture_file_name).as_bytes())
+}
+
+/// The text [`write_mtl`] writes.
+fn mtl_text(texture_file_name: &str) -> String {
+    format!(
         "# pamip demo material\nnewmtl {MATERIAL}\nKa 0 0 0\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture_file_name}\n"
-    );
-    crate::write::atomic_write(path, text.as_bytes())
+    )
 }
 
 /// Writes the example into `dir` as `demo.obj`, `demo.mtl` and `demo_texture.png` (8-bit sRGB
 /// RGB), the files `pamip generate` reads.
+/// All three or none: they are planned (an output that is a FIFO, socket or block device is
+/// refused before anything is written), staged and renamed into place together.
 pub fn write_example(example: &Example, dir: &Path) -> crate::Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| crate::Error::output(dir, e))?;
     let format = crate::texture::StoredFormat {
         depth: crate::texture::BitDepth::U8,
         channels: 3,
     };
-    crate::write::write_png(&dir.join("demo_texture.png"), &example.texture, format)?;
-    write_mtl(&dir.join("demo.mtl"), "demo_texture.png")?;
-    write_obj(&example.mesh, &dir.join("demo.obj"), "demo.mtl")
+    let plan = crate::write::OutputPlan::new().with_hint("choose another --out");
+    let (png, mtl, obj) = (
+        dir.join("demo_texture.png"),
+        dir.join("demo.mtl"),
+        dir.join("demo.obj"),
+    );
+    for p in [&png, &mtl, &obj] {
+        plan.output(p)?;
+    }
+    plan.stage(&png, &crate::write::encode_png(&example.texture, format)?)?;
+    plan.stage(&mtl, mtl_text("demo_texture.png").as_bytes())?;
+    plan.stage(&obj, obj_text(&example.mesh, "demo.mtl").as_bytes())?;
+    plan.commit()
 }
 
 #[cfg(test)]

@@ -15,11 +15,13 @@ pub struct Container {
     pub bin: Option<Vec<u8>>,
 }
 
-/// Whether `path` names a GLB file (by extension, case-insensitive).
+/// Whether an output at `path` is a GLB file: by extension (case-insensitive), or when `path`
+/// is a character device written through (`--out /dev/null`: one file, nothing beside it).
 pub fn is_glb(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+        || crate::write::writes_through(path)
 }
 
 /// Reads a `.gltf` (JSON) or `.glb` (binary) asset from its bytes (recognised by content).

@@ -400,10 +400,13 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     // Files the input refers to, for an output in another directory: a relative URI inside
     // the input's directory is copied to the same relative place; one that leaves it (`..`)
     // is rewritten to point back at the input's file.
-    let same_dir = match (in_dir.canonicalize(), out_dir.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => in_dir == out_dir,
-    };
+    // An output written through a character device (`--out /dev/null`) is one GLB file:
+    // nothing is copied beside it.
+    let same_dir = crate::write::writes_through(output)
+        || match (in_dir.canonicalize(), out_dir.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => in_dir == out_dir,
+        };
     let mut copies: Vec<(PathBuf, PathBuf)> = Vec::new();
     let mut rewrites = Vec::new();
     let mut rewrite_warnings = Vec::new();

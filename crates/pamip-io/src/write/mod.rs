@@ -35,12 +35,20 @@ use crate::texture::StoredFormat;
 /// is [`Error::Output`] naming `path`.
 ///
 /// When `path` already exists its permissions are carried over to the new file. A symbolic link
-/// at `path` is replaced by a regular file (the link's target is not modified).
+/// at `path` is replaced by a regular file (the link's target is not modified). A character
+/// device at `path` (such as `/dev/null`), or a link to one, is written through instead; a
+/// FIFO, socket, block device or directory (or a link to one) is refused with nothing written
+/// (see [`writes_through`]).
 ///
 /// The temporary file is registered so that an interrupt ([`exit_interrupted`]) removes it; to
 /// replace several files together, use a [`Batch`].
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let fail = |e: io::Error| Error::output(path, e);
+    match staging::special(path) {
+        Some(staging::Special::Device) => return staging::write_through(path, bytes).map_err(fail),
+        Some(staging::Special::Refused(what)) => return Err(staging::refused(path, &what)),
+        None => {}
+    }
     let tmp = staging::temp_name(path).map_err(fail)?;
     let dir = staging::parent(path);
     let made = staging::create_dirs(&dir).map_err(fail)?;
@@ -62,6 +70,14 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
             Err(fail(e))
         }
     }
+}
+
+/// Whether an output at `path` is written through rather than replaced: `path` is an existing
+/// character device (such as `/dev/null`) or a symbolic link to one. Such an output gets its
+/// bytes at the commit and stays the device it was; pamip never replaces a file that is not a
+/// regular one, and refuses FIFOs, sockets and block devices as outputs.
+pub fn writes_through(path: &Path) -> bool {
+    staging::special(path) == Some(staging::Special::Device)
 }
 
 /// `round(clamp(x, 0, 1) * 255)`; NaN maps to 0.

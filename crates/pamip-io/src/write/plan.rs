@@ -4,7 +4,9 @@
 //! An [`OutputPlan`] is told the inputs as soon as they are parsed ([`OutputPlan::input`]) and
 //! the outputs as soon as their names are known ([`OutputPlan::output`]). An output is refused,
 //! with [`Error::Usage`] naming it, when it would land (after symlinks, `..` and hard links)
-//! on an input, on another planned output, or on a directory. Planned files are staged
+//! on an input, on another planned output, on a directory, or on a file that is not a regular
+//! one: a FIFO, a socket or a block device (or a symbolic link to one). A character device
+//! (such as `/dev/null`) is written through at the commit, never replaced. Planned files are staged
 //! ([`OutputPlan::stage`]) and renamed into place only by [`OutputPlan::commit`], all together
 //! (see [`Batch`]); a plan dropped without a commit leaves nothing, not even the directories it
 //! created.
@@ -12,7 +14,7 @@
 use std::path::{Component, Path, PathBuf};
 use std::sync::Mutex;
 
-use super::staging::Batch;
+use super::staging::{special, Batch, Special};
 use crate::error::{Error, Result};
 
 /// Where a path lands: its absolute form with symlinks and `..` resolved as far as it exists,
@@ -163,8 +165,9 @@ impl OutputPlan {
     }
 
     /// Records a file the run will write; refuses one that would land on an input, on another
-    /// planned output or on a directory (nothing is written either way). Planning the same
-    /// spelling twice is allowed (it is one file).
+    /// planned output, on a directory or on a FIFO, socket or block device (or a link to one;
+    /// nothing is written either way). A character device is written through at the commit.
+    /// Planning the same spelling twice is allowed (it is one file).
     pub fn output(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
         let place = Place::of(path);
@@ -184,6 +187,13 @@ impl OutputPlan {
         if std::fs::metadata(path).is_ok_and(|m| m.is_dir()) {
             return Err(Error::Usage(format!(
                 "{}: output is a directory, not a file; {hint}",
+                path.display()
+            )));
+        }
+        if let Some(Special::Refused(what)) = special(path) {
+            return Err(Error::Usage(format!(
+                "{}: output is {what}; pamip replaces only regular files (and writes through \
+                 character devices such as /dev/null); {hint}",
                 path.display()
             )));
         }

@@ -9,6 +9,12 @@
 //! directory and flushed to disk) and commits them together: the renames run while the
 //! registry is locked, so an interrupt either comes before the commit (nothing is replaced)
 //! or waits for its end (everything is). Dropping a batch without committing removes its files.
+//!
+//! **Special files.** Only regular files are ever replaced ([`special`]). An output that is a
+//! character device (such as `/dev/null`), or a symbolic link to one, is written through: its
+//! bytes are kept until the commit and then written to the device, which stays as it was. A
+//! FIFO, a socket or a block device (or a link to one) is refused, and so is a file that has
+//! become one between staging and the commit.
 
 use std::collections::BTreeSet;
 use std::fs::{self, File, OpenOptions};
@@ -41,6 +47,85 @@ fn registry() -> MutexGuard<'static, Registry> {
 
 fn interrupted() -> io::Error {
     io::Error::new(io::ErrorKind::Interrupted, "interrupted")
+}
+
+/// What an existing output path is when it is not a regular file or missing: written through
+/// (a character device) or refused (with what it is).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Special {
+    /// A character device, or a symbolic link to one: written through, never replaced.
+    Device,
+    /// A directory, FIFO, socket or block device (or a link to one): what it is, as in
+    /// "`path` is a FIFO".
+    Refused(String),
+}
+
+/// What `path` is when it exists and is not a regular file (links followed); `None` for a
+/// regular file, a link to one, a dangling link and a missing path.
+pub(crate) fn special(path: &Path) -> Option<Special> {
+    let meta = fs::metadata(path).ok()?;
+    let ft = meta.file_type();
+    if ft.is_file() {
+        return None;
+    }
+    let what = kind(&ft);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_char_device() {
+            return Some(Special::Device);
+        }
+    }
+    let link = fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+    Some(Special::Refused(if link {
+        let target = fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        format!("a symbolic link to {what} ({})", target.display())
+    } else {
+        what.to_string()
+    }))
+}
+
+/// "a directory", "a FIFO", ...
+fn kind(ft: &fs::FileType) -> &'static str {
+    if ft.is_dir() {
+        return "a directory";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_fifo() {
+            return "a FIFO";
+        }
+        if ft.is_socket() {
+            return "a socket";
+        }
+        if ft.is_block_device() {
+            return "a block device";
+        }
+        if ft.is_char_device() {
+            return "a character device";
+        }
+    }
+    "not a regular file"
+}
+
+/// The error of a write that would replace `what` at `path`.
+pub(crate) fn refused(path: &Path, what: &str) -> Error {
+    Error::output(
+        path,
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("it is {what}, and pamip replaces only regular files"),
+        ),
+    )
+}
+
+/// Writes `bytes` through the character device at `path` (opened for writing, never created,
+/// truncated or renamed).
+pub(crate) fn write_through(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = OpenOptions::new().write(true).open(path)?;
+    f.write_all(bytes)?;
+    f.flush()
 }
 
 /// The temporary name for `path`: `.<file>.tmp-<pid>-<counter>` in the same directory.
@@ -165,6 +250,8 @@ pub(crate) fn sync_dir(dir: &Path) {
 #[derive(Default)]
 pub struct Batch {
     staged: Mutex<Vec<(PathBuf, PathBuf)>>,
+    /// Character devices to write through at the commit, with their bytes.
+    through: Mutex<Vec<(PathBuf, Vec<u8>)>>,
     /// Directories created for the staged files, removed again (when empty) if the batch is
     /// dropped or its commit fails.
     dirs: Mutex<Vec<PathBuf>>,
@@ -176,8 +263,21 @@ impl Batch {
     }
 
     /// Writes `bytes` to a temporary file beside `path` (creating the directory); nothing is
-    /// replaced until [`Batch::commit`]. On failure nothing is left behind.
+    /// replaced until [`Batch::commit`]. On failure nothing is left behind. A character device
+    /// at `path` keeps the bytes for the commit instead; any other file that is not a regular
+    /// one is refused.
     pub fn stage(&self, path: &Path, bytes: &[u8]) -> Result<()> {
+        match special(path) {
+            Some(Special::Device) => {
+                self.through
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push((path.to_path_buf(), bytes.to_vec()));
+                return Ok(());
+            }
+            Some(Special::Refused(what)) => return Err(refused(path, &what)),
+            None => {}
+        }
         let fail = |e: io::Error| Error::output(path, e);
         let tmp = temp_name(path).map_err(fail)?;
         let made = create_dirs(&parent(path)).map_err(fail)?;
@@ -197,20 +297,35 @@ impl Batch {
         Ok(())
     }
 
-    /// Renames every staged file into place, in the order staged, with interrupts held off.
-    /// If a rename fails, the files not yet renamed are removed and the error names the file;
-    /// the ones renamed before it stay (each is whole).
+    /// Renames every staged file into place, in the order staged, with interrupts held off;
+    /// the character devices are written first. A file that is no longer a regular one (or
+    /// missing) fails the commit before anything is replaced. If a rename fails, the files not
+    /// yet renamed are removed and the error names the file; the ones renamed before it stay
+    /// (each is whole).
     pub fn commit(self) -> Result<()> {
         let staged = std::mem::take(&mut *self.staged.lock().unwrap_or_else(|p| p.into_inner()));
-        if staged.is_empty() {
+        let through = std::mem::take(&mut *self.through.lock().unwrap_or_else(|p| p.into_inner()));
+        if staged.is_empty() && through.is_empty() {
             return Ok(());
         }
         let mut r = registry();
         if r.exiting {
-            return Err(Error::output(&staged[0].1, interrupted()));
+            let first = staged.first().map_or(&through[0].0, |s| &s.1);
+            return Err(Error::output(first, interrupted()));
+        }
+        let mut failure = staged.iter().find_map(|(_, path)| match special(path) {
+            Some(Special::Refused(what)) => Some(refused(path, &what)),
+            Some(Special::Device) => Some(refused(path, "a character device now")),
+            None => None,
+        });
+        if failure.is_none() {
+            failure = through.iter().find_map(|(path, bytes)| {
+                write_through(path, bytes)
+                    .err()
+                    .map(|e| Error::output(path, e))
+            });
         }
         let mut dirs = BTreeSet::new();
-        let mut failure = None;
         for (tmp, path) in staged {
             if failure.is_some() {
                 let _ = fs::remove_file(&tmp);
