@@ -27,8 +27,12 @@ pub struct BenchArgs {
     /// Texture of the mesh (default: the one the mesh file names).
     #[arg(long, short = 't', value_name = "IMAGE")]
     texture: Option<PathBuf>,
-    /// Runs per cell; the fastest is reported (robust against a noisy machine).
-    #[arg(long, default_value_t = 3)]
+    /// Runs per cell, 1 to 1000; the fastest is reported (robust against a noisy machine).
+    #[arg(
+        long,
+        default_value_t = 3,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=pamip::limits::MAX_REPEAT as u64)
+    )]
     repeat: usize,
     /// Print one JSON object (`results`: one row per size and method) instead of the table.
     #[arg(long)]

@@ -211,6 +211,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     let plan = OutputPlan::new().with_hint("choose another --out");
     let scene = scene_opts.load(a.scene.views, &opts.methods, &plan)?;
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
+    eval::check_memory(&scene, &opts, &scene_opts.limits, 0)?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = ProgressBar::new(0);
         b.set_style(
@@ -305,6 +306,14 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     if !(a.distance > 0.0 && a.distance.is_finite()) {
         anyhow::bail!("--distance must be positive (got {})", a.distance);
     }
+    if a.view >= pamip::limits::MAX_VIEWS {
+        return Err(pamip::Error::Limit(format!(
+            "--view {} is out of range; views go from 0 to {}",
+            a.view,
+            pamip::limits::MAX_VIEWS - 1
+        ))
+        .into());
+    }
     let views = a.scene.views.max(a.view + 1);
     let method = a.method.unwrap_or(Method::Box);
     let methods = [method];
@@ -319,6 +328,16 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     };
     // Refused before any work when it would replace an input.
     plan.output(&a.out)?;
+    // One chain and one render (no strip), within the memory budget before either is made.
+    let render_opts = Options {
+        methods: methods.to_vec(),
+        distances: 1,
+        size: a.scene.size,
+        samples: a.scene.samples,
+        image_views: 0,
+        ..Options::default()
+    };
+    eval::check_memory(&scene, &render_opts, &scene_opts.limits, 0)?;
     let camera = scene.orbit.camera(view, a.distance, a.scene.size);
     let frame = Frame::new(&scene.mesh, &camera);
     let solve = solve_options(&a.scene);

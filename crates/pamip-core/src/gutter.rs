@@ -345,11 +345,13 @@ fn dilate(set: &[bool], w: usize, h: usize, edges: Edges, band: usize) -> Vec<bo
     out
 }
 
-/// `out[i]`: some `src[mode.index(i + d)]` with `|d| <= band` is set (a sliding count).
+/// `out[i]`: some `src[mode.index(i + d)]` with `|d| <= band` is set (a sliding count). A band
+/// of the line's length or more reaches every index from every other in every edge mode, so it
+/// is cut to that length: the cost is `O(n)` whatever the band (`--gutter 1000000000`).
 fn dilate_line(src: &[bool], out: &mut [bool], mode: EdgeMode, band: usize) {
     let n = src.len();
     let at = |i: i64| src[mode.index(i, n)] as i64;
-    let b = band as i64;
+    let b = band.min(n) as i64;
     let mut count: i64 = (-b..=b).map(at).sum();
     for i in 0..n as i64 {
         out[i as usize] = count > 0;
@@ -469,6 +471,29 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A band past the line's length (`--gutter 4000000000`) is that length: the same flags,
+    /// in time linear in the line, not in the band.
+    #[test]
+    fn huge_bands_cost_what_the_line_costs() {
+        let t = std::time::Instant::now();
+        for n in [1usize, 2, 5, 13, 40] {
+            for mode in MODES {
+                let src: Vec<bool> = (0..n).map(|i| (i * 7 + 3) % 11 == 0).collect();
+                let (mut a, mut b) = (vec![false; n], vec![false; n]);
+                dilate_line(&src, &mut a, mode, usize::MAX);
+                dilate_line(&src, &mut b, mode, n);
+                assert_eq!(a, b, "n {n} {mode}");
+            }
+        }
+        let areas: Vec<f64> = (0..64 * 64)
+            .map(|k| if k == 700 { 1.0 } else { 0.0 })
+            .collect();
+        let edges = Edges::both(EdgeMode::Clamp);
+        let huge = Reach::new(&areas, 64, 64, edges, u32::MAX);
+        assert_eq!(huge, Reach::new(&areas, 64, 64, edges, 64));
+        assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
     }
 
     #[test]

@@ -9,6 +9,9 @@
 //! | UV coordinates | `+-`[`MAX_UV`] | [`Error::Limit`] before the measurement |
 //! | cells a measurement visits | [`max_cell_visits`] | [`Error::Limit`] before the measurement |
 //! | memory of a run | [`Limits::max_memory`], default: physical memory | [`Error::Limit`] before decoding the texture |
+//! | views, distances, truth samples, benchmark repeats | [`MAX_VIEWS`], [`MAX_DISTANCES`], [`MAX_SAMPLES`], [`MAX_REPEAT`] | error naming the option, before anything is loaded |
+//! | float samples | finite, at most [`MAX_FLOAT_SAMPLE`] in magnitude | [`Error::Input`] naming the file (or array) and the value |
+//! | array arguments (the Python package) | the sizes above, and their copies within the memory budget | [`Error::Limit`] before anything is copied |
 //!
 //! The glTF loader has its own caps on node instances, triangles and view-less accessors
 //! (`mesh::gltf`).
@@ -64,6 +67,92 @@ fn check_size(what: &str, width: usize, height: usize, max: usize) -> Result<()>
     if width == 0 || height == 0 || width > max || height > max {
         return Err(Error::Limit(format!(
             "{what}: {width} x {height} is out of range; sizes go from 1 to {max}"
+        )));
+    }
+    Ok(())
+}
+
+/// The most triangles of a mesh: a glTF file's (`mesh::gltf`), or arrays' (`arrays`).
+pub const MAX_TRIANGLES: usize = 1 << 28;
+
+/// The most view directions of an evaluation (`eval --views`, `render --view`): each view adds
+/// `distances x (1 + methods)` renders and a plot.
+pub const MAX_VIEWS: usize = 256;
+
+/// The most distances per view of an evaluation (`eval --distances`): each doubles the last,
+/// so 24 reach 2^23 times the fit distance, far past a one-pixel mesh.
+pub const MAX_DISTANCES: usize = 24;
+
+/// The most truth samples per pixel axis (`--samples S`: `S x S` per pixel).
+pub const MAX_SAMPLES: usize = 64;
+
+/// The most runs per cell of `pamip bench` (`--repeat`).
+pub const MAX_REPEAT: usize = 1000;
+
+/// The largest magnitude of a float texture's working value (linear light: an sRGB float
+/// sample is decoded first), `2^60`, for images read and arrays given. Every method computes
+/// at most a few sums and products of working values and weights; below this bound all of
+/// them, and the sRGB encoding of the results, stay finite in `f32` (`2^120` for a product of
+/// two), far above any radiance or data value. A sample beyond it, or one that is not finite,
+/// is refused by [`check_float_samples`].
+pub const MAX_FLOAT_SAMPLE: f32 = 1_152_921_504_606_846_976.0;
+
+/// Refuses float samples (`data`, `channels` per texel, `width` texels per row, stored values
+/// of the file or array `what`) that are not finite or whose working value is past
+/// [`MAX_FLOAT_SAMPLE`] (`srgb`: decoded from sRGB, alpha excepted): [`Error::Input`] naming
+/// `what`, the texel and the value.
+pub fn check_float_samples(
+    what: &Path,
+    data: &[f32],
+    width: usize,
+    channels: usize,
+    srgb: bool,
+) -> Result<()> {
+    let channels = channels.max(1);
+    let alpha = channels == 2 || channels == 4;
+    let bad = data.iter().enumerate().find(|&(i, &x)| {
+        let colour = !(alpha && i % channels == channels - 1);
+        let w = if srgb && colour {
+            crate::color::srgb_to_linear(x)
+        } else {
+            x
+        };
+        !w.is_finite() || w.abs() > MAX_FLOAT_SAMPLE
+    });
+    let Some((i, &x)) = bad else { return Ok(()) };
+    let (texel, channel) = (i / channels, i % channels);
+    let at = format!(
+        "the sample at row {}, column {}, channel {channel}",
+        texel / width.max(1),
+        texel % width.max(1)
+    );
+    let message = if !x.is_finite() {
+        format!("{at} is {x}; float textures must be finite")
+    } else if srgb && x.abs() <= MAX_FLOAT_SAMPLE {
+        format!(
+            "{at} is {x}, {} in linear light once decoded from sRGB; float samples may be at \
+             most 2^60 ({MAX_FLOAT_SAMPLE:e}) in magnitude (use --color linear, or scale the \
+             texture)",
+            crate::color::srgb_to_linear(x)
+        )
+    } else {
+        format!(
+            "{at} is {x:e}; float samples may be at most 2^60 ({MAX_FLOAT_SAMPLE:e}) in \
+             magnitude (scale the texture)"
+        )
+    };
+    Err(Error::input(what, message))
+}
+
+/// Refuses a count option (`what`: its name, as `--views`) outside `1..=max`: zero is a usage
+/// error, past `max` a limit.
+pub fn check_count(what: &str, n: usize, max: usize) -> Result<()> {
+    if n == 0 {
+        return Err(Error::Usage(format!("{what} must be at least 1")));
+    }
+    if n > max {
+        return Err(Error::Limit(format!(
+            "{what} {n} is out of range; it goes from 1 to {max}"
         )));
     }
     Ok(())
@@ -235,7 +324,10 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
     let threads = s.threads.max(1) as u64;
 
     let load = mesh + s.encoded_bytes + n * c * stored_sample + texture;
-    let base = mesh + texture;
+    // A float texture may keep its stored level 0 beside the working one (sRGB: see
+    // `Texture::stored_level0`).
+    let kept_level0 = if s.depth == BitDepth::F32 { texture } else { 0 };
+    let base = mesh + texture + kept_level0;
     let measure_held = s.measure.map_or(0, |p| p.storage_bytes());
     let measure = base + s.measure.map_or(0, |p| p.working_bytes(s.threads));
 
@@ -278,6 +370,82 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
         measure,
         methods: methods_peak,
         write,
+    }
+}
+
+/// What the renders of an evaluation (`eval`, `render`) are made of, as far as memory goes.
+#[derive(Clone, Copy, Debug)]
+pub struct RenderShape {
+    /// Width and height of a render, pixels.
+    pub size: usize,
+    /// The texture's channels (a render holds at most four).
+    pub channels: usize,
+    /// Truth samples per pixel axis.
+    pub samples: usize,
+    pub triangles: usize,
+    /// Chains rendered at each view and distance.
+    pub methods: usize,
+    /// Whether each method's render is kept for an image strip.
+    pub strips: bool,
+    /// Truth renders kept for later views that share the camera (the plane's anisotropic
+    /// views): at most the distances.
+    pub kept_truths: usize,
+    /// Rows of the results (views x distances x methods).
+    pub rows: usize,
+    pub threads: usize,
+}
+
+/// The peak heap of the rendering stage of an evaluation beyond its chains (software
+/// renderer): the frame (its covered pixels, the triangles' maps and row bins), one truth and
+/// one test render with their display values, each thread's truth samples of a row, the
+/// renders and the strip of an image view, the truths kept for views sharing a camera, the
+/// results and one RGBA image of the size. Calibrated against the counting allocator
+/// (`tests/limits.rs`).
+pub fn estimate_render_memory(s: &RenderShape) -> u64 {
+    let px = (s.size as u64).pow(2);
+    let size = s.size as u64;
+    let c = s.channels.clamp(1, 4) as u64;
+    let t = s.triangles as u64;
+    let m = s.methods.max(1) as u64;
+    // A render: colour, mask, level of detail; its display values.
+    let render = px * (4 * c + 1 + 4);
+    let display = px * 4 * c;
+    // The frame: a hit per covered pixel (built row by row, then joined), the mask; per
+    // triangle its UV map and screen polygon; its row bins (a triangle in every row its
+    // bounding box touches: at most the rows, on average far fewer).
+    let bins = 4 * t * size.min(1 + 64 * size / (t as f64).sqrt().max(1.0) as u64);
+    let frame = px * (2 * 56 + 1) + t * 320 + 24 * size + bins;
+    // The truth: each thread rasterises one row of S x S samples (ids and depths).
+    let samples = (s.samples as u64).pow(2);
+    let truth = render + display + 16 * px + s.threads.max(1) as u64 * size * samples * 12;
+    let test = render + display + 20 * px;
+    let strips = if s.strips {
+        // Every method's render and display values, the strip (two rows of tiles, RGB f32),
+        // its pixel errors, its 8-bit copy and the PNG.
+        m * (render + display) + (m + 1) * px * (2 * 12 + 2 * 3 + 2 * 4) + m * px * 4
+    } else {
+        0
+    };
+    let kept = s.kept_truths as u64 * (render + display);
+    let image = px * (16 + 8);
+    frame + truth + test + strips + kept + 256 * s.rows as u64 + image
+}
+
+/// [`estimate_memory`] of the chains of an evaluation (no files: `run.formats` is ignored),
+/// with its last stage the renders: the chains and their stored copies held while
+/// [`estimate_render_memory`] renders them.
+pub fn estimate_eval_memory(run: &RunShape, render: &RenderShape) -> MemoryEstimate {
+    let e = estimate_memory(&RunShape {
+        formats: &[],
+        ..run.clone()
+    });
+    let write = e.write + estimate_render_memory(render);
+    let heap = e.load.max(e.measure).max(e.methods).max(write);
+    MemoryEstimate {
+        bytes: heap + heap / 8 + PROCESS_BYTES,
+        heap,
+        write,
+        ..e
     }
 }
 

@@ -84,14 +84,13 @@ impl SceneOptions {
     /// of range ([`Error::Usage`] or [`Error::Limit`] naming the option).
     pub fn check(&self, size: usize, samples: usize) -> Result<()> {
         limits::check_render_size("--size", size, size)?;
-        if samples == 0 || samples > 64 {
+        if samples == 0 || samples > limits::MAX_SAMPLES {
             return Err(usage(format!(
-                "--samples must be between 1 and 64 (got {samples})"
+                "--samples must be between 1 and {} (got {samples})",
+                limits::MAX_SAMPLES
             )));
         }
-        if self.views == 0 {
-            return Err(usage("--views must be at least 1".into()));
-        }
+        limits::check_count("--views", self.views, limits::MAX_VIEWS)?;
         if !(1..=16).contains(&self.aniso) {
             return Err(usage(format!(
                 "--aniso must be between 1 and 16 (got {})",
@@ -186,11 +185,12 @@ impl SceneOptions {
     }
 }
 
-/// Refuses an evaluation's distance count out of range (1 to 24).
+/// Refuses an evaluation's distance count out of range (1 to [`limits::MAX_DISTANCES`]).
 pub fn check_distances(opts: &Options) -> Result<()> {
-    if opts.distances == 0 || opts.distances > 24 {
+    if opts.distances == 0 || opts.distances > limits::MAX_DISTANCES {
         return Err(usage(format!(
-            "--distances must be between 1 and 24 (got {})",
+            "--distances must be between 1 and {} (got {})",
+            limits::MAX_DISTANCES,
             opts.distances
         )));
     }

@@ -330,6 +330,93 @@ pub fn shipped(scene: &Scene, opts: &Options, chains: &[BuiltChain]) -> Result<V
         .collect()
 }
 
+/// The memory an evaluation of `scene` with `opts` needs ([`crate::limits::estimate_eval_memory`]:
+/// its chains, their stored copies and the renders), plus `held` bytes the caller keeps (other
+/// scenes), checked against the budget of `limits` once the scene is loaded and before any
+/// chain is built or anything rendered: [`Error::Limit`] saying how much. `pamip render` is
+/// one method with no strip (`opts.image_views` 0).
+pub fn check_memory(
+    scene: &Scene,
+    opts: &Options,
+    limits: &crate::limits::Limits,
+    held: u64,
+) -> Result<crate::limits::MemoryEstimate> {
+    use crate::limits::{estimate_eval_memory, format_bytes, RenderShape, RunShape};
+    let img = &scene.texture.image;
+    let mut methods = opts.methods.clone();
+    methods.sort();
+    methods.dedup();
+    let moments = methods.iter().any(|m| m.needs_moments());
+    let plan = crate::measure::SurfaceMeasure::plan(
+        &scene.mesh,
+        img.width,
+        img.height,
+        scene.edges,
+        moments,
+    )
+    .map_err(|e| match e {
+        Error::Limit(m) => Error::Limit(format!("{}: {m}", scene.mesh_name)),
+        e => e,
+    })?;
+    let threads = rayon::current_num_threads();
+    let views = &scene.views;
+    let shared = (0..views.len()).any(|i| {
+        (i + 1..views.len())
+            .any(|j| views[j].direction == views[i].direction && views[j].up == views[i].up)
+    });
+    let mut estimate = estimate_eval_memory(
+        &RunShape {
+            width: img.width,
+            height: img.height,
+            channels: img.channels,
+            depth: scene.texture.format.depth,
+            encoded_bytes: 0,
+            triangles: scene.mesh.triangles.len(),
+            methods: &methods,
+            formats: &[],
+            measure: Some(plan),
+            threads,
+        },
+        &RenderShape {
+            size: opts.size,
+            channels: img.channels,
+            samples: opts.samples,
+            triangles: scene.mesh.triangles.len(),
+            methods: methods.len(),
+            strips: opts.image_views > 0,
+            kept_truths: if shared { opts.distances } else { 0 },
+            rows: views.len() * opts.distances * methods.len(),
+            threads,
+        },
+    );
+    estimate.bytes += held;
+    let budget = limits.memory_budget();
+    if estimate.bytes > budget {
+        let from = match limits.max_memory {
+            Some(_) => "--max-memory",
+            None => "the default: this machine's physical memory; raise it with --max-memory",
+        };
+        return Err(Error::Limit(format!(
+            "this run would need about {} of memory ({} x {} texture, {} channels, {} \
+             method(s), {} triangles, renders of {} x {} pixels with {} x {} truth samples), \
+             more than the budget of {} ({from}); choose fewer methods, a smaller --size or \
+             --samples, or a smaller texture",
+            format_bytes(estimate.bytes),
+            img.width,
+            img.height,
+            img.channels,
+            methods.len(),
+            scene.mesh.triangles.len(),
+            opts.size,
+            opts.size,
+            opts.samples,
+            opts.samples,
+            format_bytes(budget),
+        )));
+    }
+    Ok(estimate)
+}
+
 /// Squared-error sums of one render against the truth.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Errors {

@@ -27,7 +27,7 @@ use crate::error::{Error, Result};
 /// otherwise grow exponentially).
 const MAX_NODE_INSTANCES: usize = 1 << 20;
 /// The most triangles a file may produce.
-const MAX_TRIANGLES: usize = 1 << 28;
+const MAX_TRIANGLES: usize = crate::limits::MAX_TRIANGLES;
 /// The most elements of an accessor that has no buffer view (its data is zeros plus a sparse
 /// part, so its size is not bounded by the file's).
 const MAX_VIEWLESS_COUNT: usize = 1 << 26;

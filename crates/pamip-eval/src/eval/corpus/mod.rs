@@ -549,6 +549,17 @@ pub fn evaluate_into(
     }
     let t_total = Instant::now();
     let eo = opts.eval_options();
+    // Every scene's renders within the budget, beside the textures of the scenes held, before
+    // the first chain.
+    let held: u64 = loaded
+        .scenes
+        .iter()
+        .map(|s| 4 * s.scene.texture.image.data.len() as u64)
+        .sum();
+    for s in &loaded.scenes {
+        let own = 4 * s.scene.texture.image.data.len() as u64;
+        super::check_memory(&s.scene, &eo, &opts.limits, held - own)?;
+    }
     let mut rows = Vec::new();
     let mut timings = serde_json::Map::new();
     let total = loaded.scenes.len();
