@@ -111,11 +111,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 false,
             )?;
             let ex = pamip::demo::example(size);
-            let texture = Texture {
-                image: ex.texture,
-                format,
-                color: ColorSpace::Linear,
-            };
+            let texture = Texture::from_working(ex.texture, format, ColorSpace::Linear);
             (file.to_path_buf(), ex.mesh, texture, EXAMPLE.to_string())
         }
     };
@@ -136,11 +132,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let mut rows = Vec::new();
     for &size in &a.sizes {
-        let img = Texture {
-            image: resample(&source.image, size, size),
-            format: source.format,
-            color: source.color,
-        };
+        let img = Texture::from_working(
+            resample(&source.image, size, size),
+            source.format,
+            source.color,
+        );
         let mut box_secs = f64::NAN;
         for &m in &methods {
             let (secs, peak, iterations) =

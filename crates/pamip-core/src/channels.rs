@@ -123,6 +123,7 @@ impl Channels {
                 // Normal maps are data: filter the stored values.
                 tex.image = tex.to_stored(&tex.image);
                 tex.color = ColorSpace::Linear;
+                tex.stored_level0 = None;
             }
             if tex.format.channels == 2 {
                 tex.image = rebuild_z(&tex.image);
@@ -236,12 +237,15 @@ fn unpremultiply(level: &mut Image, lo: f32, hi: f32, edges: Edges) {
         .chunks_exact(ch)
         .map(|t| t[ch - 1] >= MIN_ALPHA)
         .collect();
+    // In f64 and within f32's range: a wild float alpha (tiny beside huge colours) never
+    // turns a finite texel into an infinite one.
+    let (lo, hi) = (lo.max(-f32::MAX), hi.min(f32::MAX));
     level.data.par_chunks_mut(ch).for_each(|t| {
         let a = t[ch - 1];
         if a >= MIN_ALPHA {
-            t[..ch - 1]
-                .iter_mut()
-                .for_each(|c| *c = (*c / a).clamp(lo, hi));
+            t[..ch - 1].iter_mut().for_each(|c| {
+                *c = (f64::from(*c) / f64::from(a)).clamp(f64::from(lo), f64::from(hi)) as f32
+            });
         }
     });
     if used.iter().all(|&u| u) || !used.iter().any(|&u| u) {

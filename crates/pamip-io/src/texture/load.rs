@@ -1,5 +1,7 @@
 //! Decoding texture images: PNG (8 and 16 bit; grey, grey-alpha, RGB, RGBA), JPEG and OpenEXR
-//! (float), recognised by their content, not their file name.
+//! (float; RGB, RGBA, and one channel or one with `A` as grey and grey-alpha), recognised by
+//! their content, not their file name. Float samples must be finite and within
+//! [`crate::limits::MAX_FLOAT_SAMPLE`].
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
@@ -90,7 +92,13 @@ fn decode(
     }
     // The size is checked below, before anything large is allocated.
     reader.no_limits();
-    let decoder = reader.into_decoder().map_err(|e| unsupported(path, e))?;
+    let exr = reader.format() == Some(ImageFormat::OpenExr);
+    let decoder = match reader.into_decoder() {
+        Ok(d) => d,
+        // `image` reads RGB(A) EXR only: one channel is grey, as a grey PNG is.
+        Err(e) if exr => return decode_exr_grey(path, bytes, color, check, e),
+        Err(e) => return Err(unsupported(path, e)),
+    };
     let (w, h) = decoder.dimensions();
     let (w, h) = (w as usize, h as usize);
     if w == 0 || h == 0 {
@@ -128,11 +136,134 @@ fn decode(
         ));
     }
     let format = StoredFormat { depth, channels };
-    Ok(Texture::from_stored(
-        image,
-        format,
-        color.unwrap_or(format.default_color()),
-    ))
+    finish(path, image, format, color)
+}
+
+/// The texture of decoded stored values, float samples checked first.
+fn finish(
+    path: &Path,
+    image: Image,
+    format: StoredFormat,
+    color: Option<ColorSpace>,
+) -> Result<Texture> {
+    let color = color.unwrap_or(format.default_color());
+    if format.depth == BitDepth::F32 {
+        crate::limits::check_float_samples(
+            path,
+            &image.data,
+            image.width,
+            image.channels,
+            color == ColorSpace::Srgb,
+        )?;
+    }
+    Ok(Texture::from_stored(image, format, color))
+}
+
+/// An OpenEXR image without R, G and B (which `image` refuses with `refused`): one channel
+/// (any name) is grey, one channel with `A` grey-alpha; anything else keeps `refused`.
+fn decode_exr_grey(
+    path: &Path,
+    bytes: &[u8],
+    color: Option<ColorSpace>,
+    check: &mut dyn FnMut(&TextureInfo) -> Result<()>,
+    refused: image::ImageError,
+) -> Result<Texture> {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| unsupported(path, format!("Format error decoding OpenExr: {e}")))?;
+    let Some(header) = meta.headers.iter().find(|h| !h.deep) else {
+        return Err(unsupported(path, refused));
+    };
+    let names: Vec<String> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    let grey = match names.as_slice() {
+        [_] => true,
+        [a, b] if a == "A" || b == "A" => false,
+        _ => {
+            return Err(unsupported(
+                path,
+                format!(
+                    "its channels are {}; pamip reads R, G, B (and A), one channel (grey) or \
+                     one channel with A (grey-alpha)",
+                    names.join(", ")
+                ),
+            ))
+        }
+    };
+    let (w, h) = (header.layer_size.width(), header.layer_size.height());
+    if w == 0 || h == 0 {
+        return Err(Error::input(
+            path,
+            format!("the image is empty ({w} x {h} texels)"),
+        ));
+    }
+    if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
+        return Err(Error::input(
+            path,
+            format!(
+                "texture is {w}x{h}; the largest supported is {MAX_TEXTURE_SIZE} x {MAX_TEXTURE_SIZE}"
+            ),
+        ));
+    }
+    let channels = if grey { 1 } else { 2 };
+    check(&TextureInfo {
+        width: w,
+        height: h,
+        format: StoredFormat {
+            depth: BitDepth::F32,
+            channels,
+        },
+        encoded_bytes: bytes.len() as u64,
+    })?;
+    let img = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| unsupported(path, format!("Format error decoding OpenExr: {e}")))?;
+    let layer = &img.layer_data;
+    let (lw, lh) = (layer.size.width(), layer.size.height());
+    let list = &layer.channel_data.list;
+    // Grey first, alpha last (EXR sorts channels by name).
+    let mut order: Vec<usize> = (0..list.len()).collect();
+    order.sort_by_key(|&k| list[k].name.to_string() == "A");
+    if (lw, lh) != (w, h) || order.len() != channels {
+        return Err(unsupported(
+            path,
+            "the layer's size or channels differ from its header's",
+        ));
+    }
+    let planes: Vec<Vec<f32>> = order
+        .iter()
+        .map(|&k| list[k].sample_data.values_as_f32().collect())
+        .collect();
+    if planes.iter().any(|p| p.len() != w * h) {
+        return Err(unsupported(
+            path,
+            "the decoder returned a wrong number of samples",
+        ));
+    }
+    let mut data = Vec::with_capacity(w * h * channels);
+    for i in 0..w * h {
+        data.extend(planes.iter().map(|p| p[i]));
+    }
+    let image = Image {
+        width: w,
+        height: h,
+        channels,
+        data,
+    };
+    let format = StoredFormat {
+        depth: BitDepth::F32,
+        channels,
+    };
+    finish(path, image, format, color)
 }
 
 /// The format [`stored_values`] will give an image of this colour type.
