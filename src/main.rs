@@ -13,7 +13,10 @@ use clap::Parser;
 static LAST_PANIC: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
 
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) => return usage_error(e),
+    };
     // Ctrl-C, SIGTERM, SIGHUP: remove every temporary file (outputs are renamed into place
     // only whole and together, so none is half-written), then exit 130.
     let _ = ctrlc::set_handler(|| {
@@ -50,6 +53,73 @@ fn main() -> ExitCode {
             ExitCode::from(status)
         }
     }
+}
+
+/// Reports an error of the command line's parser (clap) on one line, as every error is:
+/// `error: <problem>[; tip: <clap's tip>]; see 'pamip <command> --help'`, status 2. `--help`
+/// and `--version` print as clap prints them (stdout, status 0).
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+        let _ = e.print();
+        return ExitCode::SUCCESS;
+    }
+    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        use clap::CommandFactory;
+        let names: Vec<String> = cli::Cli::command()
+            .get_subcommands()
+            .map(|c| c.get_name().to_string())
+            .filter(|n| n != "help")
+            .collect();
+        eprintln!(
+            "error: give a command: {}; see 'pamip --help'",
+            names.join(", ")
+        );
+        return ExitCode::from(2);
+    }
+    let text = e.render().to_string();
+    let mut parts: Vec<String> = Vec::new();
+    // The subcommand the arguments name, for the pointer to its help.
+    let sub = std::env::args().nth(1).filter(|a| {
+        use clap::CommandFactory;
+        cli::Cli::command().find_subcommand(a).is_some()
+    });
+    let mut command = match sub {
+        Some(s) => format!("pamip {s}"),
+        None => "pamip".to_string(),
+    };
+    let mut list = false;
+    for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
+        if let Some(usage) = line.strip_prefix("Usage:") {
+            // "Usage: pamip generate [OPTIONS] <MESH>": the command's words.
+            let words: Vec<&str> = usage
+                .split_whitespace()
+                .take_while(|w| !w.starts_with(['[', '<', '-']))
+                .collect();
+            if words.len() > 1 {
+                command = words.join(" ");
+            }
+            break;
+        }
+        if line.starts_with("For more information") {
+            break;
+        }
+        let line = line.strip_prefix("error: ").unwrap_or(line);
+        match parts.last_mut() {
+            // The items of a list under "...:" continue its line.
+            Some(last) if list && !line.starts_with("tip:") => {
+                last.push_str(if last.ends_with(':') { " " } else { ", " });
+                last.push_str(line);
+            }
+            _ => {
+                list = line.ends_with(':');
+                parts.push(line.to_string());
+            }
+        }
+    }
+    let line = parts.join("; ").replace('\n', " ");
+    eprintln!("error: {line}; see '{command} --help'");
+    ExitCode::from(2)
 }
 
 /// The status of a run that failed with `e`: 2 for everything the user can act on, [`BUG`]

@@ -188,6 +188,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     if a.assets.is_some() || !a.scenes.is_empty() {
         anyhow::bail!("--assets and --scenes go with --corpus");
     }
+    a.encoder.check_rdo(a.codec)?;
     let scene_opts = scene_options(&a.scene);
     scene_opts.check(a.scene.size, a.scene.samples)?;
     let methods = if a.methods.is_empty() {

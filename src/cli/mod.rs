@@ -162,6 +162,22 @@ pub struct CodecArgs {
 }
 
 impl CodecArgs {
+    /// Refuses `--uastc-rdo` when `codec` (the chains' `--codec`) is not UASTC: it would
+    /// change nothing.
+    pub fn check_rdo(&self, codec: Option<pamip::encode::Codec>) -> Result<(), pamip::Error> {
+        match (self.uastc_rdo, codec) {
+            (Some(_), Some(pamip::encode::Codec::Uastc)) | (None, _) => Ok(()),
+            (Some(l), c) => Err(pamip::Error::Usage(format!(
+                "--uastc-rdo {l} applies to --codec uastc only{}; use --codec uastc, or leave \
+                 --uastc-rdo out",
+                match c {
+                    Some(c) => format!(", not {c}"),
+                    None => " (no --codec was given)".into(),
+                }
+            ))),
+        }
+    }
+
     pub fn settings(&self) -> pamip::encode::CodecSettings {
         let mut s = pamip::encode::CodecSettings::default();
         s.uastc.quality = self.uastc_quality;
@@ -240,6 +256,7 @@ fn parse_size(s: &str) -> Result<u64, String> {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Generate(a) => {
+            a.common.encoder.check_rdo(a.common.codec)?;
             let job = job(a.mesh, a.texture, a.texture_index, a.out, &a.common);
             let limits = pamip::limits::Limits {
                 max_memory: a.max_memory,
@@ -353,6 +370,7 @@ fn print_summary(r: &pipeline::Report) {
 }
 
 fn demo(a: DemoArgs) -> anyhow::Result<()> {
+    a.common.encoder.check_rdo(a.common.codec)?;
     if a.size < 16 {
         anyhow::bail!("--size must be at least 16 (got {})", a.size);
     }

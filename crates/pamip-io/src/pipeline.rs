@@ -280,6 +280,24 @@ pub fn run_with_codec(
     if job.methods.is_empty() {
         return Err(Error::Usage("no method given".into()));
     }
+    // A format named twice (`-f png -f png`) is one: each file is planned, written and listed
+    // once.
+    let mut formats: Vec<Format> = Vec::new();
+    for &f in &job.formats {
+        if !formats.contains(&f) {
+            formats.push(f);
+        }
+    }
+    let unique;
+    let job = if formats.len() < job.formats.len() {
+        unique = Job {
+            formats,
+            ..job.clone()
+        };
+        &unique
+    } else {
+        job
+    };
     let mut timings = serde_json::Map::new();
 
     progress(Stage::Load);

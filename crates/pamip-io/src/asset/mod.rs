@@ -155,6 +155,24 @@ impl GltfOptions {
                 self.tolerance
             )));
         }
+        if let Some(r) = self.alpha_coverage {
+            if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
+                return Err(Error::Usage(format!(
+                    "--alpha-coverage {r}: the reference must be in [0, 1]"
+                )));
+            }
+        }
+        // UASTC's RDO with no texture in UASTC would change nothing: say so.
+        let uastc = [Class::Color, Class::Normal]
+            .iter()
+            .any(|&c| self.codec_for(c) == Codec::Uastc);
+        if let (Some(l), false) = (self.uastc.rdo, uastc) {
+            return Err(Error::Usage(format!(
+                "--uastc-rdo {l} applies to UASTC only, and --codec {} encodes no texture in \
+                 UASTC; use --codec uastc, or leave --uastc-rdo out",
+                self.codec
+            )));
+        }
         Ok(())
     }
 
@@ -365,7 +383,7 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     inputs.extend(container::scheme_files(&c.json, &in_dir));
 
     let mut warnings = Vec::new();
-    let groups = groups(&c.json, opts, extension, &mut warnings);
+    let groups = groups(input, &c.json, opts, extension, &mut warnings);
     let out_stem = output
         .file_stem()
         .map(|s| sanitize(&s.to_string_lossy()))
@@ -621,6 +639,7 @@ impl AssetPlan {
 
 /// The textures to process, grouped; conflicts and skipped textures become warnings.
 fn groups(
+    input: &Path,
     json: &Value,
     opts: &GltfOptions,
     extension: &str,
@@ -681,9 +700,25 @@ fn groups(
         };
         let coverage = if first.role == Role::BaseColor {
             opts.alpha_coverage.or_else(|| {
-                opts.mask_coverage
-                    .then(|| us.iter().find_map(|u| u.alpha_cutoff))
-                    .flatten()
+                let (material, cutoff) = opts
+                    .mask_coverage
+                    .then(|| {
+                        us.iter()
+                            .find_map(|u| u.alpha_cutoff.map(|c| (u.material, c)))
+                    })
+                    .flatten()?;
+                if (0.0..=1.0).contains(&cutoff) {
+                    return Some(cutoff);
+                }
+                // Valid glTF (alphaCutoff has no maximum), but every texel is cut (or none
+                // is) at every level: there is no coverage to keep.
+                warnings.push(format!(
+                    "{}: material {material} has alphaCutoff {cutoff}, outside [0, 1]: every \
+                     texel passes or fails its alpha test at every level, so texture {t}'s \
+                     alpha is left as filtered",
+                    input.display()
+                ));
+                None
             })
         } else {
             None
