@@ -13,7 +13,9 @@ use std::sync::{Condvar, Mutex};
 use std::time::Duration;
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{
+    PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyString, PyTuple, PyType};
@@ -26,6 +28,7 @@ use pamip_io::gutter::Gutter;
 use pamip_io::limits::Limits;
 use pamip_io::method::{Method, SolveOptions, DEFAULT_METHOD};
 use pamip_io::pipeline::{self, Format, Job};
+use pamip_io::texture::BitDepth;
 use pamip_io::{ColorSpace, EdgeMode, Edges, Error};
 
 // ---------------------------------------------------------------------------------------------
@@ -120,6 +123,11 @@ fn run<T: Send>(
 
 // ---------------------------------------------------------------------------------------------
 // Arrays in
+//
+// Every array's dtype and shape are checked before anything is copied (a view made by
+// `numpy.broadcast_to` may claim 2^40 rows without the memory behind them): the shapes
+// against the library's limits and the copies' bytes against the memory budget. Each copy is
+// allocated fallibly, so that even then a failed allocation is a `LimitError`, never an abort.
 
 /// A copy of an array's samples in C order, with its shape (the arrays are copied before the
 /// GIL is released, so that Python may change them meanwhile).
@@ -137,7 +145,12 @@ impl<T> Owned<T> {
     }
 }
 
-/// `obj` as a numpy array (`numpy.asarray`), its failure an input error naming `name`.
+fn limit(py: Python<'_>, e: Error) -> PyErr {
+    py_error(py, e)
+}
+
+/// `obj` as a numpy array (`numpy.asarray`): a failure is an input error naming `name`, and
+/// numpy's `MemoryError` (a huge nested list) a limit.
 fn as_ndarray<'py>(
     py: Python<'py>,
     obj: &Bound<'py, PyAny>,
@@ -146,79 +159,160 @@ fn as_ndarray<'py>(
     let arr = py
         .import("numpy")?
         .call_method1("asarray", (obj,))
-        .map_err(|e| input(py, name, format!("cannot be read as an array: {e}")))?;
+        .map_err(|e| numpy_error(py, e, name, "cannot be read as an array"))?;
     arr.cast_into::<PyUntypedArray>()
         .map_err(|_| input(py, name, "cannot be read as an array".into()))
 }
 
-fn copy_of<T: numpy::Element + Copy>(
-    py: Python<'_>,
-    a: &Bound<'_, PyArrayDyn<T>>,
-    name: &str,
-) -> PyResult<Owned<T>> {
-    let ro = a
-        .try_readonly()
-        .map_err(|e| input(py, name, format!("cannot be read: {e}")))?;
-    let v = ro.as_array();
-    let data = match v.as_slice() {
-        Some(s) => s.to_vec(),
-        None => v.iter().copied().collect(),
-    };
-    Ok(Owned {
-        data,
-        shape: v.shape().to_vec(),
-    })
+/// numpy's error `e` about `name`: a `MemoryError` is a `LimitError`, anything else an input
+/// error (`what: e`).
+fn numpy_error(py: Python<'_>, e: PyErr, name: &str, what: &str) -> PyErr {
+    if e.is_instance_of::<pyo3::exceptions::PyMemoryError>(py) {
+        limit(
+            py,
+            Error::Limit(format!(
+                "{name}: numpy cannot allocate it ({}); give a smaller array",
+                one_line(&e.to_string())
+            )),
+        )
+    } else {
+        input(py, name, format!("{what}: {}", one_line(&e.to_string())))
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.replace(['\n', '\r'], " ")
+}
+
+/// What an array's dtype is, by kind and size (byte order aside).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Dtype {
+    F32,
+    F64,
+    Int(bool, usize),
+    Other,
+}
+
+fn dtype_of(a: &Bound<'_, PyUntypedArray>) -> Dtype {
+    let d = a.dtype();
+    match (d.kind(), d.itemsize()) {
+        (b'f', 4) => Dtype::F32,
+        (b'f', 8) => Dtype::F64,
+        (b'i', n @ (1 | 2 | 4 | 8)) => Dtype::Int(true, n),
+        (b'u', n @ (1 | 2 | 4 | 8)) => Dtype::Int(false, n),
+        _ => Dtype::Other,
+    }
 }
 
 fn dtype_text(a: &Bound<'_, PyUntypedArray>) -> String {
     a.dtype().to_string()
 }
 
-/// Positions or UVs: float32 or float64, as f64.
-fn floats(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Owned<f64>> {
-    let a = as_ndarray(py, obj, name)?;
-    if let Ok(a) = a.cast::<PyArrayDyn<f64>>() {
-        return copy_of(py, a, name);
+/// `a` in the machine's byte order (a big-endian `>f4` becomes `float32`), converted by numpy
+/// once its size is known to be within the limits.
+fn native<'py>(
+    py: Python<'py>,
+    a: Bound<'py, PyUntypedArray>,
+    name: &str,
+) -> PyResult<Bound<'py, PyUntypedArray>> {
+    if a.dtype().is_native_byteorder() != Some(false) {
+        return Ok(a);
     }
-    if let Ok(a) = a.cast::<PyArrayDyn<f32>>() {
-        let o = copy_of(py, a, name)?;
-        return Ok(Owned {
-            data: o.data.into_iter().map(f64::from).collect(),
-            shape: o.shape,
-        });
-    }
-    Err(input(
-        py,
-        name,
-        format!("has dtype {}; expected float32 or float64", dtype_text(&a)),
-    ))
+    let d = a.dtype().call_method1("newbyteorder", ("=",))?;
+    a.call_method1("astype", (d,))
+        .map_err(|e| {
+            numpy_error(
+                py,
+                e,
+                name,
+                "cannot be converted to this machine's byte order",
+            )
+        })?
+        .cast_into::<PyUntypedArray>()
+        .map_err(|_| input(py, name, "cannot be read as an array".into()))
 }
 
-/// Indices: any integer dtype, as i64 (uint64 past i64's range saturates, and is refused as
-/// out of range).
-fn integers(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Owned<i64>> {
-    let a = as_ndarray(py, obj, name)?;
-    if let Ok(a) = a.cast::<PyArrayDyn<u64>>() {
-        let o = copy_of(py, a, name)?;
-        return Ok(Owned {
-            data: o
-                .data
-                .into_iter()
-                .map(|x| i64::try_from(x).unwrap_or(i64::MAX))
-                .collect(),
-            shape: o.shape,
-        });
+/// The samples of `a` (of element type `T`) mapped by `f`, in C order, allocated fallibly.
+fn copy_map<T: numpy::Element + Copy, U>(
+    py: Python<'_>,
+    a: &Bound<'_, PyUntypedArray>,
+    name: &str,
+    f: impl Fn(T) -> U,
+) -> PyResult<Owned<U>> {
+    let a = a
+        .cast::<PyArrayDyn<T>>()
+        .map_err(|_| input(py, name, format!("has dtype {}", dtype_text(a))))?;
+    let ro = a
+        .try_readonly()
+        .map_err(|e| input(py, name, format!("cannot be read: {e}")))?;
+    let v = ro.as_array();
+    let n = v.len();
+    let mut data: Vec<U> = Vec::new();
+    data.try_reserve_exact(n).map_err(|_| {
+        limit(
+            py,
+            arrays::no_memory(name, (n * std::mem::size_of::<U>()) as u64),
+        )
+    })?;
+    match v.as_slice() {
+        Some(s) => data.extend(s.iter().copied().map(&f)),
+        None => data.extend(v.iter().copied().map(&f)),
     }
-    let kind: String = a.dtype().getattr("kind")?.extract()?;
-    if kind != "i" && kind != "u" {
-        return Err(input(
+    Ok(Owned {
+        data,
+        shape: v.shape().to_vec(),
+    })
+}
+
+/// Positions or UVs (float32 or float64, either byte order) as f64, copied once checked.
+fn floats(py: Python<'_>, a: Bound<'_, PyUntypedArray>, name: &str) -> PyResult<Owned<f64>> {
+    let a = native(py, a, name)?;
+    match dtype_of(&a) {
+        Dtype::F64 => copy_map(py, &a, name, |x: f64| x),
+        Dtype::F32 => copy_map(py, &a, name, |x: f32| f64::from(x)),
+        _ => Err(float_dtype(py, &a, name)),
+    }
+}
+
+fn float_dtype(py: Python<'_>, a: &Bound<'_, PyUntypedArray>, name: &str) -> PyErr {
+    input(
+        py,
+        name,
+        format!("has dtype {}; expected float32 or float64", dtype_text(a)),
+    )
+}
+
+/// Indices of any integer dtype (either byte order) as i64, copied once checked; unsigned
+/// ones past `i64::MAX` are refused with their own value (`vertices`: the positions' rows).
+fn integers(
+    py: Python<'_>,
+    a: Bound<'_, PyUntypedArray>,
+    name: &str,
+    vertices: usize,
+) -> PyResult<Owned<i64>> {
+    let a = native(py, a, name)?;
+    match dtype_of(&a) {
+        Dtype::Int(true, 1) => copy_map(py, &a, name, |x: i8| i64::from(x)),
+        Dtype::Int(true, 2) => copy_map(py, &a, name, |x: i16| i64::from(x)),
+        Dtype::Int(true, 4) => copy_map(py, &a, name, |x: i32| i64::from(x)),
+        Dtype::Int(true, _) => copy_map(py, &a, name, |x: i64| x),
+        Dtype::Int(false, 1) => copy_map(py, &a, name, |x: u8| i64::from(x)),
+        Dtype::Int(false, 2) => copy_map(py, &a, name, |x: u16| i64::from(x)),
+        Dtype::Int(false, 4) => copy_map(py, &a, name, |x: u32| i64::from(x)),
+        Dtype::Int(false, _) => {
+            let wide = copy_map(py, &a, name, |x: u64| x)?;
+            arrays::check_unsigned_indices(&wide.data, vertices).map_err(|e| py_error(py, e))?;
+            Ok(Owned {
+                data: wide.data.into_iter().map(|x| x as i64).collect(),
+                shape: wide.shape,
+            })
+        }
+        _ => Err(input(
             py,
             name,
             format!("has dtype {}; expected integers", dtype_text(&a)),
-        ));
+        )),
     }
-    let wide = a.call_method1("astype", ("int64",))?;
-    copy_of(py, wide.cast::<PyArrayDyn<i64>>()?, name)
 }
 
 enum OwnedSamples {
@@ -246,62 +340,265 @@ impl OwnedSamples {
     }
 }
 
-/// A texture or level: uint8, uint16 or float32.
-fn samples(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<OwnedSamples> {
-    let a = as_ndarray(py, obj, name)?;
-    if let Ok(a) = a.cast::<PyArrayDyn<u8>>() {
-        return Ok(OwnedSamples::U8(copy_of(py, a, name)?));
+/// The sample type of a texture or level (uint8, uint16 or float32, either byte order), or
+/// the input error naming `name`.
+fn sample_depth(py: Python<'_>, a: &Bound<'_, PyUntypedArray>, name: &str) -> PyResult<BitDepth> {
+    match dtype_of(a) {
+        Dtype::Int(false, 1) => Ok(BitDepth::U8),
+        Dtype::Int(false, 2) => Ok(BitDepth::U16),
+        Dtype::F32 => Ok(BitDepth::F32),
+        _ => Err(input(
+            py,
+            name,
+            format!(
+                "has dtype {}; expected uint8, uint16 or float32 (convert it, e.g. with \
+                 .astype(numpy.float32))",
+                dtype_text(a)
+            ),
+        )),
     }
-    if let Ok(a) = a.cast::<PyArrayDyn<u16>>() {
-        return Ok(OwnedSamples::U16(copy_of(py, a, name)?));
+}
+
+fn sample_bytes(depth: BitDepth) -> usize {
+    match depth {
+        BitDepth::U8 => 1,
+        BitDepth::U16 => 2,
+        BitDepth::F32 => 4,
     }
-    if let Ok(a) = a.cast::<PyArrayDyn<f32>>() {
-        return Ok(OwnedSamples::F32(copy_of(py, a, name)?));
-    }
-    Err(input(
-        py,
-        name,
-        format!(
-            "has dtype {}; expected uint8, uint16 or float32 (convert it, e.g. with \
-             .astype(numpy.float32))",
-            dtype_text(&a)
-        ),
-    ))
+}
+
+/// A texture or level's samples, copied once checked ([`sample_depth`]).
+fn samples(py: Python<'_>, a: Bound<'_, PyUntypedArray>, name: &str) -> PyResult<OwnedSamples> {
+    let a = native(py, a, name)?;
+    Ok(match sample_depth(py, &a, name)? {
+        BitDepth::U8 => OwnedSamples::U8(copy_map(py, &a, name, |x: u8| x)?),
+        BitDepth::U16 => OwnedSamples::U16(copy_map(py, &a, name, |x: u16| x)?),
+        BitDepth::F32 => OwnedSamples::F32(copy_map(py, &a, name, |x: f32| x)?),
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
-// Options in
+// Options in: every argument converted here, so that a wrong type or an out-of-range number
+// is a `UsageError` naming the argument (never a `TypeError` or `OverflowError`).
+
+/// `obj` as Python shows it, shortened to one line of at most 60 characters.
+fn shown(obj: &Bound<'_, PyAny>) -> String {
+    let ty = obj
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "object".into());
+    let repr = obj
+        .repr()
+        .map(|r| one_line(&r.to_string()))
+        .unwrap_or_default();
+    let repr = if repr.chars().count() > 60 {
+        format!("{}...", repr.chars().take(57).collect::<String>())
+    } else {
+        repr
+    };
+    format!("{ty} {repr}")
+}
+
+fn wrong_type(py: Python<'_>, name: &str, expected: &str, obj: &Bound<'_, PyAny>) -> PyErr {
+    usage(
+        py,
+        format!("{name}: expected {expected}, got {}", shown(obj)),
+    )
+}
+
+/// `None` for a missing argument or `None`.
+fn given<'a, 'py>(obj: Option<&'a Bound<'py, PyAny>>) -> Option<&'a Bound<'py, PyAny>> {
+    obj.filter(|o| !o.is_none())
+}
+
+/// A string argument.
+fn text(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
+    match obj.cast::<PyString>() {
+        Ok(s) => Ok(s.to_string()),
+        Err(_) => Err(wrong_type(py, name, "a string", obj)),
+    }
+}
+
+/// An optional string argument (`None` is missing).
+fn opt_text(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+) -> PyResult<Option<String>> {
+    given(obj).map(|o| text(py, o, name)).transpose()
+}
+
+/// A boolean argument (`True`/`False`, or numpy's booleans).
+fn flag(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    default: bool,
+) -> PyResult<bool> {
+    match given(obj) {
+        None => Ok(default),
+        Some(o) => o
+            .extract::<bool>()
+            .map_err(|_| wrong_type(py, name, "True or False", o)),
+    }
+}
+
+/// A real number argument (an int or a float; not a string).
+fn real(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, default: f64) -> PyResult<f64> {
+    match given(obj) {
+        None => Ok(default),
+        Some(o) if o.cast::<PyString>().is_ok() || o.is_instance_of::<pyo3::types::PyBool>() => {
+            Err(wrong_type(py, name, "a number", o))
+        }
+        Some(o) => o.extract::<f64>().map_err(|e| {
+            if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(py) {
+                usage(py, format!("{name}: {} is out of range", shown(o)))
+            } else {
+                wrong_type(py, name, "a number", o)
+            }
+        }),
+    }
+}
+
+fn opt_real(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<f64>> {
+    given(obj).map(|o| real(py, Some(o), name, 0.0)).transpose()
+}
+
+/// An `f32` argument (alpha-coverage references): a number that `f32` holds.
+fn opt_real32(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<f32>> {
+    Ok(opt_real(py, obj, name)?.map(|x| x as f32))
+}
+
+/// An integer argument in `lo..=hi` (Python ints and numpy integers; not bools or floats).
+/// Below `lo` or past `hi` is a `UsageError` naming the range, except that past `hi` is a
+/// `LimitError` when `hi_is_limit` (a size the library caps).
+fn integer(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    default: i64,
+    (lo, hi): (i64, i64),
+    hi_is_limit: bool,
+) -> PyResult<i64> {
+    let Some(o) = given(obj) else {
+        return Ok(default);
+    };
+    if o.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(wrong_type(py, name, "an integer", o));
+    }
+    let out_of_range = |v: String, high: bool| {
+        let m = format!("{name}: {v} is out of range; it goes from {lo} to {hi}");
+        if high && hi_is_limit {
+            py_error(py, Error::Limit(m))
+        } else {
+            usage(py, m)
+        }
+    };
+    match o.extract::<i64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        Ok(v) => Err(out_of_range(v.to_string(), v > hi)),
+        Err(e) if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(py) => {
+            let negative = o.lt(0).unwrap_or(false);
+            let v = o.str().map(|s| s.to_string()).unwrap_or_default();
+            Err(out_of_range(v, !negative))
+        }
+        Err(_) => Err(wrong_type(py, name, "an integer", o)),
+    }
+}
+
+/// A count or size the library checks and caps (`views`, `size`, ...): `0..=usize::MAX`,
+/// past the machine's integers a `LimitError`.
+fn count(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    default: usize,
+) -> PyResult<usize> {
+    let v = integer(py, obj, name, default as i64, (0, i64::MAX), true)?;
+    Ok(usize::try_from(v).unwrap_or(usize::MAX))
+}
+
+/// A path argument (a string or an `os.PathLike`).
+fn path(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<PathBuf> {
+    if obj.cast::<PyString>().is_err() && !obj.hasattr("__fspath__").unwrap_or(false) {
+        return Err(wrong_type(py, name, "a path (str or os.PathLike)", obj));
+    }
+    obj.extract::<PathBuf>()
+        .map_err(|_| wrong_type(py, name, "a path (str or os.PathLike)", obj))
+}
+
+fn opt_path(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+) -> PyResult<Option<PathBuf>> {
+    given(obj).map(|o| path(py, o, name)).transpose()
+}
+
+/// The most items of a list argument (`methods`, `formats`): many more than there are
+/// methods, so that only a runaway iterator is refused.
+const MAX_LIST: usize = 256;
+
+/// A list (or any iterable but a string) of strings.
+fn text_list(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+) -> PyResult<Option<Vec<String>>> {
+    let Some(o) = given(obj) else {
+        return Ok(None);
+    };
+    if o.cast::<PyString>().is_ok() {
+        return Err(wrong_type(py, name, "a list of strings", o));
+    }
+    let iter = o
+        .try_iter()
+        .map_err(|_| wrong_type(py, name, "a list of strings", o))?;
+    let mut out = Vec::new();
+    for (k, item) in iter.enumerate() {
+        if k == MAX_LIST {
+            return Err(usage(py, format!("{name}: has more than {MAX_LIST} items")));
+        }
+        out.push(text(py, &item?, &format!("{name}[{k}]"))?);
+    }
+    Ok(Some(out))
+}
 
 fn parse<T: std::str::FromStr<Err = String>>(py: Python<'_>, what: &str, s: &str) -> PyResult<T> {
     s.parse()
         .map_err(|e: String| usage(py, format!("{what}: {e}")))
 }
 
-fn method(py: Python<'_>, m: Option<&str>) -> PyResult<Method> {
-    m.map_or(Ok(DEFAULT_METHOD), |m| parse(py, "method", m))
+fn method(py: Python<'_>, m: Option<&Bound<'_, PyAny>>) -> PyResult<Method> {
+    match opt_text(py, m, "method")? {
+        None => Ok(DEFAULT_METHOD),
+        Some(m) => parse(py, "method", &m),
+    }
 }
 
 /// `gutter`: texels of each level (an int) or `"full"`; `None` is the library's default.
 fn gutter(py: Python<'_>, g: Option<&Bound<'_, PyAny>>) -> PyResult<Gutter> {
-    match g {
-        None => Ok(Gutter::default()),
-        Some(g) if g.is_none() => Ok(Gutter::default()),
-        Some(g) => {
-            let text = match g.extract::<u32>() {
-                Ok(n) => n.to_string(),
-                Err(_) => g.str()?.to_string(),
-            };
-            parse(py, "gutter", &text)
-        }
+    let Some(g) = given(g) else {
+        return Ok(Gutter::default());
+    };
+    if g.cast::<PyString>().is_ok() {
+        return parse(py, "gutter", &text(py, g, "gutter")?);
     }
+    let n = integer(py, Some(g), "gutter", 0, (0, i64::from(u32::MAX)), false)?;
+    parse(py, "gutter", &n.to_string())
 }
 
-fn color(py: Python<'_>, c: Option<&str>) -> PyResult<Option<ColorSpace>> {
-    c.map(|c| parse(py, "color", c)).transpose()
+fn color(py: Python<'_>, c: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ColorSpace>> {
+    opt_text(py, c, "color")?
+        .map(|c| parse(py, "color", &c))
+        .transpose()
 }
 
-fn codec(py: Python<'_>, c: Option<&str>) -> PyResult<Option<Codec>> {
-    c.map(|c| parse(py, "codec", c)).transpose()
+fn codec(py: Python<'_>, c: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Codec>> {
+    opt_text(py, c, "codec")?
+        .map(|c| parse(py, "codec", &c))
+        .transpose()
 }
 
 /// One edge mode, or a pair `(u, v)`.
@@ -309,15 +606,14 @@ fn edges(py: Python<'_>, e: &Bound<'_, PyAny>) -> PyResult<Edges> {
     let bad = || {
         usage(
             py,
-            "edge: expected 'repeat', 'clamp' or 'mirror', or a pair (u, v) of them".into(),
+            format!(
+                "edge: expected 'repeat', 'clamp' or 'mirror', or a pair (u, v) of them, got {}",
+                shown(e)
+            ),
         )
     };
     if let Ok(s) = e.cast::<PyString>() {
-        return Ok(Edges::both(parse::<EdgeMode>(
-            py,
-            "edge",
-            &s.extract::<String>()?,
-        )?));
+        return Ok(Edges::both(parse::<EdgeMode>(py, "edge", &s.to_string())?));
     }
     if e.cast::<PyTuple>().is_ok() || e.cast::<PyList>().is_ok() {
         let pair: Vec<String> = e.extract().map_err(|_| bad())?;
@@ -331,27 +627,29 @@ fn edges(py: Python<'_>, e: &Bound<'_, PyAny>) -> PyResult<Edges> {
     Err(bad())
 }
 
-fn edge_option(py: Python<'_>, e: Option<&str>) -> PyResult<Option<EdgeMode>> {
-    e.map(|e| parse(py, "edge", e)).transpose()
+fn edge_option(py: Python<'_>, e: Option<&Bound<'_, PyAny>>) -> PyResult<Option<EdgeMode>> {
+    opt_text(py, e, "edge")?
+        .map(|e| parse(py, "edge", &e))
+        .transpose()
 }
 
 /// `None`, a number of bytes or a size such as `"4GiB"`.
 fn limits(py: Python<'_>, m: Option<&Bound<'_, PyAny>>) -> PyResult<Limits> {
-    let max_memory = match m {
+    let max_memory = match given(m) {
         None => None,
-        Some(m) if m.is_none() => None,
         Some(m) => Some(if let Ok(s) = m.cast::<PyString>() {
-            pamip_io::limits::parse_size(&s.extract::<String>()?)
+            pamip_io::limits::parse_size(&s.to_string())
                 .map_err(|e| usage(py, format!("max_memory: {e}")))?
         } else {
             match m.extract::<u64>() {
-                Ok(b) if b > 0 => b,
+                Ok(b) if b > 0 && !m.is_instance_of::<pyo3::types::PyBool>() => b,
                 _ => {
                     return Err(usage(
                         py,
                         format!(
-                            "max_memory: {m} is not a size; give bytes (a positive integer) or a \
-                             string such as '4GiB'"
+                            "max_memory: {} is not a size; give bytes (a positive integer) or a \
+                             string such as '4GiB'",
+                            m.str().map(|s| s.to_string()).unwrap_or_default()
                         ),
                     ))
                 }
@@ -363,18 +661,25 @@ fn limits(py: Python<'_>, m: Option<&Bound<'_, PyAny>>) -> PyResult<Limits> {
 
 fn channels(
     py: Python<'_>,
-    normal_map: bool,
-    alpha: &str,
-    alpha_coverage: Option<f32>,
+    normal_map: Option<&Bound<'_, PyAny>>,
+    alpha: Option<&Bound<'_, PyAny>>,
+    alpha_coverage: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Channels> {
+    let alpha = opt_text(py, alpha, "alpha")?.unwrap_or_else(|| "straight".into());
     Ok(Channels {
-        normal_map,
-        alpha: parse::<AlphaMode>(py, "alpha", alpha)?,
-        alpha_coverage,
+        normal_map: flag(py, normal_map, "normal_map", false)?,
+        alpha: parse::<AlphaMode>(py, "alpha", &alpha)?,
+        alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
     })
 }
 
-fn solve(py: Python<'_>, tolerance: f64) -> PyResult<SolveOptions> {
+fn solve(py: Python<'_>, tolerance: Option<&Bound<'_, PyAny>>) -> PyResult<SolveOptions> {
+    let tolerance = real(
+        py,
+        tolerance,
+        "tolerance",
+        SolveOptions::default().tolerance,
+    )?;
     arrays::check_tolerance(tolerance).map_err(|e| py_error(py, e))?;
     Ok(SolveOptions {
         tolerance,
@@ -382,10 +687,16 @@ fn solve(py: Python<'_>, tolerance: f64) -> PyResult<SolveOptions> {
     })
 }
 
-fn codec_settings(py: Python<'_>, uastc_quality: u32, zstd_level: i32) -> PyResult<CodecSettings> {
+fn codec_settings(
+    py: Python<'_>,
+    uastc_quality: Option<&Bound<'_, PyAny>>,
+    zstd_level: Option<&Bound<'_, PyAny>>,
+) -> PyResult<CodecSettings> {
     let mut s = CodecSettings::default();
-    s.uastc.quality = uastc_quality;
-    s.zstd_level = zstd_level;
+    let q = i64::from(s.uastc.quality);
+    s.uastc.quality = integer(py, uastc_quality, "uastc_quality", q, (0, 4), false)? as u32;
+    let z = i64::from(s.zstd_level);
+    s.zstd_level = integer(py, zstd_level, "zstd_level", z, (1, 22), false)? as i32;
     s.check().map_err(|e| py_error(py, e))?;
     Ok(s)
 }
@@ -405,8 +716,11 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 /// See the package's docstring and `pamip/__init__.pyi`.
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
-    color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=1e-6,
-    max_memory=None, v_up=false, gutter=None))]
+    color=None, normal_map=None, alpha=None, alpha_coverage=None, tolerance=None,
+    max_memory=None, v_up=None, gutter=None),
+    text_signature = "(positions, uvs, texture, *, indices=None, method=None, edge=None, \
+    color=None, normal_map=False, alpha='straight', alpha_coverage=None, tolerance=1e-06, \
+    max_memory=None, v_up=False, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
     py: Python<'py>,
@@ -414,22 +728,22 @@ fn mip_chain<'py>(
     uvs: &Bound<'py, PyAny>,
     texture: &Bound<'py, PyAny>,
     indices: Option<&Bound<'py, PyAny>>,
-    method: Option<&str>,
+    method: Option<&Bound<'py, PyAny>>,
     edge: Option<&Bound<'py, PyAny>>,
-    color: Option<&str>,
-    normal_map: bool,
-    alpha: &str,
-    alpha_coverage: Option<f32>,
-    tolerance: f64,
+    color: Option<&Bound<'py, PyAny>>,
+    normal_map: Option<&Bound<'py, PyAny>>,
+    alpha: Option<&Bound<'py, PyAny>>,
+    alpha_coverage: Option<&Bound<'py, PyAny>>,
+    tolerance: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
-    v_up: bool,
+    v_up: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
     let opts = arrays::ChainOptions {
         method: self::method(py, method)?,
-        edges: match edge {
-            Some(e) if !e.is_none() => edges(py, e)?,
-            _ => Edges::default(),
+        edges: match given(edge) {
+            Some(e) => edges(py, e)?,
+            None => Edges::default(),
         },
         color: self::color(py, color)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
@@ -437,13 +751,45 @@ fn mip_chain<'py>(
         limits: limits(py, max_memory)?,
         gutter: self::gutter(py, gutter)?,
     };
-    let p = floats(py, positions, "positions")?;
-    let t = floats(py, uvs, "uvs")?;
-    let ix = match indices {
-        Some(i) if !i.is_none() => Some(integers(py, i, "indices")?),
-        _ => None,
-    };
-    let tex = samples(py, texture, "texture")?;
+    let v_up = flag(py, v_up, "v_up", false)?;
+    // Every dtype and shape first, then the copies' bytes, then the copies.
+    let p = as_ndarray(py, positions, "positions")?;
+    let t = as_ndarray(py, uvs, "uvs")?;
+    let ix = given(indices)
+        .map(|i| as_ndarray(py, i, "indices"))
+        .transpose()?;
+    let tex = as_ndarray(py, texture, "texture")?;
+    for (a, name) in [(&p, "positions"), (&t, "uvs")] {
+        if !matches!(dtype_of(a), Dtype::F32 | Dtype::F64) {
+            return Err(float_dtype(py, a, name));
+        }
+    }
+    if let Some(i) = &ix {
+        if !matches!(dtype_of(i), Dtype::Int(..)) {
+            return Err(input(
+                py,
+                "indices",
+                format!("has dtype {}; expected integers", dtype_text(i)),
+            ));
+        }
+    }
+    let depth = sample_depth(py, &tex, "texture")?;
+    arrays::check_shapes(
+        p.shape(),
+        t.shape(),
+        ix.as_ref().map(|i| i.shape()),
+        tex.shape(),
+        sample_bytes(depth),
+        &opts.limits,
+    )
+    .map_err(|e| py_error(py, e))?;
+    let vertices = p.shape()[0];
+    let p = floats(py, p, "positions")?;
+    let t = floats(py, t, "uvs")?;
+    let ix = ix
+        .map(|i| integers(py, i, "indices", vertices))
+        .transpose()?;
+    let tex = samples(py, tex, "texture")?;
     let flat = tex.texture().shape.len() == 2;
     let chain = run(py, |cancel| {
         let opts = arrays::ChainOptions {
@@ -497,30 +843,67 @@ fn numpy_array<'py>(
     }
 }
 
+/// The most levels a chain has (a 16384 x 16384 texture's).
+const MAX_LEVELS: usize = 15;
+
 #[allow(clippy::too_many_arguments)]
 fn write_chain(
     py: Python<'_>,
     levels: &Bound<'_, PyAny>,
-    path: PathBuf,
+    path: &Bound<'_, PyAny>,
     container: Container,
-    codec: Option<&str>,
-    color: Option<&str>,
-    normal_map: bool,
+    codec: Option<&Bound<'_, PyAny>>,
+    color: Option<&Bound<'_, PyAny>>,
+    normal_map: Option<&Bound<'_, PyAny>>,
     settings: CodecSettings,
 ) -> PyResult<String> {
-    let list: Vec<Bound<'_, PyAny>> = levels.try_iter()?.collect::<PyResult<_>>()?;
-    let owned = list
-        .iter()
-        .enumerate()
-        .map(|(l, a)| samples(py, a, &format!("levels[{l}]")))
-        .collect::<PyResult<Vec<_>>>()?;
+    let path = self::path(py, path, "path")?;
     let opts = arrays::WriteOptions {
         container,
         codec: self::codec(py, codec)?,
         color: self::color(py, color)?,
-        normal_map,
+        normal_map: flag(py, normal_map, "normal_map", false)?,
         settings,
     };
+    if levels.cast::<PyString>().is_ok() {
+        return Err(input(
+            py,
+            "levels",
+            "is a string; give a list of arrays".into(),
+        ));
+    }
+    let iter = levels.try_iter().map_err(|_| {
+        input(
+            py,
+            "levels",
+            format!("is {}; give a list of arrays", shown(levels)),
+        )
+    })?;
+    // At most one level more than any chain has (so that the count is reported), whatever
+    // the iterator would go on to give.
+    let mut arrays_in = Vec::new();
+    for (l, a) in iter.enumerate() {
+        let name = format!("levels[{l}]");
+        let a = as_ndarray(py, &a?, &name)?;
+        let depth = sample_depth(py, &a, &name)?;
+        arrays_in.push((a, depth));
+        if arrays_in.len() > MAX_LEVELS {
+            break;
+        }
+    }
+    let shapes: Vec<(&[usize], BitDepth)> =
+        arrays_in.iter().map(|(a, d)| (a.shape(), *d)).collect();
+    arrays::check_write(&shapes, &path, &opts).map_err(|e| py_error(py, e))?;
+    let bytes: u64 = arrays_in
+        .iter()
+        .map(|(a, d)| (a.len() * sample_bytes(*d)) as u64)
+        .sum();
+    arrays::check_copies("levels", bytes, &Limits::default()).map_err(|e| py_error(py, e))?;
+    let owned = arrays_in
+        .into_iter()
+        .enumerate()
+        .map(|(l, (a, _))| samples(py, a, &format!("levels[{l}]")))
+        .collect::<PyResult<Vec<_>>>()?;
     let written = run(py, |_| {
         let views: Vec<TextureArray> = owned.iter().map(OwnedSamples::texture).collect();
         arrays::write_levels(&views, &path, &opts)
@@ -531,18 +914,20 @@ fn write_chain(
 /// Writes a chain (a list of arrays, level 0 first, as `mip_chain` returns) to one KTX2 file.
 /// Returns the texel format written (`R8G8B8A8_SRGB`, `BC7_UNORM`, `UASTC`, ...).
 #[pyfunction]
-#[pyo3(signature = (levels, path, *, codec=None, color=None, normal_map=false,
-    uastc_quality=2, zstd_level=18))]
+#[pyo3(signature = (levels, path, *, codec=None, color=None, normal_map=None,
+    uastc_quality=None, zstd_level=None),
+    text_signature = "(levels, path, *, codec=None, color=None, normal_map=False, \
+    uastc_quality=2, zstd_level=18)")]
 #[allow(clippy::too_many_arguments)]
 fn write_ktx2(
     py: Python<'_>,
     levels: &Bound<'_, PyAny>,
-    path: PathBuf,
-    codec: Option<&str>,
-    color: Option<&str>,
-    normal_map: bool,
-    uastc_quality: u32,
-    zstd_level: i32,
+    path: &Bound<'_, PyAny>,
+    codec: Option<&Bound<'_, PyAny>>,
+    color: Option<&Bound<'_, PyAny>>,
+    normal_map: Option<&Bound<'_, PyAny>>,
+    uastc_quality: Option<&Bound<'_, PyAny>>,
+    zstd_level: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let settings = codec_settings(py, uastc_quality, zstd_level)?;
     write_chain(
@@ -560,14 +945,15 @@ fn write_ktx2(
 /// Writes a chain to one DDS file (DX10 header): BC7 by default (BC5 for a normal map, BC4
 /// for one channel), or uncompressed RGBA8 with `codec="none"`. Returns the texel format.
 #[pyfunction]
-#[pyo3(signature = (levels, path, *, codec=None, color=None, normal_map=false))]
+#[pyo3(signature = (levels, path, *, codec=None, color=None, normal_map=None),
+    text_signature = "(levels, path, *, codec=None, color=None, normal_map=False)")]
 fn write_dds(
     py: Python<'_>,
     levels: &Bound<'_, PyAny>,
-    path: PathBuf,
-    codec: Option<&str>,
-    color: Option<&str>,
-    normal_map: bool,
+    path: &Bound<'_, PyAny>,
+    codec: Option<&Bound<'_, PyAny>>,
+    color: Option<&Bound<'_, PyAny>>,
+    normal_map: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     write_chain(
         py,
@@ -592,8 +978,8 @@ fn methods(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
     Ok(d)
 }
 
-fn method_list(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Option<Vec<Method>>> {
-    names
+fn method_list(py: Python<'_>, names: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<Method>>> {
+    text_list(py, names, "methods")?
         .map(|v| v.iter().map(|m| parse(py, "method", m)).collect())
         .transpose()
 }
@@ -601,33 +987,37 @@ fn method_list(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Option<Ve
 /// `pamip generate`: the chains of a mesh file's texture, written to `out`. Returns the
 /// report `--json` prints, as a dict.
 #[pyfunction]
-#[pyo3(signature = (mesh, *, out=PathBuf::from("pamip-out"), texture=None, texture_index=None,
-    methods=None, edge=None, color=None, formats=None, codec=None, normal_map=false,
-    alpha="straight", alpha_coverage=None, tolerance=1e-6, max_memory=None, uastc_quality=2,
-    zstd_level=18, objective=false, gutter=None))]
+#[pyo3(signature = (mesh, *, out=None, texture=None, texture_index=None, methods=None,
+    edge=None, color=None, formats=None, codec=None, normal_map=None, alpha=None,
+    alpha_coverage=None, tolerance=None, max_memory=None, uastc_quality=None, zstd_level=None,
+    objective=None, gutter=None),
+    text_signature = "(mesh, *, out='pamip-out', texture=None, texture_index=None, \
+    methods=None, edge=None, color=None, formats=None, codec=None, normal_map=False, \
+    alpha='straight', alpha_coverage=None, tolerance=1e-06, max_memory=None, uastc_quality=2, \
+    zstd_level=18, objective=False, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
     py: Python<'py>,
-    mesh: PathBuf,
-    out: PathBuf,
-    texture: Option<PathBuf>,
-    texture_index: Option<usize>,
-    methods: Option<Vec<String>>,
-    edge: Option<&str>,
-    color: Option<&str>,
-    formats: Option<Vec<String>>,
-    codec: Option<&str>,
-    normal_map: bool,
-    alpha: &str,
-    alpha_coverage: Option<f32>,
-    tolerance: f64,
+    mesh: &Bound<'py, PyAny>,
+    out: Option<&Bound<'py, PyAny>>,
+    texture: Option<&Bound<'py, PyAny>>,
+    texture_index: Option<&Bound<'py, PyAny>>,
+    methods: Option<&Bound<'py, PyAny>>,
+    edge: Option<&Bound<'py, PyAny>>,
+    color: Option<&Bound<'py, PyAny>>,
+    formats: Option<&Bound<'py, PyAny>>,
+    codec: Option<&Bound<'py, PyAny>>,
+    normal_map: Option<&Bound<'py, PyAny>>,
+    alpha: Option<&Bound<'py, PyAny>>,
+    alpha_coverage: Option<&Bound<'py, PyAny>>,
+    tolerance: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
-    uastc_quality: u32,
-    zstd_level: i32,
-    objective: bool,
+    uastc_quality: Option<&Bound<'py, PyAny>>,
+    zstd_level: Option<&Bound<'py, PyAny>>,
+    objective: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let formats: Vec<Format> = match formats {
+    let formats: Vec<Format> = match text_list(py, formats, "formats")? {
         None => vec![Format::Png, Format::Ktx2],
         Some(f) => f
             .iter()
@@ -635,18 +1025,20 @@ fn generate<'py>(
             .collect::<PyResult<_>>()?,
     };
     let mut job = Job {
-        mesh,
-        texture,
-        texture_index,
+        mesh: path(py, mesh, "mesh")?,
+        texture: opt_path(py, texture, "texture")?,
+        texture_index: given(texture_index)
+            .map(|i| count(py, Some(i), "texture_index", 0))
+            .transpose()?,
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
         edge: edge_option(py, edge)?,
         color: self::color(py, color)?,
         formats,
-        out,
+        out: opt_path(py, out, "out")?.unwrap_or_else(|| PathBuf::from("pamip-out")),
         codec: self::codec(py, codec)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
         solve: solve(py, tolerance)?,
-        objective,
+        objective: flag(py, objective, "objective", false)?,
         gutter: self::gutter(py, gutter)?,
     };
     let limits = limits(py, max_memory)?;
@@ -665,33 +1057,46 @@ fn generate<'py>(
 /// KHR_texture_basisu) or DDS (codec "bc7" or "none", MSFT_texture_dds); the new asset is
 /// written to `output`. Returns the report as a dict.
 #[pyfunction]
-#[pyo3(signature = (input, output, *, method=None, codec="uastc", alpha="straight",
-    alpha_coverage=None, mask_coverage=true, tolerance=1e-6, max_memory=None, uastc_quality=2,
-    zstd_level=18, gutter=None))]
+#[pyo3(signature = (input, output, *, method=None, codec=None, alpha=None,
+    alpha_coverage=None, mask_coverage=None, tolerance=None, max_memory=None,
+    uastc_quality=None, zstd_level=None, gutter=None),
+    text_signature = "(input, output, *, method=None, codec='uastc', alpha='straight', \
+    alpha_coverage=None, mask_coverage=True, tolerance=1e-06, max_memory=None, \
+    uastc_quality=2, zstd_level=18, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
-    input: PathBuf,
-    output: PathBuf,
-    method: Option<&str>,
-    codec: &str,
-    alpha: &str,
-    alpha_coverage: Option<f32>,
-    mask_coverage: bool,
-    tolerance: f64,
+    input: &Bound<'py, PyAny>,
+    output: &Bound<'py, PyAny>,
+    method: Option<&Bound<'py, PyAny>>,
+    codec: Option<&Bound<'py, PyAny>>,
+    alpha: Option<&Bound<'py, PyAny>>,
+    alpha_coverage: Option<&Bound<'py, PyAny>>,
+    mask_coverage: Option<&Bound<'py, PyAny>>,
+    tolerance: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
-    uastc_quality: u32,
-    zstd_level: i32,
+    uastc_quality: Option<&Bound<'py, PyAny>>,
+    zstd_level: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let input = path(py, input, "input")?;
+    let output = path(py, output, "output")?;
     let settings = codec_settings(py, uastc_quality, zstd_level)?;
+    let codec = opt_text(py, codec, "codec")?.unwrap_or_else(|| "uastc".into());
+    let alpha = opt_text(py, alpha, "alpha")?.unwrap_or_else(|| "straight".into());
+    let tolerance = real(
+        py,
+        tolerance,
+        "tolerance",
+        SolveOptions::default().tolerance,
+    )?;
     let mut opts = pamip_io::asset::GltfOptions {
         gutter: self::gutter(py, gutter)?,
         method: self::method(py, method)?,
-        codec: parse(py, "codec", codec)?,
-        alpha: parse(py, "alpha", alpha)?,
-        alpha_coverage,
-        mask_coverage,
+        codec: parse(py, "codec", &codec)?,
+        alpha: parse(py, "alpha", &alpha)?,
+        alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
+        mask_coverage: flag(py, mask_coverage, "mask_coverage", true)?,
         uastc: settings.uastc,
         zstd_level: settings.zstd_level,
         tolerance,
@@ -710,57 +1115,76 @@ fn process_gltf<'py>(
 /// distances against the supersampled truth and writes report.json, plots, images and
 /// index.html to `out`. Returns the report (report.json) as a dict.
 #[pyfunction]
-#[pyo3(signature = (mesh=None, *, out=PathBuf::from("pamip-eval"), scene="orbit", texture=None,
-    texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1,
-    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-6,
-    max_memory=None, gutter=None))]
+#[pyo3(signature = (mesh=None, *, out=None, scene=None, texture=None, texture_index=None,
+    methods=None, views=None, distances=None, size=None, samples=None, aniso=None, edge=None,
+    color=None, fov=None, plane_texture_size=None, images=None, tolerance=None,
+    max_memory=None, gutter=None),
+    text_signature = "(mesh=None, *, out='pamip-eval', scene='orbit', texture=None, \
+    texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1, \
+    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-06, \
+    max_memory=None, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
     py: Python<'py>,
-    mesh: Option<PathBuf>,
-    out: PathBuf,
-    scene: &str,
-    texture: Option<PathBuf>,
-    texture_index: Option<usize>,
-    methods: Option<Vec<String>>,
-    views: usize,
-    distances: usize,
-    size: usize,
-    samples: usize,
-    aniso: u32,
-    edge: Option<&str>,
-    color: Option<&str>,
-    fov: f64,
-    plane_texture_size: usize,
-    images: usize,
-    tolerance: f64,
+    mesh: Option<&Bound<'py, PyAny>>,
+    out: Option<&Bound<'py, PyAny>>,
+    scene: Option<&Bound<'py, PyAny>>,
+    texture: Option<&Bound<'py, PyAny>>,
+    texture_index: Option<&Bound<'py, PyAny>>,
+    methods: Option<&Bound<'py, PyAny>>,
+    views: Option<&Bound<'py, PyAny>>,
+    distances: Option<&Bound<'py, PyAny>>,
+    size: Option<&Bound<'py, PyAny>>,
+    samples: Option<&Bound<'py, PyAny>>,
+    aniso: Option<&Bound<'py, PyAny>>,
+    edge: Option<&Bound<'py, PyAny>>,
+    color: Option<&Bound<'py, PyAny>>,
+    fov: Option<&Bound<'py, PyAny>>,
+    plane_texture_size: Option<&Bound<'py, PyAny>>,
+    images: Option<&Bound<'py, PyAny>>,
+    tolerance: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use pamip_eval::eval::{self as ev, load::SceneOptions};
+    let defaults = SceneOptions::default();
+    let eval_defaults = ev::Options::default();
+    let views = count(py, views, "views", defaults.views)?;
+    let size = count(py, size, "size", eval_defaults.size)?;
+    let samples = count(py, samples, "samples", eval_defaults.samples)?;
+    let aniso = integer(py, aniso, "aniso", 1, (0, i64::from(u32::MAX)), false)? as u32;
+    let scene = opt_text(py, scene, "scene")?.unwrap_or_else(|| "orbit".into());
     let scene_opts = SceneOptions {
-        kind: parse(py, "scene", scene)?,
-        mesh,
-        texture,
-        texture_index,
+        kind: parse(py, "scene", &scene)?,
+        mesh: opt_path(py, mesh, "mesh")?,
+        texture: opt_path(py, texture, "texture")?,
+        texture_index: given(texture_index)
+            .map(|i| count(py, Some(i), "texture_index", 0))
+            .transpose()?,
         views,
         aniso,
         edge: edge_option(py, edge)?,
         color: self::color(py, color)?,
-        fov,
-        plane_texture_size,
+        fov: real(py, fov, "fov", defaults.fov)?,
+        plane_texture_size: count(
+            py,
+            plane_texture_size,
+            "plane_texture_size",
+            defaults.plane_texture_size,
+        )?,
         limits: limits(py, max_memory)?,
     };
     let opts = ev::Options {
         methods: method_list(py, methods)?.unwrap_or_else(ev::default_methods),
-        distances,
+        distances: count(py, distances, "distances", eval_defaults.distances)?,
         size,
         samples,
-        image_views: images,
+        image_views: count(py, images, "images", eval_defaults.image_views)?,
         renderer: ev::Renderer::Software,
         gutter: self::gutter(py, gutter)?,
         ..Default::default()
     };
+    let out = opt_path(py, out, "out")?.unwrap_or_else(|| PathBuf::from("pamip-eval"));
     let solve = solve(py, tolerance)?;
     let report = run(py, |cancel| {
         scene_opts.check(size, samples)?;
@@ -768,6 +1192,7 @@ fn eval<'py>(
         let plan = pamip_io::write::OutputPlan::new().with_hint("choose another out");
         let scene = scene_opts.load(views, &opts.methods, &plan)?;
         ev::plan_outputs(&scene, &opts, &out, &plan)?;
+        ev::check_memory(&scene, &opts, &scene_opts.limits, 0)?;
         let solve = SolveOptions { cancel, ..solve };
         let report = ev::evaluate_into(&scene, &opts, solve, &out, &plan, &mut |_| {})?;
         // An interrupt during the renders (which do not check the token) leaves nothing too.

@@ -168,7 +168,7 @@ def test_write_errors(tmp_path):
         pamip.write_dds(levels, tmp_path / "x.dds", codec="uastc")
     with pytest.raises(pamip.UsageError, match="codec: unknown"):
         pamip.write_ktx2(levels, tmp_path / "x.ktx2", codec="astc")
-    with pytest.raises(pamip.UsageError, match="--zstd-level 30 is out of range"):
+    with pytest.raises(pamip.UsageError, match="zstd_level: 30 is out of range; it goes from 1 to 22"):
         pamip.write_ktx2(levels, tmp_path / "x.ktx2", zstd_level=30)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"], "nothing was written"
     # A partial chain is a valid KTX2 file too.

@@ -138,10 +138,12 @@ pub fn mip_chain(
         &[],
         false,
     )?;
+    let color = opts.color.unwrap_or(info.format.default_color());
+    let srgb = color == ColorSpace::Srgb;
     let mut tex = Texture::from_stored(
-        stored_image(texture, &info, "texture")?,
+        stored_image(texture, &info, "texture", srgb)?,
         info.format,
-        opts.color.unwrap_or(info.format.default_color()),
+        color,
     );
     let spec = ChainSpec {
         file,
@@ -248,14 +250,7 @@ pub fn mesh(
                 .enumerate()
                 .find(|(_, &i)| i < 0 || i as u64 >= v as u64)
             {
-                return Err(Error::input(
-                    "indices",
-                    format!(
-                        "row {} refers to vertex {i}, but there are {v} vertices (0 to {})",
-                        k / 3,
-                        v - 1
-                    ),
-                ));
+                return Err(index_error(k, &i.to_string(), v));
             }
             ix.data
                 .chunks_exact(3)
@@ -268,24 +263,7 @@ pub fn mesh(
 
 /// The rows of a `(N, cols)` array with `N >= 1`.
 fn rows<T>(a: Array<T>, name: &str, cols: usize, expected: &str) -> Result<usize> {
-    let n = match *a.shape {
-        [n, c] if c == cols => n,
-        _ => {
-            return Err(Error::input(
-                name,
-                format!("has shape {}; expected {expected}", shape_text(a.shape)),
-            ))
-        }
-    };
-    if n == 0 {
-        return Err(Error::input(
-            name,
-            format!(
-                "is empty (shape {}); a mesh needs at least one triangle",
-                shape_text(a.shape)
-            ),
-        ));
-    }
+    let n = rows_of(a.shape, name, cols, expected)?;
     if a.data.len() != n * cols {
         return Err(Error::Internal(format!(
             "{name}: {} values for shape {}",
@@ -294,6 +272,127 @@ fn rows<T>(a: Array<T>, name: &str, cols: usize, expected: &str) -> Result<usize
         )));
     }
     Ok(n)
+}
+
+/// The rows of an array of `shape` `(N, cols)` with `1 <= N <=` [`MAX_ROWS`] (the shape alone:
+/// checked before anything is copied).
+fn rows_of(shape: &[usize], name: &str, cols: usize, expected: &str) -> Result<usize> {
+    let n = match *shape {
+        [n, c] if c == cols => n,
+        _ => {
+            return Err(Error::input(
+                name,
+                format!("has shape {}; expected {expected}", shape_text(shape)),
+            ))
+        }
+    };
+    if n == 0 {
+        return Err(Error::input(
+            name,
+            format!(
+                "is empty (shape {}); a mesh needs at least one triangle",
+                shape_text(shape)
+            ),
+        ));
+    }
+    if n > MAX_ROWS {
+        return Err(Error::Limit(format!(
+            "{name}: has {n} rows; pamip takes at most {MAX_ROWS} (2^28 triangles, per corner)"
+        )));
+    }
+    Ok(n)
+}
+
+/// The most rows of `positions`, `uvs` and `indices`: `3 x 2^28`, the corners of the most
+/// triangles a mesh may have ([`crate::limits::MAX_TRIANGLES`]).
+pub const MAX_ROWS: usize = 3 * crate::limits::MAX_TRIANGLES;
+
+/// Checks the shapes of [`mip_chain`]'s arrays (the shapes alone, before anything is copied:
+/// a view that claims `2^40` rows is refused without its samples being read), then the bytes
+/// their copies take (`copies`: positions and UVs as `f64`, indices as `i64`, the texture as
+/// stored) against the memory budget of `limits`. The errors are [`mip_chain`]'s.
+pub fn check_shapes(
+    positions: &[usize],
+    uvs: &[usize],
+    indices: Option<&[usize]>,
+    texture: &[usize],
+    texture_sample_bytes: usize,
+    limits: &Limits,
+) -> Result<()> {
+    let v = rows_of(positions, "positions", 3, "(V, 3): x, y, z per vertex")?;
+    let n = rows_of(uvs, "uvs", 2, "(V, 2): u, v per vertex")?;
+    if n != v {
+        return Err(Error::input(
+            "uvs",
+            format!("has {n} rows but positions has {v}; give one UV per position"),
+        ));
+    }
+    let t = match indices {
+        Some(ix) => rows_of(
+            ix,
+            "indices",
+            3,
+            "(T, 3): three vertex indices per triangle",
+        )?,
+        None => v / 3,
+    };
+    if t > crate::limits::MAX_TRIANGLES {
+        return Err(Error::Limit(format!(
+            "indices: has {t} rows; a mesh may have at most {} triangles",
+            crate::limits::MAX_TRIANGLES
+        )));
+    }
+    let (w, h, c) = texture_shape(texture, "texture")?;
+    let bytes = (5 * 8 * v + 3 * 8 * indices.map_or(0, |_| t)) as u64
+        + (w * h * c * texture_sample_bytes) as u64;
+    check_copies("positions, uvs, indices and texture", bytes, limits)
+}
+
+/// Refuses copies of `bytes` (of the arrays `what`) past the memory budget of `limits`, before
+/// they are made.
+pub fn check_copies(what: &str, bytes: u64, limits: &Limits) -> Result<()> {
+    let budget = limits.memory_budget();
+    if bytes > budget {
+        let from = match limits.max_memory {
+            Some(_) => "max_memory",
+            None => "the default: this machine's physical memory; raise it with max_memory",
+        };
+        return Err(Error::Limit(format!(
+            "{what}: copying them would need about {}, more than the memory budget of {} \
+             ({from}); give smaller arrays",
+            crate::limits::format_bytes(bytes),
+            crate::limits::format_bytes(budget)
+        )));
+    }
+    Ok(())
+}
+
+/// A refused allocation of `bytes` for the array `what`, as [`Error::Limit`].
+pub fn no_memory(what: &str, bytes: u64) -> Error {
+    Error::Limit(format!(
+        "{what}: cannot allocate the {} its copy needs; give a smaller array or free memory",
+        crate::limits::format_bytes(bytes)
+    ))
+}
+
+/// Refuses unsigned indices past `i64::MAX` (which [`mip_chain`]'s `i64` indices cannot hold)
+/// with [`mip_chain`]'s message: row, index and the vertex count `vertices`.
+pub fn check_unsigned_indices(indices: &[u64], vertices: usize) -> Result<()> {
+    match indices.iter().position(|&i| i > i64::MAX as u64) {
+        None => Ok(()),
+        Some(k) => Err(index_error(k, &indices[k].to_string(), vertices)),
+    }
+}
+
+fn index_error(k: usize, index: &str, v: usize) -> Error {
+    Error::input(
+        "indices",
+        format!(
+            "row {} refers to vertex {index}, but there are {v} vertices (0 to {})",
+            k / 3,
+            v.saturating_sub(1)
+        ),
+    )
 }
 
 fn finite(data: &[f64], cols: usize, name: &str) -> Result<()> {
@@ -337,26 +436,7 @@ pub fn dtype_name(depth: BitDepth) -> &'static str {
 /// What the texture's shape says, checked as an image header is: `(H, W)` or `(H, W, C)`
 /// with 1 to 4 channels, not empty, within [`crate::limits::MAX_TEXTURE_SIZE`].
 fn texture_info(t: TextureArray, name: &str) -> Result<TextureInfo> {
-    let (h, w, c) = match *t.shape {
-        [h, w] => (h, w, 1),
-        [h, w, c] if (1..=4).contains(&c) => (h, w, c),
-        _ => {
-            return Err(Error::input(
-                name,
-                format!(
-                    "has shape {}; expected (H, W) or (H, W, C) with 1 to 4 channels",
-                    shape_text(t.shape)
-                ),
-            ))
-        }
-    };
-    if w == 0 || h == 0 {
-        return Err(Error::input(
-            name,
-            format!("the image is empty ({w} x {h} texels)"),
-        ));
-    }
-    crate::limits::check_texture_size(name, w, h)?;
+    let (w, h, c) = texture_shape(t.shape, name)?;
     if t.samples.len() != w * h * c {
         return Err(Error::Internal(format!(
             "{name}: {} samples for shape {}",
@@ -375,27 +455,41 @@ fn texture_info(t: TextureArray, name: &str) -> Result<TextureInfo> {
     })
 }
 
+/// `(width, height, channels)` of a texture or level of `shape` (the shape alone): `(H, W)` or
+/// `(H, W, C)` with 1 to 4 channels, not empty, within [`crate::limits::MAX_TEXTURE_SIZE`].
+pub fn texture_shape(shape: &[usize], name: &str) -> Result<(usize, usize, usize)> {
+    let (h, w, c) = match *shape {
+        [h, w] => (h, w, 1),
+        [h, w, c] if (1..=4).contains(&c) => (h, w, c),
+        _ => {
+            return Err(Error::input(
+                name,
+                format!(
+                    "has shape {}; expected (H, W) or (H, W, C) with 1 to 4 channels",
+                    shape_text(shape)
+                ),
+            ))
+        }
+    };
+    if w == 0 || h == 0 {
+        return Err(Error::input(
+            name,
+            format!("the image is empty ({w} x {h} texels)"),
+        ));
+    }
+    crate::limits::check_texture_size(name, w, h)?;
+    Ok((w, h, c))
+}
+
 /// The stored values of `t` as the loaders read an image (`x / 255`, `x / 65535`, float as
 /// is); float samples must be finite.
-fn stored_image(t: TextureArray, info: &TextureInfo, name: &str) -> Result<Image> {
+fn stored_image(t: TextureArray, info: &TextureInfo, name: &str, srgb: bool) -> Result<Image> {
     let data: Vec<f32> = match t.samples {
         Samples::U8(s) => s.iter().copied().map(unorm8).collect(),
         Samples::U16(s) => s.iter().copied().map(unorm16).collect(),
         Samples::F32(s) => {
-            if let Some(i) = s.iter().position(|x| !x.is_finite()) {
-                let c = info.format.channels;
-                let (texel, channel) = (i / c, i % c);
-                return Err(Error::input(
-                    name,
-                    format!(
-                        "the sample at row {}, column {}, channel {channel} is {}; float \
-                         textures must be finite",
-                        texel / info.width,
-                        texel % info.width,
-                        s[i]
-                    ),
-                ));
-            }
+            let c = info.format.channels;
+            crate::limits::check_float_samples(Path::new(name), s, info.width, c, srgb)?;
             s.to_vec()
         }
     };
@@ -436,59 +530,22 @@ pub struct WriteOptions {
 }
 
 /// Writes `levels` (level 0 first, every level of the size the GPU rule gives, one sample type
-/// and channel count) to `path` as one KTX2 or DDS file, atomically; `path` is refused when it
-/// is a directory. Returns what was written.
+/// and channel count) to `path` as one KTX2 or DDS file, atomically; everything
+/// [`check_write`] checks is checked before any sample is read. Returns what was written.
 pub fn write_levels(levels: &[TextureArray], path: &Path, opts: &WriteOptions) -> Result<Encoded> {
-    let first = levels.first().ok_or_else(|| {
-        Error::input("levels", "is empty; give the chain's levels, level 0 first")
-    })?;
-    let info = texture_info(*first, "levels[0]")?;
-    let (w, h, format) = (info.width, info.height, info.format);
-    let full = level_count(w, h);
-    if levels.len() > full {
-        return Err(Error::input(
-            "levels",
-            format!(
-                "has {} levels, but a {w} x {h} chain has at most {full}",
-                levels.len()
-            ),
-        ));
-    }
+    let shapes: Vec<(&[usize], BitDepth)> = levels
+        .iter()
+        .map(|t| (t.shape, t.samples.depth()))
+        .collect();
+    let (info, plan) = checked_write(&shapes, path, opts)?;
+    let format = info.format;
+    let color = opts.color.unwrap_or(format.default_color());
     let mut stored = Vec::with_capacity(levels.len());
     for (l, t) in levels.iter().enumerate() {
         let name = format!("levels[{l}]");
         let li = texture_info(*t, &name)?;
-        if li.format.depth != format.depth || li.format.channels != format.channels {
-            return Err(Error::input(
-                &name,
-                format!(
-                    "is {} with {} channel(s), but level 0 is {} with {}; every level must have \
-                     level 0's sample type and channels",
-                    dtype_name(li.format.depth),
-                    li.format.channels,
-                    dtype_name(format.depth),
-                    format.channels
-                ),
-            ));
-        }
-        let (wl, hl) = level_size(w, h, l);
-        if (li.width, li.height) != (wl, hl) {
-            return Err(Error::input(
-                &name,
-                format!(
-                    "is {} x {} (width x height), but level {l} of a {w} x {h} chain is {wl} x \
-                     {hl}",
-                    li.width, li.height
-                ),
-            ));
-        }
-        stored.push(stored_image(*t, &li, &name)?);
+        stored.push(stored_image(*t, &li, &name, color == ColorSpace::Srgb)?);
     }
-    opts.settings.check()?;
-    encode::check_codec(opts.codec, opts.container == Container::Dds)?;
-    let color = opts.color.unwrap_or(format.default_color());
-    let plan = OutputPlan::new().with_hint("choose another path");
-    plan.output(path)?;
     let encoded = encode::encode_levels(
         &stored,
         format,
@@ -505,6 +562,87 @@ pub fn write_levels(levels: &[TextureArray], path: &Path, opts: &WriteOptions) -
     plan.stage(path, &encoded.bytes)?;
     plan.commit()?;
     Ok(encoded)
+}
+
+/// What [`write_levels`] checks before it reads a sample, from the levels' shapes and sample
+/// types alone (so that a binding checks them before it copies anything): one level at least
+/// and at most the chain's, each of the GPU rule's size and level 0's type and channels, two
+/// channels or more for a normal map, the codec settings, the codec with the container, and
+/// `path` (not a directory, FIFO, socket or block device).
+pub fn check_write(
+    levels: &[(&[usize], BitDepth)],
+    path: &Path,
+    opts: &WriteOptions,
+) -> Result<()> {
+    checked_write(levels, path, opts).map(|_| ())
+}
+
+fn checked_write(
+    levels: &[(&[usize], BitDepth)],
+    path: &Path,
+    opts: &WriteOptions,
+) -> Result<(TextureInfo, OutputPlan)> {
+    let &(first, depth) = levels.first().ok_or_else(|| {
+        Error::input("levels", "is empty; give the chain's levels, level 0 first")
+    })?;
+    let (w, h, channels) = texture_shape(first, "levels[0]")?;
+    let format = StoredFormat { depth, channels };
+    let full = level_count(w, h);
+    if levels.len() > full {
+        return Err(Error::input(
+            "levels",
+            format!(
+                "has {} levels, but a {w} x {h} chain has at most {full}",
+                levels.len()
+            ),
+        ));
+    }
+    for (l, &(shape, d)) in levels.iter().enumerate() {
+        let name = format!("levels[{l}]");
+        let (lw, lh, lc) = texture_shape(shape, &name)?;
+        if d != format.depth || lc != format.channels {
+            return Err(Error::input(
+                &name,
+                format!(
+                    "is {} with {} channel(s), but level 0 is {} with {}; every level must have \
+                     level 0's sample type and channels",
+                    dtype_name(d),
+                    lc,
+                    dtype_name(format.depth),
+                    format.channels
+                ),
+            ));
+        }
+        let (wl, hl) = level_size(w, h, l);
+        if (lw, lh) != (wl, hl) {
+            return Err(Error::input(
+                &name,
+                format!(
+                    "is {lw} x {lh} (width x height), but level {l} of a {w} x {h} chain is {wl} \
+                     x {hl}"
+                ),
+            ));
+        }
+    }
+    if opts.normal_map && format.channels < 2 {
+        // As `mip_chain` (`Channels::before`) refuses it.
+        return Err(Error::Usage(
+            "a normal map needs two (X, Y) or more channels; this texture has one".into(),
+        ));
+    }
+    opts.settings.check()?;
+    encode::check_codec(opts.codec, opts.container == Container::Dds)?;
+    let plan = OutputPlan::new().with_hint("choose another path");
+    plan.output(path)?;
+    Ok((
+        TextureInfo {
+            width: w,
+            height: h,
+            format,
+            encoded_bytes: 0,
+        },
+        plan,
+    ))
 }
 
 #[cfg(test)]
