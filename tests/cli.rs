@@ -499,3 +499,253 @@ fn bench_json_has_one_row_per_size_and_method() {
         }
     }
 }
+
+fn run_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run pamip")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The parser's own errors (unknown options, bad values, missing arguments, unknown
+/// commands) are one line like every other error, with clap's tip kept and a pointer to the
+/// command's help, status 2; `--help` and `--version` still print in full on stdout.
+#[test]
+fn parse_errors_are_one_line() {
+    for (args, start, end) in [
+        (
+            vec!["generate", "x.obj", "--frobnicate"],
+            "error: unexpected argument '--frobnicate' found",
+            "; see 'pamip generate --help'",
+        ),
+        (
+            vec!["generate", "x.obj", "--gutter", "wide"],
+            "error: invalid value 'wide' for '--gutter <N|full>'",
+            "; see 'pamip generate --help'",
+        ),
+        (
+            vec!["generate"],
+            "error: the following required arguments were not provided: <MESH>",
+            "; see 'pamip generate --help'",
+        ),
+        (
+            vec!["eval", "--views", "-3"],
+            "error: unexpected argument '-3' found; tip: to pass '-3' as a value, use '-- -3'",
+            "; see 'pamip eval --help'",
+        ),
+        (
+            vec!["bench", "--repeat", "0"],
+            "error: invalid value '0' for '--repeat <REPEAT>': 0 is not in 1..=1000",
+            "; see 'pamip bench --help'",
+        ),
+        (
+            vec!["frob"],
+            "error: unrecognized subcommand 'frob'",
+            "; see 'pamip --help'",
+        ),
+        (
+            vec![],
+            "error: give a command: generate, demo, bench, eval, render, gltf, batch",
+            "; see 'pamip --help'",
+        ),
+    ] {
+        let o = pamip(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err:?}");
+        assert!(err.starts_with(start), "{args:?}: {err:?}");
+        assert!(err.trim_end().ends_with(end), "{args:?}: {err:?}");
+    }
+    let o = pamip(&["--version"]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("pamip "));
+}
+
+/// `-f png -f png` is one format: every file planned, written and listed once.
+#[test]
+fn a_format_given_twice_is_written_and_listed_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let out = tmp.path().join("o");
+    let o = pamip(&[
+        "generate",
+        mesh.to_str().unwrap(),
+        "-m",
+        "box",
+        "-f",
+        "png",
+        "-f",
+        "ktx2",
+        "-f",
+        "png",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let listed: Vec<&str> = r["methods"][0]["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    let mut unique = listed.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(listed.len(), unique.len(), "{listed:?}");
+    assert_eq!(listed.len(), 7 + 1, "{listed:?}");
+    assert_eq!(files(&out).len(), 8);
+}
+
+/// `--gutter N` far past the texture's size costs what a band of the size costs and gives the
+/// same files (it used to sum 2N + 1 terms per row); every surface method, within 5 s.
+#[test]
+fn a_huge_gutter_is_the_texture_wide_band() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ex = pamip::demo::example(256);
+    pamip::demo::write_example(&ex, tmp.path()).unwrap();
+    let mesh = tmp.path().join("demo.obj");
+    let run = |gutter: &str| {
+        let out = tmp.path().join(format!("g{gutter}"));
+        let t = std::time::Instant::now();
+        let o = pamip(&[
+            "generate",
+            mesh.to_str().unwrap(),
+            "-m",
+            "box",
+            "-m",
+            "pam-box",
+            "-m",
+            "pam-tent",
+            "--gutter",
+            gutter,
+            "-f",
+            "ktx2",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let secs = t.elapsed().as_secs_f64();
+        let bytes: Vec<Vec<u8>> = ["box", "pam-box", "pam-tent"]
+            .iter()
+            .map(|m| std::fs::read(out.join(format!("demo_texture.{m}.ktx2"))).unwrap())
+            .collect();
+        (bytes, secs)
+    };
+    let (wide, _) = run("256");
+    for huge in ["1000000000", "4294967295"] {
+        let (b, secs) = run(huge);
+        assert!(b == wide, "--gutter {huge} differs from --gutter 256");
+        assert!(secs < 5.0, "--gutter {huge}: {secs:.1} s");
+    }
+    // And a narrow band is not the texture-wide one (the option does something).
+    let (narrow, _) = run("0");
+    assert!(
+        narrow[1] != wide[1],
+        "--gutter 0 is --gutter 256 for pam-box"
+    );
+    assert!(narrow[0] == wide[0], "box does not fill gutters");
+}
+
+/// `--uastc-rdo` with a codec it does not apply to is refused (it would change nothing).
+#[test]
+fn uastc_rdo_needs_uastc() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let out = tmp.path().join("o");
+    for (codec, tail) in [
+        (Some("bc7"), ", not bc7"),
+        (Some("etc1s"), ", not etc1s"),
+        (None, " (no --codec was given)"),
+    ] {
+        let mut args = vec![
+            "generate",
+            mesh.to_str().unwrap(),
+            "-m",
+            "box",
+            "-f",
+            "ktx2",
+        ];
+        args.extend(codec.map(|c| ["--codec", c]).iter().flatten());
+        args.extend(["--uastc-rdo", "2", "-o", out.to_str().unwrap()]);
+        let o = pamip(&args);
+        assert_eq!(o.status.code(), Some(2));
+        assert_eq!(
+            stderr(&o),
+            format!("error: --uastc-rdo 2 applies to --codec uastc only{tail}; use --codec uastc, or leave --uastc-rdo out\n")
+        );
+        assert!(!out.exists());
+    }
+}
+
+/// A one-channel OpenEXR is a grey float texture (as a grey PNG is a grey texture), one with
+/// `A` beside it grey-alpha: every method makes its chain, level 0 is the input bit for bit.
+#[test]
+fn one_channel_exr_is_grey() {
+    use exr::prelude::*;
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    scene(d);
+    let (w, h) = (32usize, 32usize);
+    let value = |k: usize, i: usize| {
+        if k == 0 {
+            (i % 7) as f32 * 0.37 - 0.5
+        } else {
+            0.25
+        }
+    };
+    for names in [vec!["Y"], vec!["depth"], vec!["A", "Y"]] {
+        let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
+            .iter()
+            .map(|n| {
+                let k = usize::from(*n == "A");
+                AnyChannel::new(
+                    *n,
+                    FlatSamples::F32((0..w * h).map(|i| value(k, i)).collect()),
+                )
+            })
+            .collect();
+        let img = Image::from_channels((w, h), AnyChannels::sort(channels));
+        img.write().to_file(d.join("g.exr")).unwrap();
+        let o = run_in(
+            d,
+            &[
+                "generate", "demo.obj", "-t", "g.exr", "-f", "ktx2", "-o", "out", "--json",
+            ],
+        );
+        assert!(o.status.success(), "{names:?}: {}", stderr(&o));
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(r["inputs"]["format"]["channels"], names.len(), "{names:?}");
+        assert_eq!(r["inputs"]["format"]["depth"], "f32");
+        assert_eq!(
+            r["methods"].as_array().unwrap().len(),
+            pamip::Method::ALL.len()
+        );
+        for m in pamip::Method::ALL {
+            let ktx = std::fs::read(d.join(format!("out/g.{m}.ktx2"))).unwrap();
+            let reader = ktx2::Reader::new(&ktx[..]).unwrap();
+            let l0 = reader.levels().next().unwrap().data;
+            let texels: Vec<f32> = l0
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+                .collect();
+            for i in 0..w * h {
+                let t = &texels[4 * i..4 * i + 4];
+                assert_eq!(
+                    t[0].to_bits(),
+                    value(0, i).to_bits(),
+                    "{names:?} {m} texel {i}"
+                );
+                let alpha = if names.len() == 2 { value(1, i) } else { 1.0 };
+                assert_eq!(t[3], alpha, "{names:?} {m} texel {i}");
+            }
+        }
+        std::fs::remove_dir_all(d.join("out")).unwrap();
+    }
+}

@@ -14,7 +14,8 @@ use serde_json::{json, Value};
 
 mod common;
 use common::inputs::{
-    base64, data_uri_square, encode, interrupt_after, png, square_bin, SQUARE_UV,
+    base64, data_uri_square, encode, interrupt_after, make_special, png, square_bin, Entry,
+    SQUARE_UV,
 };
 
 fn pamip(args: &[String], dir: &Path) -> Output {
@@ -35,8 +36,38 @@ fn jpeg() -> Vec<u8> {
 }
 
 fn exr() -> Vec<u8> {
-    let img = image::Rgb32FImage::from_fn(8, 4, |x, y| image::Rgb([x as f32, y as f32, 0.5]));
+    exr_with(0.5)
+}
+
+/// An 8 x 4 RGB float EXR whose texel (x, y) is `(x, y, blue)`.
+fn exr_with(blue: f32) -> Vec<u8> {
+    let img = image::Rgb32FImage::from_fn(8, 4, |x, y| image::Rgb([x as f32, y as f32, blue]));
     encode(img.into(), image::ImageFormat::OpenExr)
+}
+
+/// A float EXR of `w x h` with the channels `names`, channel `k` of texel `i` being
+/// `value(k, i)` (`image` writes RGB(A) only).
+pub fn exr_channels(
+    w: usize,
+    h: usize,
+    names: &[&str],
+    value: impl Fn(usize, usize) -> f32,
+) -> Vec<u8> {
+    use exr::prelude::*;
+    let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            AnyChannel::new(
+                *n,
+                FlatSamples::F32((0..w * h).map(|i| value(k, i)).collect()),
+            )
+        })
+        .collect();
+    let img = Image::from_channels((w, h), AnyChannels::sort(channels));
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write().to_buffered(&mut out).unwrap();
+    out.into_inner()
 }
 
 /// A PNG chunk with its CRC.
@@ -239,6 +270,10 @@ fn corpus() -> Vec<Case> {
         texture("jpeg: no components", "bad.jpg", sof, "error: bad.jpg: not a supported image (PNG, JPEG or OpenEXR): Format error decoding Jpeg: Error parsing SOF segment. Reason:Number of components cannot be zero."),
         texture("jpeg: header claims 65000^2", "bomb.jpg", huge_jpg, "error: bomb.jpg: texture is 65000x65000; the largest supported is 16384 x 16384"),
         // --- OpenEXR
+        texture("exr: an infinite sample", "bad.exr", exr_with(f32::INFINITY), "error: bad.exr: the sample at row 0, column 0, channel 2 is inf; float textures must be finite"),
+        texture("exr: a NaN sample", "bad.exr", exr_with(f32::NAN), "error: bad.exr: the sample at row 0, column 0, channel 2 is NaN; float textures must be finite"),
+        texture("exr: a sample past 2^60", "bad.exr", exr_with(-1e30), "error: bad.exr: the sample at row 0, column 0, channel 2 is -1e30; float samples may be at most 2^60 (1.1529215e18) in magnitude (scale the texture)"),
+        texture("exr: two channels without alpha", "bad.exr", exr_channels(4, 4, &["U", "V"], |k, i| (k + i) as f32), "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): its channels are U, V; pamip reads R, G, B (and A), one channel (grey) or one channel with A (grey-alpha)"),
         texture("exr: magic only", "bad.exr", ex[..4].to_vec(), "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): Format error decoding OpenExr: invalid: reference to missing bytes"),
         texture("exr: truncated", "bad.exr", ex[..ex.len() / 2].to_vec(), "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): Format error decoding OpenExr: invalid: reference to missing bytes"),
         texture("exr: unknown version", "bad.exr", exr_bad, "error: bad.exr: not a supported image (PNG, JPEG or OpenEXR): Format error decoding OpenExr: not supported: file versions other than 2.0 are not supported"),
@@ -739,6 +774,114 @@ fn one_by_n_textures_work() {
         assert!(r["failed"].as_array().unwrap().is_empty(), "{r}");
         std::fs::remove_dir_all(d.join("out")).unwrap();
     }
+}
+
+/// An output of `generate` that exists and is not a regular file: a FIFO, a socket, a block
+/// device (a node of the test's own, no driver behind it) or a link to one is refused before
+/// anything is loaded or written, with one line naming it, and every file stays as it was; a
+/// character device (a node with the null device's numbers) is written through and stays
+/// the device it was. Device nodes need root (`mknod`): those cases are skipped with a
+/// message elsewhere.
+#[test]
+fn outputs_that_are_not_regular_files_are_never_replaced() {
+    let tail = "; pamip replaces only regular files (and writes through character devices such as /dev/null); choose another --out";
+    // (file under out/, what it is made as, a link to it instead, the line's "output is ...")
+    let cases: [(&str, &str, bool, &str); 6] = [
+        ("t.box.mip0.png", "fifo", false, "a FIFO"),
+        ("t.box.mip3.png", "socket", false, "a socket"),
+        ("t.box.ktx2", "block", false, "a block device"),
+        (
+            "t.box.mip1.png",
+            "fifo",
+            true,
+            "a symbolic link to a FIFO (",
+        ),
+        (
+            "t.box.ktx2",
+            "socket",
+            true,
+            "a symbolic link to a socket (",
+        ),
+        (
+            "t.box.dds",
+            "block",
+            true,
+            "a symbolic link to a block device (",
+        ),
+    ];
+    let mut ran = 0;
+    for (file, kind, link, what) in cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
+        std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+        std::fs::create_dir(d.join("out")).unwrap();
+        let target = if link {
+            d.join("special")
+        } else {
+            d.join("out").join(file)
+        };
+        if let Err(why) = make_special(&target, kind) {
+            println!("skipped {file} ({kind}): {why}");
+            continue;
+        }
+        if link {
+            std::os::unix::fs::symlink("../special", d.join("out").join(file)).unwrap();
+        }
+        let before = common::inputs::snapshot(d);
+        let t = std::time::Instant::now();
+        let o = run(
+            &[
+                "generate", "quad.obj", "-t", "t.png", "-m", "box", "-f", "png", "-f", "ktx2",
+                "-f", "dds", "-o", "out",
+            ],
+            d,
+            &[],
+        );
+        let err = one_line_error(&o);
+        let start = format!("error: out/{file}: output is {what}");
+        assert!(err.starts_with(&start), "{file} ({kind}): {err}");
+        assert!(err.ends_with(tail), "{file} ({kind}): {err}");
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
+        assert_eq!(
+            common::inputs::snapshot(d),
+            before,
+            "{file} ({kind}): something changed"
+        );
+        ran += 1;
+    }
+    println!("{ran} of {} cases ran", cases.len());
+    // A character device is written through; the other outputs are written as usual.
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
+    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+    std::fs::create_dir(d.join("out")).unwrap();
+    if let Err(why) = make_special(&d.join("out/t.box.ktx2"), "null") {
+        println!("skipped the character device: {why}");
+        return;
+    }
+    let o = run(
+        &[
+            "generate", "quad.obj", "-t", "t.png", "-m", "box", "-o", "out",
+        ],
+        d,
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let after = common::inputs::snapshot(d);
+    assert_eq!(
+        after[Path::new("out/t.box.ktx2")],
+        Entry::Other("char 1:3".into())
+    );
+    assert!(matches!(
+        after[Path::new("out/t.box.mip0.png")],
+        Entry::File(_)
+    ));
+    assert!(
+        !after.keys().any(|p| p.to_string_lossy().contains(".tmp-")),
+        "{after:?}"
+    );
 }
 
 #[test]

@@ -19,7 +19,8 @@ use serde_json::{json, Value};
 
 mod common;
 use common::inputs::{
-    encode, run_with_deadline, snapshot, square_bin, square_gltf, statuses, Run, SQUARE_UV,
+    encode, make_special, run_with_deadline, snapshot, square_bin, square_gltf, statuses, Entry,
+    Run, SQUARE_UV,
 };
 
 /// A child still running after this is killed (a hang).
@@ -43,6 +44,21 @@ fn mkfifo(p: &Path) -> bool {
         }
     }
 }
+
+/// A special file of [`make_special`] (a FIFO, a socket, a device node of the test's own); `false`
+/// (the case skipped, with a message) where it cannot be made.
+fn special(p: &Path, kind: &str) -> bool {
+    match make_special(p, kind) {
+        Ok(()) => true,
+        Err(why) => {
+            eprintln!("skipped: {why}");
+            false
+        }
+    }
+}
+
+/// What an output that is not a regular file is refused with, after "<file>: output is <what>".
+const NOT_REGULAR: &str = "; pamip replaces only regular files (and writes through character devices such as /dev/null); choose another --out";
 
 fn symlink(target: &str, link: &Path) {
     std::os::unix::fs::symlink(target, link).unwrap();
@@ -273,6 +289,114 @@ fn gltf_cases() -> Vec<Case> {
             },
             &["gltf", "a.gltf", "--codec", "bc7", "-o", "o/x.gltf"],
             &["o/x_a.dds: output would overwrite an input"],
+        ),
+        // Outputs that are not regular files: refused before any chain, never replaced.
+        case(
+            "output is a FIFO",
+            |d| {
+                plain(d, "a");
+                special(&d.join("o.glb"), "fifo")
+            },
+            &["gltf", "a.gltf", "-o", "o.glb"],
+            &[&format!("o.glb: output is a FIFO{NOT_REGULAR}")],
+        ),
+        case(
+            "output is a socket",
+            |d| {
+                plain(d, "a");
+                special(&d.join("o.gltf"), "socket")
+            },
+            &["gltf", "a.gltf", "-o", "o.gltf"],
+            &[&format!("o.gltf: output is a socket{NOT_REGULAR}")],
+        ),
+        case(
+            "output is a block device",
+            |d| {
+                plain(d, "a");
+                special(&d.join("o.glb"), "block")
+            },
+            &["gltf", "a.gltf", "-o", "o.glb"],
+            &[&format!("o.glb: output is a block device{NOT_REGULAR}")],
+        ),
+        case(
+            "output is a link to a FIFO",
+            |d| {
+                plain(d, "a");
+                symlink("f", &d.join("o.glb"));
+                special(&d.join("f"), "fifo")
+            },
+            &["gltf", "a.gltf", "-o", "o.glb"],
+            &["o.glb: output is a symbolic link to a FIFO (", "/f)"],
+        ),
+        case(
+            "a copied buffer beside the output is a FIFO",
+            |d| {
+                plain(d, "a");
+                std::fs::create_dir(d.join("o")).unwrap();
+                special(&d.join("o/a.bin"), "fifo")
+            },
+            &["gltf", "a.gltf", "-o", "o/x.gltf"],
+            &[&format!("o/a.bin: output is a FIFO{NOT_REGULAR}")],
+        ),
+        case(
+            "a copied image beside the output is a block device",
+            |d| {
+                plain(d, "a");
+                std::fs::create_dir(d.join("o")).unwrap();
+                special(&d.join("o/a_occ.png"), "block")
+            },
+            &["gltf", "a.gltf", "-o", "o/x.gltf"],
+            &[&format!(
+                "o/a_occ.png: output is a block device{NOT_REGULAR}"
+            )],
+        ),
+        case(
+            "a new KTX2 image beside the output is a socket",
+            |d| {
+                plain(d, "a");
+                special(&d.join("x_a.ktx2"), "socket")
+            },
+            &["gltf", "a.gltf", "-o", "x.gltf"],
+            &[&format!("x_a.ktx2: output is a socket{NOT_REGULAR}")],
+        ),
+        case(
+            "a new DDS image beside the output links to a FIFO",
+            |d| {
+                plain(d, "a");
+                symlink("f", &d.join("x_a_occ.dds"));
+                special(&d.join("f"), "fifo")
+            },
+            &["gltf", "a.gltf", "--codec", "bc7", "-o", "x.gltf"],
+            &["x_a_occ.dds: output is a symbolic link to a FIFO ("],
+        ),
+        case(
+            "a GLB input's buffer beside a .gltf output is a FIFO",
+            |d| {
+                plain(d, "a");
+                let r = pamip(d, &["gltf", "a.gltf", "--codec", "none", "-o", "g/a.glb"]);
+                assert_eq!(r.code, Some(0), "{}", r.stderr);
+                special(&d.join("x.bin"), "fifo")
+            },
+            &["gltf", "g/a.glb", "-o", "x.gltf"],
+            &[&format!("x.bin: output is a FIFO{NOT_REGULAR}")],
+        ),
+        case(
+            "--uastc-rdo with no texture in UASTC",
+            |d| {
+                plain(d, "a");
+                true
+            },
+            &[
+                "gltf",
+                "a.gltf",
+                "--codec",
+                "bc7",
+                "--uastc-rdo",
+                "1",
+                "-o",
+                "o.gltf",
+            ],
+            &["--uastc-rdo 1 applies to UASTC only, and --codec bc7 encodes no texture in UASTC"],
         ),
         // Panics.
         case(
@@ -519,6 +643,19 @@ fn batch_cases() -> Vec<Case> {
             ]}));
             true
         }, &["batch", "m.json"], &["m.json: assets[1] (lib/b.gltf): ", "two outputs would be the same file"]),
+        // Outputs that are not regular files: the whole batch refused before any asset runs.
+        case("an asset's output is a FIFO", |d| {
+            plain(&d.join("lib"), "a");
+            plain(&d.join("lib"), "b");
+            std::fs::create_dir(d.join("out")).unwrap();
+            special(&d.join("out/b.gltf"), "fifo")
+        }, &["batch", "lib", "-o", "out"], &[&format!("out/b.gltf: output is a FIFO{NOT_REGULAR}")]),
+        case("an asset's new image is a link to a block device", |d| {
+            plain(&d.join("lib"), "a");
+            std::fs::create_dir(d.join("out")).unwrap();
+            symlink("../blk", &d.join("out/a_a.ktx2"));
+            special(&d.join("blk"), "block")
+        }, &["batch", "lib", "-o", "out"], &["out/a_a.ktx2: output is a symbolic link to a block device ("]),
         // Panics.
         case("UV beyond 2^24", |d| { write_asset(&d.join("lib"), "a", UV_HUGE, |_| {}); true },
             &["batch", "lib", "-o", "out"], &["1 of 1 assets failed", "lib/a.gltf: ", "beyond the supported range"]),
@@ -546,7 +683,7 @@ fn batch_cases() -> Vec<Case> {
             let stamp = d.join("out/a.gltf.pamip-stamp.json");
             std::fs::remove_file(&stamp).unwrap();
             mkfifo(&stamp)
-        }, &["batch", "lib", "-o", "out"], &["1 of 1 assets failed", "out/a.gltf.pamip-stamp.json: cannot read: not a regular file"]),
+        }, &["batch", "lib", "-o", "out"], &[&format!("out/a.gltf.pamip-stamp.json: output is a FIFO{NOT_REGULAR}")]),
         // Half-done outputs.
         case("too long a file name", manifest(json!({"out": "build", "assets": [{"input": "lib/a.gltf", "output": long}]})),
             &["batch", "m.json"], &["1 of 1 assets failed", "build/aaaaaaaa", "cannot write"]),
@@ -763,4 +900,75 @@ fn tolerance_and_memory_mean_the_same_for_gltf_and_batch() {
         "{}",
         r.stderr
     );
+}
+
+/// `gltf --out` a character device (a node of the test's own with the null device's numbers,
+/// made with `mknod`; skipped with a message where that needs root): the asset is written
+/// through it as one GLB whatever its name (no image, buffer or copy beside it), the node
+/// stays the same device and nothing else appears; the same through a symbolic link.
+#[test]
+fn gltf_writes_through_a_character_device() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    plain(&d.join("lib"), "a");
+    if !special(&d.join("null"), "null") {
+        return;
+    }
+    symlink("null", &d.join("link.gltf"));
+    let before = snapshot(d);
+    assert_eq!(before[Path::new("null")], Entry::Other("char 1:3".into()));
+    for out in ["null", "link.gltf"] {
+        let r = pamip(
+            d,
+            &["gltf", "lib/a.gltf", "--codec", "none", "--json", "-o", out],
+        );
+        assert_eq!(r.code, Some(0), "{out}: {}", r.stderr);
+        let v: Value = serde_json::from_str(&r.stdout).unwrap();
+        assert_eq!(v["files"], json!([out]), "{out}: one file");
+        assert!(r.elapsed < QUICK, "{out}: {:?}", r.elapsed);
+        assert_eq!(
+            snapshot(d),
+            before,
+            "{out}: the device or the directory changed"
+        );
+    }
+}
+
+/// A `MASK` material's `alphaCutoff` outside `[0, 1]` (5: valid glTF, every texel cut at every
+/// level) keeps no coverage: the asset is processed, with one warning naming the file, the
+/// material and the texture (it used to fail as `--alpha-coverage 5`); `--alpha-coverage 5` on
+/// the command line is refused naming the option, before anything runs.
+#[test]
+fn an_alpha_cutoff_past_one_is_reported_with_its_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    write_asset(d, "a", UV, |v| {
+        v["materials"][0]["alphaMode"] = json!("MASK");
+        v["materials"][0]["alphaCutoff"] = json!(5);
+    });
+    let rgba = image::RgbaImage::from_fn(16, 16, |x, y| {
+        image::Rgba([x as u8 * 9, y as u8 * 7, 50, (x * 16) as u8])
+    });
+    std::fs::write(
+        d.join("a.png"),
+        encode(rgba.into(), image::ImageFormat::Png),
+    )
+    .unwrap();
+    let r = pamip(d, &["gltf", "a.gltf", "--codec", "none", "-o", "o.gltf"]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert_eq!(
+        r.stderr,
+        "warning: a.gltf: material 0 has alphaCutoff 5, outside [0, 1]: every texel passes or fails its alpha test at every level, so texture 0's alpha is left as filtered\n"
+    );
+    let before = snapshot(d);
+    let r = pamip(
+        d,
+        &["gltf", "a.gltf", "--alpha-coverage", "5", "-o", "p.gltf"],
+    );
+    assert_eq!(r.code, Some(2));
+    assert_eq!(
+        r.stderr,
+        "error: --alpha-coverage 5: the reference must be in [0, 1]\n"
+    );
+    assert_eq!(snapshot(d), before);
 }

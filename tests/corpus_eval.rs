@@ -16,7 +16,8 @@ use std::time::{Duration, Instant};
 
 mod common;
 use common::inputs::{
-    data_uri_square, png, run_with_deadline, snapshot, square_bin, Entry, Run, SQUARE_UV,
+    data_uri_square, make_special, png, run_with_deadline, snapshot, square_bin, Entry, Run,
+    SQUARE_UV,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -63,6 +64,8 @@ fn have_mkfifo() -> bool {
 enum Expect {
     /// Exactly this line.
     Line(&'static str),
+    /// One line that starts with this (the rest names a temporary directory).
+    Starts(&'static str),
     /// The memory budget's error (its numbers depend on the machine's threads).
     Memory,
 }
@@ -77,6 +80,9 @@ struct Case {
     links: &'static [(&'static str, &'static str)],
     /// FIFOs (the case is skipped, with a message, without `mkfifo`).
     fifos: &'static [&'static str],
+    /// `(name, kind)` special files of [`make_special`] (sockets, device nodes of the case's
+    /// own; skipped, with a message, where they cannot be made).
+    specials: &'static [(&'static str, &'static str)],
     args: &'static [&'static str],
     expected: Expect,
 }
@@ -88,6 +94,7 @@ fn case(name: &'static str, args: &'static [&'static str], expected: &'static st
         dirs: &[],
         links: &[],
         fifos: &[],
+        specials: &[],
         args,
         expected: Expect::Line(expected),
     }
@@ -114,6 +121,30 @@ impl Case {
         self.expected = Expect::Memory;
         self
     }
+    fn specials(mut self, specials: &'static [(&'static str, &'static str)]) -> Case {
+        self.specials = specials;
+        self
+    }
+    fn starts(mut self) -> Case {
+        if let Expect::Line(l) = self.expected {
+            self.expected = Expect::Starts(l);
+        }
+        self
+    }
+}
+
+/// The refusal of an output `$file` that is `$what` (a FIFO, ...): it is never replaced.
+macro_rules! not_regular {
+    ($file:literal, $what:literal) => {
+        concat!(
+            "error: ",
+            $file,
+            ": output is ",
+            $what,
+            "; pamip replaces only regular files (and writes through character devices such as \
+             /dev/null); choose another --out"
+        )
+    };
 }
 
 fn bad_objs() -> Vec<(&'static str, Vec<u8>)> {
@@ -226,6 +257,34 @@ fn eval_cases() -> Vec<Case> {
             "",
         )
         .memory(),
+        // --- outputs that are not regular files: refused before any work, never replaced
+        case("eval: report.json is a FIFO", &["eval", "quad.obj", "-t", "tex.png", "-o", "out"], not_regular!("out/report.json", "a FIFO"))
+            .dirs(&["out"])
+            .fifos(&["out/report.json"]),
+        case("eval: a strip is a socket", &["eval", "quad.obj", "-t", "tex.png", "-o", "out"], not_regular!("out/images/v0_d1.png", "a socket"))
+            .dirs(&["out/images"])
+            .specials(&[("out/images/v0_d1.png", "socket")]),
+        case("eval: a plot is a block device", &["eval", "--scene", "plane", "-o", "out", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]], not_regular!("out/plots/rmse_mean.svg", "a block device"))
+            .dirs(&["out/plots"])
+            .specials(&[("out/plots/rmse_mean.svg", "block")]),
+        case("eval: index.html links to a FIFO", &["eval", "--scene", "plane", "-o", "out", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]], "error: out/index.html: output is a symbolic link to a FIFO (")
+            .dirs(&["out"])
+            .fifos(&["f"])
+            .links(&[("out/index.html", "../f")])
+            .starts(),
+        case("eval -o a character device", &["eval", "--scene", "plane", "-o", "null"], "error: null: --out is a file, not a directory; choose a directory for the outputs")
+            .specials(&[("null", "null")]),
+        // --- counts past their limits, and renders past the memory budget
+        case("eval --views 1000000000", &["eval", "quad.obj", "-t", "tex.png", "--views", "1000000000", "-o", "out"], "error: --views 1000000000 is out of range; it goes from 1 to 256"),
+        case("eval --views 0", &["eval", "quad.obj", "-t", "tex.png", "--views", "0", "-o", "out"], "error: --views must be at least 1"),
+        case("eval --distances 25", &["eval", "--scene", "plane", "--distances", "25", "-o", "out"], "error: --distances must be between 1 and 24 (got 25)"),
+        case("eval --samples 65", &["eval", "--scene", "plane", "--samples", "65", "-o", "out"], "error: --samples must be between 1 and 64 (got 65)"),
+        case(
+            "eval: renders past --max-memory (size and samples)",
+            &["eval", "--scene", "plane", "--plane-texture-size", "16", "--size", "8192", "--samples", "64", "--max-memory", "512MiB", "-o", "out"],
+            "",
+        )
+        .memory(),
         case(
             "eval: mesh's texture past --max-memory",
             &["eval", "quad.obj", "-t", "big.png", "--max-memory", "1MiB", "-o", "out"],
@@ -298,6 +357,34 @@ fn render_cases() -> Vec<Case> {
             &["render", "--scene", "plane", "--plane-texture-size", "100000", "-o", "r.png"],
             "error: --plane-texture-size: 100000 x 100000 is out of range; sizes go from 1 to 16384",
         ),
+        // --- outputs that are not regular files: refused before any work, never replaced
+        case("render -o a FIFO", &["render", "quad.obj", "-t", "tex.png", "-o", "fifo.png"], not_regular!("fifo.png", "a FIFO")).fifos(&["fifo.png"]),
+        case("render -o a socket", &["render", "quad.obj", "-t", "tex.png", "-o", "s.png"], not_regular!("s.png", "a socket")).specials(&[("s.png", "socket")]),
+        case("render -o a block device", &["render", "quad.obj", "-t", "tex.png", "-o", "blk"], not_regular!("blk", "a block device")).specials(&[("blk", "block")]),
+        case("render -o a link to a FIFO", &["render", "quad.obj", "-t", "tex.png", "-o", "l.png"], "error: l.png: output is a symbolic link to a FIFO (")
+            .fifos(&["fifo.png"])
+            .links(&[("l.png", "fifo.png")])
+            .starts(),
+        case("render -o a link to a block device", &["render", "quad.obj", "-t", "tex.png", "-o", "l.png"], "error: l.png: output is a symbolic link to a block device (")
+            .specials(&[("blk", "block")])
+            .links(&[("l.png", "blk")])
+            .starts(),
+        case(
+            "render -o a full character device (written through, the write fails)",
+            &["render", "quad.obj", "-t", "tex.png", "-o", "full"],
+            "error: full: cannot write: No space left on device (os error 28)",
+        )
+        .specials(&[("full", "full")]),
+        // --- counts past their limits, and renders past the memory budget
+        case("render --view 1000000000", &["render", "quad.obj", "-t", "tex.png", "--view", "1000000000", "-o", "r.png"], "error: --view 1000000000 is out of range; views go from 0 to 255"),
+        case("render --views 300", &["render", "quad.obj", "-t", "tex.png", "--views", "300", "-o", "r.png"], "error: --views 300 is out of range; it goes from 1 to 256"),
+        case("render --view past the plane's views", &["render", "--scene", "plane", "--view", "7", "-o", "r.png"], "error: --view 7 out of range: the scene has 4 views"),
+        case(
+            "render --truth: past --max-memory (size and samples)",
+            &["render", "--scene", "plane", "--plane-texture-size", "16", "--truth", "--size", "8192", "--samples", "64", "--max-memory", "512MiB", "-o", "r.png"],
+            "",
+        )
+        .memory(),
         case(
             "render: past --max-memory",
             &["render", "--scene", "plane", "--plane-texture-size", "8192", "--max-memory", "64MiB", "-o", "r.png"],
@@ -320,6 +407,11 @@ fn bench_cases() -> Vec<Case> {
             "bench --sizes 16,100000 (checked before any timing)",
             &["bench", "quad.obj", "-t", "tex.png", "--sizes", "16,100000"],
             "error: --sizes: 100000 x 100000 is out of range; sizes go from 1 to 16384",
+        ),
+        case(
+            "bench --repeat 100000",
+            &["bench", "--repeat", "100000"],
+            "error: invalid value '100000' for '--repeat <REPEAT>': 100000 is not in 1..=1000; see 'pamip bench --help'",
         ),
         case(
             "bench --sizes 0",
@@ -443,6 +535,25 @@ fn demo_cases() -> Vec<Case> {
             "error: --codec uastc needs --format ktx2 (DDS holds BC or uncompressed texels); use --codec bc7 or none with --format dds",
         ),
         case(
+            "demo: the example's mesh is a FIFO (nothing of the example written)",
+            &["demo", "--size", "16", "-o", "out"],
+            not_regular!("out/demo.obj", "a FIFO"),
+        )
+        .dirs(&["out"])
+        .fifos(&["out/demo.obj"]),
+        case(
+            "demo: a chain's level is a socket (the example not written either)",
+            &["demo", "--size", "16", "-m", "box", "-f", "png", "-o", "out"],
+            not_regular!("out/demo_texture.box.mip4.png", "a socket"),
+        )
+        .dirs(&["out"])
+        .specials(&[("out/demo_texture.box.mip4.png", "socket")]),
+        case(
+            "demo --uastc-rdo without uastc",
+            &["demo", "--size", "16", "--codec", "bc7", "--uastc-rdo", "1", "-o", "out"],
+            "error: --uastc-rdo 1 applies to --codec uastc only, not bc7; use --codec uastc, or leave --uastc-rdo out",
+        ),
+        case(
             "demo -o a file",
             &["demo", "--size", "16", "-o", "note.txt"],
             "error: note.txt: cannot write: File exists (os error 17)",
@@ -477,6 +588,14 @@ fn check(cases: &[Case]) {
             let ok = Command::new("mkfifo").arg(d.join(f)).status().unwrap();
             assert!(ok.success(), "mkfifo {f}");
         }
+        if let Err(why) = c
+            .specials
+            .iter()
+            .try_for_each(|(name, kind)| make_special(&d.join(name), kind))
+        {
+            println!("skipped {}: {why}", c.name);
+            continue;
+        }
         let before = snapshot(d);
         let r = run_in(d, c.args, &[]);
         ran += 1;
@@ -488,6 +607,7 @@ fn check(cases: &[Case]) {
         }
         let ok = match c.expected {
             Expect::Line(line) => r.stderr == format!("{line}\n"),
+            Expect::Starts(start) => r.stderr.starts_with(start) && r.stderr.lines().count() == 1,
             Expect::Memory => {
                 r.stderr.lines().count() == 1
                     && r.stderr.starts_with("error: this run would need about ")
@@ -711,4 +831,44 @@ fn interrupted_eval_leaves_nothing() {
     }
     println!("{interrupted} of 6 runs interrupted (a full run took {full:.2} s)");
     assert!(interrupted >= 2, "only {interrupted} runs were interrupted");
+}
+
+/// `render -o` a character device (a node of the test's own with the null device's numbers,
+/// made with `mknod`; skipped with a message where that needs root): the PNG is written
+/// through it, the node stays the same device, nothing else appears, and so through a
+/// symbolic link to it; `eval` never takes one as its directory.
+#[test]
+fn render_writes_through_a_character_device() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    std::fs::write(d.join("tex.png"), png(8, 8)).unwrap();
+    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+    if let Err(why) = make_special(&d.join("null"), "null") {
+        println!("skipped: {why}");
+        return;
+    }
+    std::os::unix::fs::symlink("null", d.join("link.png")).unwrap();
+    let before = snapshot(d);
+    assert_eq!(before[Path::new("null")], Entry::Other("char 1:3".into()));
+    for out in ["null", "link.png"] {
+        let r = run_in(
+            d,
+            &[
+                "render", "quad.obj", "-t", "tex.png", "--size", "32", "-o", out,
+            ],
+            &[],
+        );
+        assert_eq!(r.code, Some(0), "{out}: {}", r.stderr);
+        assert!(
+            r.stdout.starts_with(&format!("{out}: box of quad.obj")),
+            "{}",
+            r.stdout
+        );
+        assert!(r.elapsed.as_secs_f64() < 5.0, "{out}: {:?}", r.elapsed);
+        assert_eq!(
+            snapshot(d),
+            before,
+            "{out}: the device or the directory changed"
+        );
+    }
 }

@@ -162,4 +162,84 @@ fn memory_estimate_bounds_the_peak_and_the_budget_is_enforced() {
         &mut |_| {}
     )
     .is_ok());
+
+    eval_estimate_bounds_the_peak(tmp.path());
+}
+
+/// The same for evaluations (`pamip::eval::check_memory`: chains, stored copies, renders):
+/// the orbit of the demo mesh and the plane, with and without image strips, at several render
+/// sizes and sample counts; a budget one byte below the estimate is refused.
+fn eval_estimate_bounds_the_peak(dir: &std::path::Path) {
+    use pamip::eval::load::{SceneKind, SceneOptions};
+    use pamip::eval::{self, Options};
+    use pamip::write::OutputPlan;
+    let ex = pamip::demo::example(128);
+    let demo = dir.join("eval-demo");
+    pamip::demo::write_example(&ex, &demo).unwrap();
+    drop(ex);
+    let mut report = Vec::new();
+    let mut bad = Vec::new();
+    let methods = vec![Method::Box, Method::PamBox, Method::PamBilinear];
+    for (kind, size, samples, images, views) in [
+        (SceneKind::Orbit, 64, 4, 0, 2),
+        (SceneKind::Orbit, 192, 8, 1, 2),
+        (SceneKind::Orbit, 256, 16, 2, 1),
+        (SceneKind::Plane, 128, 4, 0, 4),
+        (SceneKind::Plane, 256, 8, 4, 4),
+    ] {
+        let scene_opts = SceneOptions {
+            kind,
+            mesh: Some(demo.join("demo.obj")),
+            plane_texture_size: 128,
+            views,
+            ..SceneOptions::default()
+        };
+        let opts = Options {
+            methods: methods.clone(),
+            distances: 3,
+            size,
+            samples,
+            image_views: images,
+            ..Options::default()
+        };
+        let out = dir.join(format!("eval-{kind:?}-{size}-{images}"));
+        let base = CURRENT.load(Relaxed);
+        PEAK.store(base, Relaxed);
+        let plan = OutputPlan::new();
+        let scene = scene_opts.load(views, &methods, &plan).unwrap();
+        eval::plan_outputs(&scene, &opts, &out, &plan).unwrap();
+        let est = eval::check_memory(&scene, &opts, &Limits::default(), 0)
+            .unwrap()
+            .heap;
+        let need = est + est / 8 + pamip::limits::PROCESS_BYTES;
+        let refused = eval::check_memory(
+            &scene,
+            &opts,
+            &Limits {
+                max_memory: Some(need - 1),
+            },
+            0,
+        );
+        assert!(
+            matches!(refused, Err(pamip::Error::Limit(_))),
+            "{refused:?}"
+        );
+        eval::evaluate_into(&scene, &opts, Default::default(), &out, &plan, &mut |_| {}).unwrap();
+        drop(plan);
+        drop(scene);
+        let peak = (PEAK.load(Relaxed) - base) as u64;
+        let what = format!("eval {kind:?} {size} px, S {samples}, {images} image views");
+        report.push(format!(
+            "{what:<40} peak {peak:>10} estimate {est:>10} ratio {:.2}",
+            est as f64 / peak as f64
+        ));
+        if est < peak || est > 4 * peak {
+            bad.push(format!("{what}: estimate {est}, peak {peak}"));
+        }
+    }
+    println!("{}", report.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "estimate below the peak or above 4x: {bad:#?}"
+    );
 }

@@ -270,3 +270,168 @@ fn fuzz_seeds_and_regressions() {
     }
     assert!(n >= 20, "{n} inputs");
 }
+
+/// Finite float textures near the top of the range ([`pamip::limits::MAX_FLOAT_SAMPLE`],
+/// either sign, next to tiny and zero values; alpha as wild), in either colour space, with
+/// straight or premultiplied alpha, alpha coverage and as normal maps, one to four channels,
+/// through every method and the whole pipeline of `pamip::arrays`: every level of every chain
+/// is finite, and level 0 is the input bit for bit (but for normal maps, renormalised).
+#[test]
+fn extreme_float_textures_give_finite_chains_and_level_0_unchanged() {
+    use pamip::arrays::{self, Array, ChainOptions, LevelData, Samples, TextureArray};
+    use pamip::channels::{AlphaMode, Channels};
+    use pamip::ColorSpace;
+    let max = pamip::limits::MAX_FLOAT_SAMPLE;
+    // The largest sRGB-encoded value whose linear value stays within the bound.
+    let srgb_max = {
+        let mut x = 1.0e7f32;
+        while pamip::color::srgb_to_linear(x * 1.01) <= max {
+            x *= 1.01;
+        }
+        x
+    };
+    let atlas = [
+        chart([0.05, 0.1], [0.45, 0.6], 1.0, false),
+        chart([0.6, 0.55], [0.95, 0.9], 30.0, true),
+    ]
+    .concat();
+    let (mut pos, mut uv) = (Vec::new(), Vec::new());
+    for t in &atlas {
+        for k in 0..3 {
+            pos.extend(t.pos[k].to_array());
+            uv.extend(t.uv[k].to_array());
+        }
+    }
+    let rows = pos.len() / 3;
+    let (w, h) = (19usize, 12usize);
+    let straight = Channels::default();
+    let premultiplied = Channels {
+        alpha: AlphaMode::Premultiplied,
+        ..straight
+    };
+    let configs: [(usize, Channels); 8] = [
+        (4, straight),
+        (4, premultiplied),
+        (
+            4,
+            Channels {
+                alpha_coverage: Some(0.5),
+                ..straight
+            },
+        ),
+        (
+            4,
+            Channels {
+                alpha_coverage: Some(0.5),
+                ..premultiplied
+            },
+        ),
+        (2, premultiplied),
+        (
+            3,
+            Channels {
+                normal_map: true,
+                ..straight
+            },
+        ),
+        (
+            2,
+            Channels {
+                normal_map: true,
+                ..straight
+            },
+        ),
+        (1, straight),
+    ];
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for seed in 0..3u64 {
+        for color in [ColorSpace::Linear, ColorSpace::Srgb] {
+            let top = if color == ColorSpace::Srgb {
+                srgb_max
+            } else {
+                max
+            };
+            // Huge values of both signs beside tiny and zero ones.
+            let values = [
+                top,
+                -top,
+                top * 0.999,
+                1e-38,
+                0.0,
+                -1e-30,
+                top / 3.0,
+                2.0,
+                1e-6,
+            ];
+            for &(c, channels) in &configs {
+                let mut s = seed;
+                let data: Vec<f32> = (0..w * h * c)
+                    .map(|_| {
+                        s = s
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        values[(s >> 59) as usize % values.len()]
+                    })
+                    .collect();
+                for m in Method::ALL {
+                    let opts = ChainOptions {
+                        method: m,
+                        edges: Edges::default(),
+                        color: Some(color),
+                        channels,
+                        solve: Default::default(),
+                        limits: Default::default(),
+                        gutter: Default::default(),
+                    };
+                    let what = format!("seed {seed}, {m}, {color}, {c} channels, {channels:?}");
+                    let chain = arrays::mip_chain(
+                        Array {
+                            data: &pos,
+                            shape: &[rows, 3],
+                        },
+                        Array {
+                            data: &uv,
+                            shape: &[rows, 2],
+                        },
+                        None,
+                        false,
+                        TextureArray {
+                            samples: Samples::F32(&data),
+                            shape: &[h, w, c],
+                        },
+                        &opts,
+                    );
+                    let chain = match chain {
+                        Ok(c) => c,
+                        Err(e) => {
+                            failures.push(format!("{what}: {e}"));
+                            continue;
+                        }
+                    };
+                    for (l, level) in chain.levels.iter().enumerate() {
+                        let LevelData::F32(v) = &level.data else {
+                            panic!("{what}: not float")
+                        };
+                        let changed = v.len() != data.len()
+                            || v.iter().zip(&data).any(|(a, b)| a.to_bits() != b.to_bits());
+                        if l == 0 && !channels.normal_map && changed {
+                            failures.push(format!("{what}: level 0 is not the input"));
+                        }
+                        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                            failures.push(format!("{what}: level {l} holds {x}"));
+                        }
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures in {checked} chains:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    assert!(checked >= 500, "{checked}");
+}

@@ -11,6 +11,9 @@ use pamip::texture::{BitDepth, StoredFormat};
 use pamip::write::{atomic_write, ktx2 as wktx2, png as wpng};
 use pamip::{ColorSpace, Error, Image};
 
+mod common;
+use common::inputs::{make_special, snapshot, Entry};
+
 const DEPTHS: [BitDepth; 3] = [BitDepth::U8, BitDepth::U16, BitDepth::F32];
 
 fn fmt(depth: BitDepth, channels: usize) -> StoredFormat {
@@ -602,4 +605,105 @@ fn atomic_write_into_a_read_only_directory_fails_cleanly() {
     fs::set_permissions(&ro, fs::Permissions::from_mode(0o755)).unwrap();
     assert!(matches!(r, Err(Error::Output { .. })), "{r:?}");
     assert!(entries(&ro).is_empty());
+}
+
+/// `atomic_write`, a `Batch` and an `OutputPlan` never replace a file that is not a regular one:
+/// a FIFO, a socket, a block device (nodes of the test's own) or a link to one is refused with
+/// one line naming it, and stays as it was; a character device (a node with the null device's
+/// numbers) is written through and stays the device. A file that becomes a FIFO between the
+/// staging and the commit fails the commit, and nothing is replaced. Device nodes need root:
+/// those kinds are skipped with a message elsewhere.
+#[test]
+fn special_files_are_never_replaced() {
+    use pamip::write::{Batch, OutputPlan};
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let mut made: Vec<(String, &str)> = Vec::new();
+    for (name, kind, what) in [
+        ("fifo", "fifo", "a FIFO"),
+        ("sock", "socket", "a socket"),
+        ("blk", "block", "a block device"),
+    ] {
+        match make_special(&d.join(name), kind) {
+            Ok(()) => {
+                let link = format!("link-{name}");
+                std::os::unix::fs::symlink(name, d.join(&link)).unwrap();
+                made.push((name.to_string(), what));
+                made.push((link, what));
+            }
+            Err(why) => println!("skipped {kind}: {why}"),
+        }
+    }
+    let before = snapshot(d);
+    for (name, what) in &made {
+        let p = d.join(name);
+        let link = name.starts_with("link-");
+        let e = atomic_write(&p, b"x").unwrap_err().to_string();
+        let is = if link {
+            format!("a symbolic link to {what} (")
+        } else {
+            what.to_string()
+        };
+        assert!(
+            e.starts_with(&format!("{}: cannot write: it is {is}", p.display())),
+            "{e}"
+        );
+        let e = Batch::new().stage(&p, b"x").unwrap_err().to_string();
+        assert!(e.contains(&format!("it is {is}")), "{e}");
+        let e = OutputPlan::new().output(&p).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("{}: output is {is}", p.display())),
+            "{e}"
+        );
+        assert!(!e.contains('\n'));
+    }
+    assert_eq!(snapshot(d), before, "a special file changed");
+    // Became a FIFO after staging: the commit refuses it, replacing nothing.
+    let late = d.join("late.bin");
+    fs::write(&late, b"old").unwrap();
+    let batch = Batch::new();
+    batch.stage(&d.join("other.bin"), b"new").unwrap();
+    batch.stage(&late, b"new").unwrap();
+    fs::remove_file(&late).unwrap();
+    if make_special(&late, "fifo").is_ok() {
+        let e = batch.commit().unwrap_err().to_string();
+        assert!(e.contains("late.bin: cannot write: it is a FIFO"), "{e}");
+        assert!(
+            !d.join("other.bin").exists(),
+            "a file was replaced before the refusal"
+        );
+        assert!(!fs::read_dir(d).unwrap().any(|e| e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains(".tmp-")));
+    }
+    // A character device: written through by all three, never replaced.
+    let null = d.join("null");
+    if let Err(why) = make_special(&null, "null") {
+        println!("skipped the character device: {why}");
+        return;
+    }
+    std::os::unix::fs::symlink("null", d.join("link-null")).unwrap();
+    let before = snapshot(d);
+    for p in [null.clone(), d.join("link-null")] {
+        atomic_write(&p, b"through").unwrap();
+        let plan = OutputPlan::new();
+        plan.output(&p).unwrap();
+        plan.stage(&p, b"through").unwrap();
+        plan.commit().unwrap();
+        assert!(pamip::write::writes_through(&p));
+    }
+    assert_eq!(snapshot(d), before);
+    assert_eq!(before[Path::new("null")], Entry::Other("char 1:3".into()));
+    // Writing through a device that fails (a node with /dev/full's numbers) is an output error.
+    let full = d.join("full");
+    if make_special(&full, "full").is_ok() {
+        let e = atomic_write(&full, b"x").unwrap_err().to_string();
+        assert!(e.contains("No space left on device"), "{e}");
+        assert!(matches!(
+            atomic_write(&full, b"x"),
+            Err(Error::Output { .. })
+        ));
+    }
 }

@@ -189,13 +189,79 @@ pub fn statuses(v: &Value) -> BTreeMap<String, String> {
 // ---------------------------------------------------------------------------------------------
 // What is on disk
 
-/// What is at a path, links not followed (FIFOs are never read).
+/// What is at a path, links not followed (FIFOs and devices are never opened).
 #[derive(Debug, PartialEq)]
 pub enum Entry {
     File(Vec<u8>),
     Dir,
     Link(PathBuf),
-    Other,
+    /// A FIFO, socket or device: what it is (`fifo`, `socket`, `char 1:3`, `block 240:0`), so
+    /// that one replaced by another kind of file, or by another device, shows.
+    Other(String),
+}
+
+/// What a special file is, for [`Entry::Other`].
+fn special_kind(meta: &std::fs::Metadata) -> String {
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    let ft = meta.file_type();
+    let dev = |k: &str| format!("{k} {}:{}", meta.rdev() >> 8 & 0xfff, meta.rdev() & 0xff);
+    if ft.is_fifo() {
+        "fifo".into()
+    } else if ft.is_socket() {
+        "socket".into()
+    } else if ft.is_char_device() {
+        dev("char")
+    } else if ft.is_block_device() {
+        dev("block")
+    } else {
+        "other".into()
+    }
+}
+
+/// Makes a special file at `path`, never touching a real one: `fifo` (mkfifo), `socket` (a
+/// bound Unix socket, left behind), or a device node of its own made with `mknod`: `null`
+/// (character 1:3, the null device's numbers: what is written vanishes), `full` (1:7: every
+/// write fails with "no space left"), `block` (block 240:0, in the range for local use, which
+/// no driver claims: opening it fails). `Err` says why it cannot be made here (device nodes
+/// need root), for the case to be skipped with that message.
+pub fn make_special(path: &Path, kind: &str) -> Result<(), String> {
+    let mknod = |args: &[&str]| {
+        let ok = Command::new("mknod")
+            .arg(path)
+            .args(args)
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "mknod {} {} failed (device nodes need root)",
+                path.display(),
+                args.join(" ")
+            ))
+        }
+    };
+    match kind {
+        "fifo" => {
+            let ok = Command::new("mkfifo")
+                .arg(path)
+                .status()
+                .is_ok_and(|s| s.success());
+            if ok {
+                Ok(())
+            } else {
+                Err("mkfifo is missing or failed".into())
+            }
+        }
+        "socket" => std::os::unix::net::UnixListener::bind(path)
+            .map(drop)
+            .map_err(|e| format!("cannot bind a socket: {e}")),
+        "null" => mknod(&["c", "1", "3"]),
+        "full" => mknod(&["c", "1", "7"]),
+        "block" => mknod(&["b", "240", "0"]),
+        other => panic!("unknown special file {other}"),
+    }
 }
 
 /// Every entry under `dir` (links not followed), by path relative to `dir`.
@@ -214,7 +280,7 @@ pub fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Entry> {
             } else if meta.is_file() {
                 Entry::File(std::fs::read(&p).unwrap())
             } else {
-                Entry::Other
+                Entry::Other(special_kind(&meta))
             };
             out.insert(p.strip_prefix(dir).unwrap().to_path_buf(), entry);
         }
