@@ -77,9 +77,11 @@ def mip_chain(
     the last 1 x 1. They are exactly the levels `pamip generate` writes (PNG for 8- and
     16-bit; the float KTX2 for float32) for the same mesh and texture.
 
-    Raises InputError (bad arrays: shapes, dtypes, NaN, empty, indices out of range),
-    UsageError (bad options), LimitError (size, UV range, memory), KeyboardInterrupt
-    (Ctrl-C: the solve stops at its next iteration).
+    Raises InputError (bad arrays: shapes, dtypes, NaN, infinite or huge float samples,
+    empty, indices out of range), UsageError (bad options, an argument of the wrong type or
+    an integer out of its range, naming the argument), LimitError (size, UV range, memory;
+    checked from the shapes before anything is copied), KeyboardInterrupt (Ctrl-C: the
+    solve stops at its next iteration). Any byte order is accepted.
     """
 
 def write_ktx2(
