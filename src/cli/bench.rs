@@ -29,8 +29,12 @@ pub struct BenchArgs {
     /// Texture of the mesh (default: the one the mesh file names).
     #[arg(long, short = 't', value_name = "IMAGE")]
     texture: Option<PathBuf>,
-    /// Runs per cell; the fastest is reported (robust against a noisy machine).
-    #[arg(long, default_value_t = 3)]
+    /// Runs per cell, 1 to 1000; the fastest is reported (robust against a noisy machine).
+    #[arg(
+        long,
+        default_value_t = 3,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=pamip::limits::MAX_REPEAT as u64)
+    )]
     repeat: usize,
     /// Print one JSON object (`results`: one row per size and method) instead of the table.
     #[arg(long)]
@@ -115,11 +119,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 &limits,
             )?;
             let ex = pamip::demo::example(size);
-            let texture = Texture {
-                image: ex.texture,
-                format,
-                color: ColorSpace::Linear,
-            };
+            let texture = Texture::from_working(ex.texture, format, ColorSpace::Linear);
             (file.to_path_buf(), ex.mesh, texture, EXAMPLE.to_string())
         }
     };
@@ -143,11 +143,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let mut rows = Vec::new();
     for &size in &a.sizes {
-        let mut img = Texture {
-            image: resample(&source.image, size, size),
-            format: source.format,
-            color: source.color,
-        };
+        let mut img = Texture::from_working(
+            resample(&source.image, size, size),
+            source.format,
+            source.color,
+        );
         let mut box_secs = f64::NAN;
         for &m in &methods {
             let (secs, peak, iterations) =
@@ -244,11 +244,11 @@ fn time_phases(
     println!("| size | box | measure | {} |", names.join(" | "));
     println!("| --- |{}", " --- |".repeat(names.len() + 2));
     for &size in &a.sizes {
-        let mut img = Texture {
-            image: resample(&source.image, size, size),
-            format: source.format,
-            color: source.color,
-        };
+        let mut img = Texture::from_working(
+            resample(&source.image, size, size),
+            source.format,
+            source.color,
+        );
         let (box_secs, _, _) = time_method(file, mesh, &mut img, edges, Method::Box, repeat)?;
         let mut measure_secs = f64::INFINITY;
         let mut measure = None;

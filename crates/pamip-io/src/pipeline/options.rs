@@ -57,6 +57,19 @@ pub struct OutputOptions {
     pub formats: Vec<FileFormat>,
 }
 
+impl OutputOptions {
+    /// The formats, each once, in the order first given (`-f png -f png` is one format).
+    pub fn unique_formats(&self) -> Vec<FileFormat> {
+        let mut out: Vec<FileFormat> = Vec::new();
+        for &f in &self.formats {
+            if !out.contains(&f) {
+                out.push(f);
+            }
+        }
+        out
+    }
+}
+
 impl Default for OutputOptions {
     fn default() -> Self {
         OutputOptions {
