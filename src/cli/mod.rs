@@ -247,7 +247,7 @@ fn parse_format(s: &str) -> Result<FileFormat, String> {
 fn parse_tolerance(s: &str) -> Result<f64, String> {
     let t: f64 = s.parse().map_err(|_| {
         format!(
-            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {})",
+            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {:e})",
             pamip::method::SolveOptions::DEFAULT_TOLERANCE
         )
     })?;

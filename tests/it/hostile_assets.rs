@@ -896,7 +896,7 @@ fn tolerance_and_memory_mean_the_same_for_gltf_and_batch() {
     let r = pamip(d, &["batch", "m.json"]);
     assert_eq!(r.code, Some(2));
     assert!(
-        r.stderr.contains("--tolerance 3 is not between 0 and 1"),
+        r.stderr.contains("tolerance 3 is not between 0 and 1"),
         "{}",
         r.stderr
     );

@@ -120,7 +120,7 @@ impl SolveOptions {
             Ok(())
         } else {
             Err(crate::Error::Usage(format!(
-                "--tolerance {tolerance} is not between 0 and 1 (such as {})",
+                "tolerance {tolerance} is not between 0 and 1 (such as {:e})",
                 Self::DEFAULT_TOLERANCE
             )))
         }
