@@ -252,7 +252,7 @@ fn parse_format(s: &str) -> Result<FileFormat, String> {
 fn parse_tolerance(s: &str) -> Result<f64, String> {
     let t: f64 = s.parse().map_err(|_| {
         format!(
-            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {})",
+            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {:e})",
             pamip::method::SolveOptions::DEFAULT_TOLERANCE
         )
     })?;
@@ -411,6 +411,21 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
         ..pipeline::ChainRequest::new(&mesh, &demo_mesh, edges, &job.methods)
     };
     request.check_memory(&info, &job.output.formats, &job.limits)?;
+    // Every file the run writes (the example, then every chain's) planned before the example
+    // is written: one that is a FIFO, socket or block device stops it with nothing written.
+    let check = pamip::write::OutputPlan::new().with_hint("choose another --out");
+    for f in ["demo.obj", "demo.mtl", "demo_texture.png"] {
+        check.output(a.out.join(f))?;
+    }
+    let levels = pamip::image::level_count(n, n);
+    for &m in &job.methods {
+        for f in job.output.unique_formats() {
+            for p in pipeline::output_paths(&a.out, "demo_texture", m, levels, f) {
+                check.output(&p)?;
+            }
+        }
+    }
+    drop(check);
     let ex = pamip::demo::example(n);
     pamip::demo::write_example(&ex, &a.out)?;
     drop(ex);

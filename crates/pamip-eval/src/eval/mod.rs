@@ -183,6 +183,20 @@ pub struct Options {
     pub codec: CodecOptions,
 }
 
+impl Options {
+    /// The one check of an evaluation's options, before anything is loaded: methods,
+    /// distances, the solver, the codec ([`Error::Usage`] or [`Error::Limit`] naming the
+    /// option).
+    pub fn check(&self) -> Result<()> {
+        if self.methods.is_empty() {
+            return Err(Error::Usage("no method given".into()));
+        }
+        load::check_distances(self)?;
+        self.process.check()?;
+        self.codec.check(false)
+    }
+}
+
 impl Default for Options {
     fn default() -> Self {
         Options {
@@ -310,6 +324,95 @@ pub fn shipped(scene: &Scene, opts: &Options, chains: &[MadeChain]) -> Result<Ve
                 .collect())
         })
         .collect()
+}
+
+/// The memory an evaluation of `scene` with `opts` needs ([`crate::limits::estimate_eval_memory`]:
+/// its chains, their stored copies and the renders), plus `held` bytes the caller keeps (other
+/// scenes), checked against the budget of `limits` once the scene is loaded and before any
+/// chain is built or anything rendered: [`Error::Limit`] saying how much. `pamip render` is
+/// one method with no strip (`opts.image_views` 0).
+pub fn check_memory(
+    scene: &Scene,
+    opts: &Options,
+    limits: &crate::limits::Limits,
+    held: u64,
+) -> Result<crate::limits::MemoryEstimate> {
+    use crate::limits::{estimate_eval_memory, format_bytes, RenderShape, RunShape};
+    let img = &scene.texture.image;
+    let mut methods = opts.methods.clone();
+    methods.sort();
+    methods.dedup();
+    // What make_scene_chains measures.
+    let name = Path::new(&scene.mesh_name);
+    let needs = ChainRequest::new(name, &scene.mesh, scene.edges, &methods).needs();
+    let plan = crate::measure::SurfaceMeasure::plan(
+        &scene.mesh,
+        img.width,
+        img.height,
+        scene.edges,
+        needs,
+    )
+    .map_err(|e| match e {
+        Error::Limit(m) => Error::Limit(format!("{}: {m}", scene.mesh_name)),
+        e => e,
+    })?;
+    let threads = rayon::current_num_threads();
+    let views = &scene.views;
+    let shared = (0..views.len()).any(|i| {
+        (i + 1..views.len())
+            .any(|j| views[j].direction == views[i].direction && views[j].up == views[i].up)
+    });
+    let mut estimate = estimate_eval_memory(
+        &RunShape {
+            width: img.width,
+            height: img.height,
+            channels: img.channels,
+            depth: scene.texture.format.depth,
+            encoded_bytes: 0,
+            triangles: scene.mesh.triangles.len(),
+            methods: &methods,
+            formats: &[],
+            measure: Some(plan),
+            threads,
+        },
+        &RenderShape {
+            size: opts.size,
+            channels: img.channels,
+            samples: opts.samples,
+            triangles: scene.mesh.triangles.len(),
+            methods: methods.len(),
+            strips: opts.image_views > 0,
+            kept_truths: if shared { opts.distances } else { 0 },
+            rows: views.len() * opts.distances * methods.len(),
+            threads,
+        },
+    );
+    estimate.bytes += held;
+    let budget = limits.memory_budget();
+    if estimate.bytes > budget {
+        let from = match limits.max_memory {
+            Some(_) => "--max-memory",
+            None => "the default: this machine's physical memory; raise it with --max-memory",
+        };
+        return Err(Error::Limit(format!(
+            "this run would need about {} of memory ({} x {} texture, {} channels, {} \
+             method(s), {} triangles, renders of {} x {} pixels with {} x {} truth samples), \
+             more than the budget of {} ({from}); choose fewer methods, a smaller --size or \
+             --samples, or a smaller texture",
+            format_bytes(estimate.bytes),
+            img.width,
+            img.height,
+            img.channels,
+            methods.len(),
+            scene.mesh.triangles.len(),
+            opts.size,
+            opts.size,
+            opts.samples,
+            opts.samples,
+            format_bytes(budget),
+        )));
+    }
+    Ok(estimate)
 }
 
 /// Squared-error sums of one render against the truth.
@@ -440,9 +543,7 @@ pub fn evaluate(
     plan: &OutputPlan,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Report> {
-    if opts.methods.is_empty() {
-        return Err(Error::Usage("no method given".into()));
-    }
+    opts.check()?;
     if opts.size == 0 || opts.samples == 0 || opts.distances == 0 || scene.views.is_empty() {
         return Err(Error::Usage(
             "size, samples, distances and views must all be at least 1".into(),
@@ -450,7 +551,6 @@ pub fn evaluate(
     }
     crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
-    opts.process.check()?;
     let (chains, measure_s) = make_scene_chains(scene, &opts.methods, opts.process, progress)?;
     let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];

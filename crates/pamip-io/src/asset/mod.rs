@@ -158,6 +158,17 @@ impl GltfOptions {
                 )));
             }
         }
+        // UASTC's RDO with no texture in UASTC would change nothing: say so.
+        let uastc = [Class::Color, Class::Normal]
+            .iter()
+            .any(|&c| self.codec_for(c) == Codec::Uastc);
+        if let (Some(l), false) = (self.settings.uastc.rdo, uastc) {
+            return Err(Error::Usage(format!(
+                "--uastc-rdo {l} applies to UASTC only, and --codec {} encodes no texture in \
+                 UASTC; use --codec uastc, or leave --uastc-rdo out",
+                self.codec
+            )));
+        }
         Ok(())
     }
 
@@ -449,8 +460,8 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     inputs.extend(document::scheme_files(&c.json, &in_dir));
 
     let mut warnings = Vec::new();
-    let groups =
-        groups(&c.json, opts, extension, &mut warnings).map_err(|m| Error::input(input, m))?;
+    let groups = groups(input, &c.json, opts, extension, &mut warnings)
+        .map_err(|m| Error::input(input, m))?;
     let out_stem = output
         .file_stem()
         .map(|s| sanitize(&s.to_string_lossy()))
@@ -482,10 +493,13 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     // Files the input refers to, for an output in another directory: a relative URI inside
     // the input's directory is copied to the same relative place; one that leaves it (`..`)
     // is rewritten to point back at the input's file.
-    let same_dir = match (in_dir.canonicalize(), out_dir.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => in_dir == out_dir,
-    };
+    // An output written through a character device (`--out /dev/null`) is one GLB file:
+    // nothing is copied beside it.
+    let same_dir = crate::write::writes_through(output)
+        || match (in_dir.canonicalize(), out_dir.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => in_dir == out_dir,
+        };
     let mut copies: Vec<(PathBuf, PathBuf)> = Vec::new();
     let mut rewrites = Vec::new();
     let mut rewrite_warnings = Vec::new();
@@ -727,6 +741,7 @@ impl AssetPlan {
 /// The textures to process, grouped; conflicts and skipped textures become warnings. A
 /// malformed texture info is an error (the message names its slot).
 fn groups(
+    input: &Path,
     json: &Value,
     opts: &GltfOptions,
     extension: &str,
@@ -788,9 +803,25 @@ fn groups(
         };
         let coverage = if p.role == Role::BaseColor {
             opts.alpha_coverage.or_else(|| {
-                opts.mask_coverage
-                    .then(|| us.iter().find_map(|u| u.alpha_cutoff))
-                    .flatten()
+                let (material, cutoff) = opts
+                    .mask_coverage
+                    .then(|| {
+                        us.iter()
+                            .find_map(|u| u.alpha_cutoff.map(|c| (u.material, c)))
+                    })
+                    .flatten()?;
+                if (0.0..=1.0).contains(&cutoff) {
+                    return Some(cutoff);
+                }
+                // Valid glTF (alphaCutoff has no maximum), but every texel is cut (or none
+                // is) at every level: there is no coverage to keep.
+                warnings.push(format!(
+                    "{}: material {material} has alphaCutoff {cutoff}, outside [0, 1]: every \
+                     texel passes or fails its alpha test at every level, so texture {t}'s \
+                     alpha is left as filtered",
+                    input.display()
+                ));
+                None
             })
         } else {
             None
