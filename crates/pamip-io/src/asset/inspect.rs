@@ -149,6 +149,7 @@ fn inspect_gltf(
     crate::mesh::gltf::check_document(path, &bytes)?;
     let c = document::read(path, &bytes)?;
     let groups = groups(
+        path,
         &c.json,
         &GltfOptions::default(),
         KHR_TEXTURE_BASISU,
