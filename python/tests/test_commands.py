@@ -120,9 +120,9 @@ def test_inspect_and_max_texel_density(tmp_path):
     g = pamip.process_gltf(src, tmp_path / "d" / "a.gltf", codec="none", max_texel_density=1.0)
     (img,) = g["images"]
     assert img["levels_dropped"] == k and img["width"] == 32 >> k and img["gpu_bytes_saved"] > 0
-    with pytest.raises(pamip.UsageError, match="max-texel-density"):
+    with pytest.raises(pamip.UsageError, match="texel density -1 is not a positive number"):
         pamip.process_gltf(src, tmp_path / "x.glb", max_texel_density=-1.0)
-    with pytest.raises(pamip.UsageError, match="texel-density"):
+    with pytest.raises(pamip.UsageError, match="texel density 0 is not a positive number"):
         pamip.inspect(src, texel_density=0.0)
 
 

@@ -128,6 +128,15 @@ fn print_table(outcomes: &[Outcome], total: usize, shard: Option<(usize, usize)>
     );
     for o in outcomes {
         let (status, note) = match &o.status {
+            Status::Done if o.levels_dropped > 0 => (
+                "done",
+                format!(
+                    "  {} top level{} dropped (--max-texel-density), {} bytes of GPU memory saved",
+                    o.levels_dropped,
+                    if o.levels_dropped == 1 { "" } else { "s" },
+                    o.gpu_bytes_saved
+                ),
+            ),
             Status::Done => ("done", String::new()),
             Status::UpToDate => ("up-to-date", String::new()),
             Status::Failed(e) => ("FAILED", format!("  {e}")),

@@ -62,7 +62,7 @@ pub struct GltfSettings {
     /// Texels per metre that a texture's median density over its surface may reach (see
     /// `pamip inspect`): a denser texture is written without its top levels (level k becomes
     /// level 0), as few as bring the median to at most T. The PNG/JPEG fallback stays whole.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", value_parser = super::parse_texel_density)]
     pub max_texel_density: Option<f64>,
     #[command(flatten)]
     pub process: super::ProcessArgs,

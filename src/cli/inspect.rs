@@ -14,7 +14,7 @@ pub struct InspectArgs {
     /// Also say, per texture, the size at which its median density would be T texels per
     /// metre (per unit of the scene's coordinates; glTF's unit is the metre), and how many top
     /// levels `pamip gltf --max-texel-density T` would drop.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", value_parser = super::parse_texel_density)]
     pub texel_density: Option<f64>,
     /// OBJ only: the texture image (default: the MTL's map_Kd).
     #[arg(long, short = 't', value_name = "IMAGE")]

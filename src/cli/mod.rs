@@ -259,6 +259,15 @@ fn parse_tolerance(s: &str) -> Result<f64, String> {
     pamip::method::SolveOptions::check_tolerance(t).map_err(|e| e.to_string())?;
     Ok(t)
 }
+/// `--texel-density` and `--max-texel-density`: a positive number of texels per metre, with
+/// the message the library gives wherever a target is given.
+pub fn parse_texel_density(s: &str) -> Result<f64, String> {
+    let t: f64 = s.parse().map_err(|_| {
+        format!("'{s}' is not a number; give a positive number of texels per metre (such as 1024)")
+    })?;
+    pamip::measure::density::check_texel_density(t).map_err(|e| e.to_string())?;
+    Ok(t)
+}
 fn parse_size(s: &str) -> Result<u64, String> {
     pamip::limits::parse_size(s)
 }

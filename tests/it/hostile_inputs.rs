@@ -714,6 +714,72 @@ fn broken_inputs_fail_with_their_exact_error() {
     assert!(cases.len() >= 70, "{}", cases.len());
 }
 
+fn digits_out(s: &str) -> String {
+    s.chars().filter(|c| !c.is_ascii_digit()).collect()
+}
+
+/// The same corpus through `pamip inspect`, which reads the meshes and the images' headers
+/// only: a case either fails as `generate` does, with the same line (the mesh, the glTF, the
+/// file kinds, the headers), or is one that only decoding the pixels finds and succeeds
+/// (inspect decodes none). Never a panic, never a second line, nothing written. Every case but
+/// generate's own options (`--texture-index`) applies.
+#[test]
+fn broken_inputs_through_inspect_fail_as_generate_does() {
+    let print = std::env::var_os("PAMIP_CORPUS_PRINT").is_some();
+    let mut failures = Vec::new();
+    let (mut same, mut passed) = (0, 0);
+    for c in corpus()
+        .iter()
+        .filter(|c| !c.args.contains(&"--texture-index"))
+    {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        std::fs::write(d.join("tex.png"), png(8, 8)).unwrap();
+        std::fs::write(d.join("quad.obj"), OBJ).unwrap();
+        for (name, bytes) in &c.files {
+            std::fs::write(d.join(name), bytes).unwrap();
+        }
+        let before = list(d);
+        let ds = d.to_str().unwrap();
+        let mut args: Vec<String> = vec!["inspect".into()];
+        args.extend(c.args.iter().map(|a| a.replace("{d}", ds)));
+        let o = pamip(&args, d);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        let expected = format!("{}\n", c.expected.replace("{d}", ds));
+        if print {
+            println!("{:<45} {:?} {}", c.name, o.status.code(), err.trim_end());
+            continue;
+        }
+        let mut problems = Vec::new();
+        match o.status.code() {
+            Some(0) => passed += 1,
+            // The same line; the grid of a measurement's bound is the texture's for inspect,
+            // which measures areas only, and so are the numbers in it.
+            Some(2) if digits_out(&err) == digits_out(&expected) => same += 1,
+            code => problems.push(format!(
+                "status {code:?}, stderr {err:?}, generate's {expected:?}"
+            )),
+        }
+        if err.contains("panicked") || err.contains("internal error") {
+            problems.push("panicked".into());
+        }
+        if list(d) != before {
+            problems.push("wrote something".into());
+        }
+        if !problems.is_empty() {
+            failures.push(format!("{}: {}", c.name, problems.join("; ")));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // Most of the corpus is about what inspect reads too.
+    if !print {
+        assert!(
+            same > 2 * passed,
+            "{same} failed as generate does, {passed} passed"
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Nothing lost
 

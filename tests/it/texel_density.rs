@@ -243,3 +243,181 @@ fn max_texel_density_drops_top_levels() {
     let default = serde_json::to_value(GltfOptions::default()).unwrap();
     assert!(default.get("max_texel_density").is_none());
 }
+
+/// `--max-texel-density` through the binary: `pamip gltf` says what each chain lost, `pamip
+/// batch` (a directory with the option, a manifest whose asset has its own) reports the levels
+/// dropped and the bytes saved per asset, and a target that is not a positive number is one
+/// line naming the option, as `pamip inspect --texel-density` and the library say it.
+#[test]
+fn max_texel_density_in_gltf_batch_and_their_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 64 texels/m (a 1 m square over a 64 x 64 texture): at most 20 drops 2 levels, 40 one.
+    let tris = square(1.0, DVec2::ZERO, DVec2::ONE, 0.0);
+    let doc = asset(&[Prim::new(tris, 0)], one_texture(64, json!({})));
+    std::fs::create_dir_all(d.join("lib")).unwrap();
+    write(&d.join("lib"), "s.gltf", &doc);
+    let run = |args: &[&str]| {
+        common::inputs::run_with_deadline(d, args, &[], std::time::Duration::from_secs(60))
+    };
+    let saved = |k: u64| (0..k).map(|i| 4 * (64 >> i) * (64 >> i)).sum::<u64>();
+
+    let text = run(&[
+        "gltf",
+        "lib/s.gltf",
+        "-o",
+        "cli/s.gltf",
+        "--codec",
+        "none",
+        "--max-texel-density",
+        "20",
+    ]);
+    assert_eq!(text.code, Some(0), "{}", text.stderr);
+    let line = format!(
+        "2 top levels dropped (median 64 texels/m), {} bytes of GPU memory saved",
+        saved(2)
+    );
+    assert!(text.stdout.contains(&line), "{}", text.stdout);
+    let json = run(&[
+        "gltf",
+        "lib/s.gltf",
+        "-o",
+        "cli/j.gltf",
+        "--codec",
+        "none",
+        "--max-texel-density",
+        "20",
+        "--json",
+    ]);
+    let v: Value = serde_json::from_str(&json.stdout).unwrap();
+    assert_eq!(v["images"][0]["levels_dropped"], 2);
+    assert_eq!(v["images"][0]["gpu_bytes_saved"], saved(2));
+    assert_eq!(v["images"][0]["width"], 16);
+
+    // batch over the directory, the option for every asset.
+    let b = run(&[
+        "batch",
+        "lib",
+        "-o",
+        "bout",
+        "--codec",
+        "none",
+        "--max-texel-density",
+        "20",
+        "--json",
+    ]);
+    assert_eq!(b.code, Some(0), "{}", b.stderr);
+    let v: Value = serde_json::from_str(&b.stdout).unwrap();
+    let o = &v["outcomes"][0];
+    assert_eq!(
+        (o["levels_dropped"].clone(), o["gpu_bytes_saved"].clone()),
+        (json!(2), json!(saved(2)))
+    );
+    let table = run(&[
+        "batch",
+        "lib",
+        "-o",
+        "tout",
+        "--codec",
+        "none",
+        "--max-texel-density",
+        "20",
+    ]);
+    assert!(
+        table.stdout.contains(&format!(
+            "2 top levels dropped (--max-texel-density), {} bytes",
+            saved(2)
+        )),
+        "{}",
+        table.stdout
+    );
+    // A manifest: the asset's own target (40: one level) over the command line's (20).
+    std::fs::write(
+        d.join("m.json"),
+        serde_json::to_vec(&json!({
+            "out": "mout",
+            "options": {"codec": "none"},
+            "assets": [{"input": "lib/s.gltf", "options": {"max_texel_density": 40}}],
+        }))
+        .unwrap(),
+    )
+    .unwrap();
+    let m = run(&["batch", "m.json", "--max-texel-density", "20", "--json"]);
+    assert_eq!(m.code, Some(0), "{}", m.stderr);
+    let v: Value = serde_json::from_str(&m.stdout).unwrap();
+    assert_eq!(v["outcomes"][0]["levels_dropped"], 1);
+    assert_eq!(v["outcomes"][0]["gpu_bytes_saved"], saved(1));
+    // Up to date: nothing made, nothing dropped this time.
+    let again = run(&["batch", "m.json", "--max-texel-density", "20", "--json"]);
+    let v: Value = serde_json::from_str(&again.stdout).unwrap();
+    assert_eq!(v["outcomes"][0]["status"], "up-to-date", "{}", again.stdout);
+    assert_eq!(v["outcomes"][0]["levels_dropped"], 0);
+
+    // Targets that are not positive numbers: one message, wherever given.
+    let msg = "texel density 0 is not a positive number of texels per metre (such as 1024)";
+    for (args, opt) in [
+        (
+            vec!["gltf", "lib/s.gltf", "--max-texel-density", "0"],
+            "--max-texel-density <T>",
+        ),
+        (
+            vec!["batch", "lib", "--max-texel-density", "0"],
+            "--max-texel-density <T>",
+        ),
+        (
+            vec!["inspect", "lib/s.gltf", "--texel-density", "0"],
+            "--texel-density <T>",
+        ),
+    ] {
+        let r = run(&args);
+        assert_eq!(r.code, Some(2), "{args:?}");
+        assert_eq!(r.stderr.lines().count(), 1, "{}", r.stderr);
+        assert!(
+            r.stderr.starts_with(&format!(
+                "error: invalid value '0' for '{opt}': {msg}; see 'pamip {}",
+                args[0]
+            )),
+            "{}",
+            r.stderr
+        );
+    }
+    for t in ["inf", "NaN", "abc"] {
+        let r = run(&["inspect", "lib/s.gltf", "--texel-density", t]);
+        assert_eq!(r.code, Some(2));
+        assert_eq!(r.stderr.lines().count(), 1, "{}", r.stderr);
+        assert!(
+            r.stderr.contains("positive number of texels per metre"),
+            "{}",
+            r.stderr
+        );
+    }
+    std::fs::write(
+        d.join("bad.json"),
+        r#"{"options": {"max_texel_density": -1}, "assets": ["lib/s.gltf"]}"#,
+    )
+    .unwrap();
+    let r = run(&["batch", "bad.json"]);
+    assert_eq!(r.code, Some(2));
+    assert!(
+        r.stderr.contains("bad.json")
+            && r.stderr
+                .contains("texel density -1 is not a positive number"),
+        "{}",
+        r.stderr
+    );
+    let lib = InspectOptions {
+        texel_density: Some(0.0),
+        ..InspectOptions::default()
+    };
+    let e = inspect(&d.join("lib/s.gltf"), &lib, &Default::default()).unwrap_err();
+    assert_eq!(e.to_string(), msg);
+    // --texture and --edge name the glTF they do not apply to.
+    let r = run(&["inspect", "lib/s.gltf", "--edge", "clamp"]);
+    assert_eq!(r.code, Some(2));
+    assert!(
+        r.stderr
+            .starts_with("error: lib/s.gltf: --texture and --edge are for OBJ files"),
+        "{}",
+        r.stderr
+    );
+}

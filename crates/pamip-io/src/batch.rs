@@ -132,7 +132,21 @@ pub struct Outcome {
     pub chains: usize,
     /// Bytes of the files written (or, when skipped, recorded in the stamp).
     pub bytes: u64,
+    /// Top levels left out of the chains for `max_texel_density`, over all chains, and the
+    /// GPU memory they would have taken ([`asset::ImageReport::levels_dropped`]; 0 when
+    /// skipped or failed).
+    pub levels_dropped: usize,
+    pub gpu_bytes_saved: u64,
     pub seconds: f64,
+}
+
+/// What a job that ran made: its chains, the bytes written, the levels dropped.
+#[derive(Default)]
+struct Made {
+    chains: usize,
+    bytes: u64,
+    levels_dropped: usize,
+    gpu_bytes_saved: u64,
 }
 
 /// The jobs of a manifest file (see the module documentation).
@@ -596,11 +610,15 @@ pub fn run_one(job: &BatchJob, force: bool) -> Outcome {
 pub fn run_one_within(job: &BatchJob, force: bool, limits: &Limits) -> Outcome {
     let t = Instant::now();
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(
-        || -> Result<(Status, usize, u64)> {
+        || -> Result<(Status, Made)> {
             let key = input_hash(job)?;
             if !force {
                 if let Some(bytes) = up_to_date(job, &key)? {
-                    return Ok((Status::UpToDate, 0, bytes));
+                    let made = Made {
+                        bytes,
+                        ..Made::default()
+                    };
+                    return Ok((Status::UpToDate, made));
                 }
             }
             let asset = asset::plan_gltf(&job.input, &job.output, &job.options)?;
@@ -631,27 +649,42 @@ pub fn run_one_within(job: &BatchJob, force: bool, limits: &Limits) -> Outcome {
                 &serde_json::to_vec_pretty(&stamp_json).expect("JSON"),
             )?;
             plan.commit()?;
-            Ok((Status::Done, made.report.images.len(), bytes))
+            let images = &made.report.images;
+            let made = Made {
+                chains: images.len(),
+                bytes,
+                levels_dropped: images.iter().map(|i| i.levels_dropped).sum(),
+                gpu_bytes_saved: images.iter().map(|i| i.gpu_bytes_saved).sum(),
+            };
+            Ok((Status::Done, made))
         },
     ));
-    let (status, chains, bytes) = match result {
+    let (status, made) = match result {
         Ok(Ok(x)) => x,
-        Ok(Err(e)) => (Status::Failed(e.to_string().replace('\n', " ")), 0, 0),
+        Ok(Err(e)) => (
+            Status::Failed(e.to_string().replace('\n', " ")),
+            Made::default(),
+        ),
         Err(p) => {
             let what = p
                 .downcast_ref::<&str>()
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
-            (Status::Failed(format!("internal error: {what}")), 0, 0)
+            (
+                Status::Failed(format!("internal error: {what}")),
+                Made::default(),
+            )
         }
     };
     Outcome {
         name: job.name.clone(),
         output: job.output.clone(),
         status,
-        chains,
-        bytes,
+        chains: made.chains,
+        bytes: made.bytes,
+        levels_dropped: made.levels_dropped,
+        gpu_bytes_saved: made.gpu_bytes_saved,
         seconds: t.elapsed().as_secs_f64(),
     }
 }

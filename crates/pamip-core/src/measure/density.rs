@@ -107,6 +107,19 @@ pub fn weighted_quantile(samples: &[(f64, f64)], p: f64) -> f64 {
     samples.last().map_or(0.0, |s| s.0)
 }
 
+/// Refuses a texel density target (`pamip inspect --texel-density`, `pamip gltf
+/// --max-texel-density`, the manifest's and Python's `max_texel_density`) that is not a finite
+/// positive number, with one message wherever it is given ([`crate::Error::Usage`]).
+pub fn check_texel_density(t: f64) -> crate::Result<()> {
+    if t.is_finite() && t > 0.0 {
+        Ok(())
+    } else {
+        Err(crate::Error::Usage(format!(
+            "texel density {t} is not a positive number of texels per metre (such as 1024)"
+        )))
+    }
+}
+
 /// How many top levels of a `width x height` chain to drop (level `k` becoming level 0) so
 /// that a median density of `density` at level 0 is at most `max_density` at the new level
 /// 0: the least such `k`, at most the chain's last level (its `1 x 1` stays). At level `k`

@@ -47,10 +47,8 @@ impl InspectOptions {
     /// Refuses a target that is not a positive number ([`Error::Usage`]).
     pub fn check(&self) -> Result<()> {
         match self.texel_density {
-            Some(t) if !(t.is_finite() && t > 0.0) => Err(Error::Usage(format!(
-                "--texel-density {t}: give a positive number of texels per metre"
-            ))),
-            _ => Ok(()),
+            Some(t) => crate::measure::density::check_texel_density(t),
+            None => Ok(()),
         }
     }
 }
@@ -121,11 +119,11 @@ pub fn inspect(path: &Path, opts: &InspectOptions, limits: &Limits) -> Result<In
     let textures = match ext.as_deref() {
         Some("gltf" | "glb") => {
             if opts.texture.is_some() || opts.edge.is_some() {
-                return Err(Error::Usage(
-                    "--texture and --edge are for OBJ files: a glTF asset names its textures and \
-                     samplers"
-                        .into(),
-                ));
+                return Err(Error::Usage(format!(
+                    "{}: --texture and --edge are for OBJ files (a glTF asset names its \
+                     textures and their samplers); leave them out",
+                    path.display()
+                )));
             }
             inspect_gltf(path, opts, limits, &mut warnings)?
         }
@@ -191,12 +189,7 @@ fn inspect_obj(path: &Path, opts: &InspectOptions, limits: &Limits) -> Result<Te
     let source = match (&opts.texture, loaded.texture) {
         (Some(t), _) => TextureRef::File(t.clone()),
         (None, Some(t)) => t,
-        (None, None) => {
-            return Err(Error::input(
-                path,
-                "names no texture (no material library with a map_Kd); give one with --texture",
-            ))
-        }
+        (None, None) => return Err(Error::input(path, pipeline::NO_TEXTURE)),
     };
     let image = match &source {
         TextureRef::File(f) => f.display().to_string(),

@@ -144,11 +144,7 @@ impl GltfOptions {
         }
         .check()?;
         if let Some(t) = self.max_texel_density {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(Error::Usage(format!(
-                    "--max-texel-density {t}: give a positive number of texels per metre"
-                )));
-            }
+            crate::measure::density::check_texel_density(t)?;
         }
         if let Some(n) = self.normal_codec {
             if !(n.is_basis() && self.codec.is_basis()) {

@@ -117,6 +117,9 @@ pub struct Loaded {
     pub inputs: Vec<PathBuf>,
 }
 
+/// What a mesh that names no texture, given none, is told (generate, inspect).
+pub(crate) const NO_TEXTURE: &str = "names no texture; pass one with --texture <IMAGE>";
+
 /// Loads the mesh and the texture of `input` (nothing is written), calling `check` on the
 /// loaded mesh, the edge modes and the texture's header before the texture is decoded; its
 /// error stops the load.
@@ -131,12 +134,7 @@ pub fn load(
     let source = match (&input.texture, loaded.texture) {
         (Some(path), _) => TextureRef::File(path.clone()),
         (None, Some(t)) => t,
-        (None, None) => {
-            return Err(Error::input(
-                &input.mesh,
-                "names no texture; pass one with --texture <IMAGE>",
-            ))
-        }
+        (None, None) => return Err(Error::input(&input.mesh, NO_TEXTURE)),
     };
     let (texture_name, stem, file) = match &source {
         TextureRef::File(p) => (p.display().to_string(), file_stem(p), Some(p.clone())),
