@@ -49,6 +49,7 @@ def mip_chain(
     alpha: Alpha = "straight",
     alpha_coverage: Optional[float] = None,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     v_up: bool = False,
     gutter: Union[int, Literal["full"], None] = None,
@@ -68,6 +69,8 @@ def mip_chain(
     alpha: "straight" or "premultiplied" (colour weighted by alpha while filtering).
     alpha_coverage: keep the fraction of texels with alpha >= this at every level.
     tolerance: the least-squares methods' relative residual, in (0, 1).
+    fit_for: the sampler pam-render fits the chain for: "trilinear", "anisotropic" (16x) or
+        "both" (the CLI's --fit-for; the other methods ignore it).
     max_memory: the run's memory budget, bytes or "4GiB"; None: physical memory.
     v_up: the UVs have v = 0 at the bottom row (OBJ, Blender), not the top (glTF).
     gutter: how far the surface methods' chart colours reach into the empty space at
@@ -129,6 +132,7 @@ def generate(
     alpha: Alpha = "straight",
     alpha_coverage: Optional[float] = None,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     uastc_quality: int = 2,
     zstd_level: int = 18,
@@ -150,6 +154,7 @@ def process_gltf(
     alpha_coverage: Optional[float] = None,
     mask_coverage: bool = True,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     uastc_quality: int = 2,
     zstd_level: int = 18,
@@ -179,6 +184,7 @@ def eval(
     plane_texture_size: int = 512,
     images: int = 4,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     gutter: Union[int, Literal["full"], None] = None,
 ) -> Dict[str, Any]:

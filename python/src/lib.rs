@@ -374,12 +374,18 @@ fn channels(
     })
 }
 
-fn solve(py: Python<'_>, tolerance: f64) -> PyResult<SolveOptions> {
+fn solve(py: Python<'_>, tolerance: f64, fit_for: &str) -> PyResult<SolveOptions> {
     arrays::check_tolerance(tolerance).map_err(|e| py_error(py, e))?;
     Ok(SolveOptions {
         tolerance,
+        fit_for: self::fit_for(py, fit_for)?,
         ..SolveOptions::default()
     })
+}
+
+fn fit_for(py: Python<'_>, s: &str) -> PyResult<pamip_io::method::FitFor> {
+    s.parse()
+        .map_err(|e: String| py_error(py, Error::Usage(format!("fit_for: {e}"))))
 }
 
 fn codec_settings(py: Python<'_>, uastc_quality: u32, zstd_level: i32) -> PyResult<CodecSettings> {
@@ -405,7 +411,7 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 /// See the package's docstring and `pamip/__init__.pyi`.
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
-    color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=1e-6,
+    color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=1e-6, fit_for="both",
     max_memory=None, v_up=false, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
@@ -421,6 +427,7 @@ fn mip_chain<'py>(
     alpha: &str,
     alpha_coverage: Option<f32>,
     tolerance: f64,
+    fit_for: &str,
     max_memory: Option<&Bound<'py, PyAny>>,
     v_up: bool,
     gutter: Option<&Bound<'py, PyAny>>,
@@ -433,7 +440,7 @@ fn mip_chain<'py>(
         },
         color: self::color(py, color)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        solve: solve(py, tolerance)?,
+        solve: solve(py, tolerance, fit_for)?,
         limits: limits(py, max_memory)?,
         gutter: self::gutter(py, gutter)?,
     };
@@ -603,7 +610,7 @@ fn method_list(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Option<Ve
 #[pyfunction]
 #[pyo3(signature = (mesh, *, out=PathBuf::from("pamip-out"), texture=None, texture_index=None,
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=false,
-    alpha="straight", alpha_coverage=None, tolerance=1e-6, max_memory=None, uastc_quality=2,
+    alpha="straight", alpha_coverage=None, tolerance=1e-6, fit_for="both", max_memory=None, uastc_quality=2,
     zstd_level=18, objective=false, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
@@ -621,6 +628,7 @@ fn generate<'py>(
     alpha: &str,
     alpha_coverage: Option<f32>,
     tolerance: f64,
+    fit_for: &str,
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: u32,
     zstd_level: i32,
@@ -645,7 +653,7 @@ fn generate<'py>(
         out,
         codec: self::codec(py, codec)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        solve: solve(py, tolerance)?,
+        solve: solve(py, tolerance, fit_for)?,
         objective,
         gutter: self::gutter(py, gutter)?,
     };
@@ -666,7 +674,7 @@ fn generate<'py>(
 /// written to `output`. Returns the report as a dict.
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec="uastc", alpha="straight",
-    alpha_coverage=None, mask_coverage=true, tolerance=1e-6, max_memory=None, uastc_quality=2,
+    alpha_coverage=None, mask_coverage=true, tolerance=1e-6, fit_for="both", max_memory=None, uastc_quality=2,
     zstd_level=18, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
@@ -679,6 +687,7 @@ fn process_gltf<'py>(
     alpha_coverage: Option<f32>,
     mask_coverage: bool,
     tolerance: f64,
+    fit_for: &str,
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: u32,
     zstd_level: i32,
@@ -695,6 +704,7 @@ fn process_gltf<'py>(
         uastc: settings.uastc,
         zstd_level: settings.zstd_level,
         tolerance,
+        fit_for: self::fit_for(py, fit_for)?,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
@@ -712,7 +722,7 @@ fn process_gltf<'py>(
 #[pyfunction]
 #[pyo3(signature = (mesh=None, *, out=PathBuf::from("pamip-eval"), scene="orbit", texture=None,
     texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1,
-    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-6,
+    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-6, fit_for="both",
     max_memory=None, gutter=None))]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
@@ -734,6 +744,7 @@ fn eval<'py>(
     plane_texture_size: usize,
     images: usize,
     tolerance: f64,
+    fit_for: &str,
     max_memory: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -761,7 +772,7 @@ fn eval<'py>(
         gutter: self::gutter(py, gutter)?,
         ..Default::default()
     };
-    let solve = solve(py, tolerance)?;
+    let solve = solve(py, tolerance, fit_for)?;
     let report = run(py, |cancel| {
         scene_opts.check(size, samples)?;
         ev::load::check_distances(&opts)?;

@@ -38,6 +38,8 @@ pub struct BenchArgs {
     /// that would need more stops with an error that says how much.
     #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
     max_memory: Option<u64>,
+    #[command(flatten)]
+    fit_for: super::FitForArg,
 }
 
 #[derive(serde::Serialize)]
@@ -64,6 +66,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let limits = Limits {
         max_memory: a.max_memory,
+    };
+    let solve = pamip::method::SolveOptions {
+        fit_for: a.fit_for.fit_for,
+        ..Default::default()
     };
     let mut methods = vec![Method::Box];
     let chosen = if a.methods.is_empty() {
@@ -140,7 +146,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let mut box_secs = f64::NAN;
         for &m in &methods {
             let (secs, peak, iterations) =
-                time_method(&file, &mesh, &img, edges, m, a.repeat.max(1))?;
+                time_method(&file, &mesh, &img, edges, m, a.repeat.max(1), solve)?;
             if m == Method::Box {
                 box_secs = secs;
             }
@@ -233,6 +239,7 @@ fn time_method(
     edges: Edges,
     m: Method,
     repeat: usize,
+    solve: pamip::method::SolveOptions,
 ) -> anyhow::Result<(f64, usize, Option<Vec<usize>>)> {
     let img = &texture.image;
     let mut best = f64::INFINITY;
@@ -249,7 +256,7 @@ fn time_method(
                 edges,
                 m.needs_moments(),
             )?;
-            let chain = pipeline::builder(texture, edges, &measure, Default::default()).build(m)?;
+            let chain = pipeline::builder(texture, edges, &measure, solve).build(m)?;
             iterations = chain.solver.as_ref().map(|s| s.iterations.clone());
             std::hint::black_box(chain);
         } else {

@@ -78,6 +78,8 @@ pub struct SceneArgs {
     /// Relative residual at which the least-squares methods stop (DESIGN.md section 5).
     #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = super::parse_tolerance)]
     tolerance: f64,
+    #[command(flatten)]
+    fit_for: super::FitForArg,
 }
 
 #[derive(Args, Debug)]
@@ -177,6 +179,7 @@ fn scene_options(a: &SceneArgs) -> SceneOptions {
 fn solve_options(a: &SceneArgs) -> SolveOptions {
     SolveOptions {
         tolerance: a.tolerance,
+        fit_for: a.fit_for.fit_for,
         ..Default::default()
     }
 }

@@ -63,6 +63,8 @@ pub struct GltfSettings {
     #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = super::parse_tolerance)]
     pub tolerance: f64,
     #[command(flatten)]
+    pub fit_for: super::FitForArg,
+    #[command(flatten)]
     pub encoder: super::CodecArgs,
     #[command(flatten)]
     pub gutter: super::GutterArg,
@@ -78,6 +80,7 @@ impl GltfSettings {
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
             tolerance: self.tolerance,
+            fit_for: self.fit_for.fit_for,
             gutter: self.gutter.gutter,
             ..GltfOptions::default()
         };

@@ -91,6 +91,8 @@ struct Common {
     #[arg(long, value_name = "T", default_value_t = 1e-6, value_parser = parse_tolerance)]
     tolerance: f64,
     #[command(flatten)]
+    fit_for: FitForArg,
+    #[command(flatten)]
     encoder: CodecArgs,
     #[command(flatten)]
     gutter: GutterArg,
@@ -109,6 +111,20 @@ pub struct GutterArg {
 }
 
 pub fn parse_gutter(s: &str) -> Result<pamip::gutter::Gutter, String> {
+    s.parse()
+}
+
+/// `--fit-for`, the same option in every command that builds chains.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct FitForArg {
+    /// The sampler pam-render fits its chain for: trilinear (no anisotropic filtering, as
+    /// three.js by default), anisotropic (16x anisotropic filtering, as engines commonly force)
+    /// or both (half the views each). The other methods ignore it (docs/pam-render.md).
+    #[arg(long = "fit-for", value_name = "SAMPLER", default_value_t = pamip::method::FitFor::default(), value_parser = parse_fit_for)]
+    pub fit_for: pamip::method::FitFor,
+}
+
+pub fn parse_fit_for(s: &str) -> Result<pamip::method::FitFor, String> {
     s.parse()
 }
 
@@ -287,6 +303,7 @@ fn job(
         },
         solve: pamip::method::SolveOptions {
             tolerance: c.tolerance,
+            fit_for: c.fit_for.fit_for,
             ..Default::default()
         },
         objective: c.json,

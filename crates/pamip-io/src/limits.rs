@@ -243,9 +243,19 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
     methods.sort();
     methods.dedup();
     let chains = methods.len() as u64 * chain;
+    // pam-render measures the surface a second time, with its view weights, and holds that
+    // measure through its assembly.
+    let second_measure = s.measure.map_or(0, |p| p.working_bytes(s.threads));
     let largest = methods
         .iter()
-        .map(|&m| method_bytes(m, s.width, s.height, s.channels))
+        .map(|&m| {
+            let again = if m == Method::PamRender {
+                second_measure
+            } else {
+                0
+            };
+            method_bytes(m, s.width, s.height, s.channels) + again
+        })
         .max()
         .unwrap_or(0);
     let built = base + measure_held + chains;

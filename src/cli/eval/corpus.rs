@@ -27,6 +27,7 @@ pub(super) fn run(a: &EvalArgs) -> anyhow::Result<()> {
         opts.methods = a.methods.clone();
     }
     opts.solve.tolerance = a.scene.tolerance;
+    opts.solve.fit_for = a.scene.fit_for.fit_for;
     opts.limits = Limits {
         max_memory: a.scene.max_memory,
     };

@@ -16,11 +16,13 @@ mod clip;
 pub(crate) mod grid;
 mod plan;
 mod pyramid;
+pub mod range;
 pub mod stretch;
 
 pub use plan::{max_cell_visits, MeasurePlan, MAX_UV};
 
 pub(crate) use pyramid::CellGrid;
+pub use range::{local_range, LocalRange};
 pub use stretch::Stretch;
 
 /// Cells of the coarse grid `G_1` (dense per-cell moments of the surface methods that
@@ -72,6 +74,8 @@ pub struct SurfaceMeasure {
     stats: MeasureStats,
     /// The footprint shape per block ([`Stretch`]), kept with the moments.
     stretch: Option<Stretch>,
+    /// The triangles measured (kept with the moments), for [`SurfaceMeasure::reweighted`].
+    mesh: Option<std::sync::Arc<Mesh>>,
 }
 
 /// One band of rows: runs of whole cells and cut cells, sorted by row, with row indexes.
@@ -124,7 +128,28 @@ impl SurfaceMeasure {
     /// (checked before any work is done; see [`MeasurePlan`]).
     pub fn try_new(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
         let (xa, ya) = Self::axes(width, height, edges, true);
-        Self::build(mesh, width, height, edges, xa, ya, true)
+        Self::build(mesh, width, height, edges, xa, ya, true, None)
+    }
+
+    /// The same measurement with each triangle's density multiplied by `weight(triangle)`
+    /// (`rho_T w_T`; triangles of weight 0 or below, or not finite, carry nothing): the
+    /// weighted surface measure of a fit that counts some of the surface more than the rest
+    /// (`pam-render`'s view weights). The grids and the stretch are this measure's. `None`
+    /// for a measure of areas only, which keeps no triangles.
+    pub fn reweighted(
+        &self,
+        weight: impl Fn(&crate::mesh::Triangle) -> f64,
+    ) -> Option<Result<SurfaceMeasure>> {
+        let mesh = self.mesh.as_ref()?;
+        let weights: Vec<f64> = mesh.triangles.iter().map(weight).collect();
+        let (xa, ya) = (self.xa.clone(), self.ya.clone());
+        let (w, h, e) = (self.width, self.height, self.edges);
+        Some(
+            Self::build(mesh, w, h, e, xa, ya, true, Some(&weights)).map(|mut m| {
+                m.stretch = self.stretch.clone();
+                m
+            }),
+        )
     }
 
     /// Measures only the surface area each level-0 texel carries: all that `box-ignore` and
@@ -138,7 +163,7 @@ impl SurfaceMeasure {
     /// [`SurfaceMeasure::areas`], with the errors of [`SurfaceMeasure::try_new`].
     pub fn try_areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
         let (xa, ya) = Self::axes(width, height, edges, false);
-        Self::build(mesh, width, height, edges, xa, ya, false)
+        Self::build(mesh, width, height, edges, xa, ya, false, None)
     }
 
     /// What a measurement (with all moments, or areas only) would cost, and whether it is
@@ -152,7 +177,7 @@ impl SurfaceMeasure {
     ) -> Result<MeasurePlan> {
         assert!(width > 0 && height > 0, "texture size must be positive");
         let (xa, ya) = Self::axes(width, height, edges, moments);
-        plan::prepare(mesh, &xa, &ya, moments).map(|p| p.2)
+        plan::prepare(mesh, &xa, &ya, moments, None).map(|p| p.2)
     }
 
     fn axes(width: usize, height: usize, edges: Edges, moments: bool) -> (Axis, Axis) {
@@ -173,6 +198,7 @@ impl SurfaceMeasure {
         self.moments
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn build(
         mesh: &Mesh,
         width: usize,
@@ -181,10 +207,11 @@ impl SurfaceMeasure {
         xa: Axis,
         ya: Axis,
         moments: bool,
+        weights: Option<&[f64]>,
     ) -> Result<SurfaceMeasure> {
         assert!(width > 0 && height > 0, "texture size must be positive");
         let ny = ya.cells();
-        let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments)?;
+        let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments, weights)?;
 
         // Bin triangles by the bands of real rows they reach (after folding).
         let bands = ny.div_ceil(BAND_ROWS);
@@ -228,7 +255,10 @@ impl SurfaceMeasure {
             moments,
             bands,
             stats,
-            stretch: moments.then(|| Stretch::new(mesh, width, height, edges)),
+            // A reweighted measure takes the stretch of the one it reweights.
+            stretch: (moments && weights.is_none())
+                .then(|| Stretch::new(mesh, width, height, edges)),
+            mesh: (moments && weights.is_none()).then(|| std::sync::Arc::new(mesh.clone())),
         })
     }
 

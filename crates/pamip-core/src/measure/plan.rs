@@ -58,7 +58,13 @@ impl MeasurePlan {
     pub fn storage_bytes(&self) -> u64 {
         let run = 24;
         let cut = if self.moments { 8 + 72 } else { 8 + 8 };
-        self.runs * run + self.cut_cells * cut + self.rows * 16
+        // A measure with moments keeps a copy of its triangles (`SurfaceMeasure::reweighted`).
+        let triangles = if self.moments {
+            self.surface_triangles as u64 * std::mem::size_of::<crate::mesh::Triangle>() as u64
+        } else {
+            0
+        };
+        self.runs * run + self.cut_cells * cut + self.rows * 16 + triangles
     }
 
     /// Upper bound on the bytes the measurement needs while it runs, on `threads` threads:
@@ -80,6 +86,7 @@ pub(super) fn prepare(
     xa: &Axis,
     ya: &Axis,
     moments: bool,
+    weights: Option<&[f64]>,
 ) -> Result<(Vec<Prepared>, MeasureStats, MeasurePlan)> {
     let (nx, ny) = (xa.cells() as u64, ya.cells() as u64);
     let mut plan = MeasurePlan {
@@ -122,6 +129,12 @@ pub(super) fn prepare(
             continue;
         }
         stats.surface_area += area;
+        let rho = match weights.map(|w| w[i]) {
+            None => rho,
+            Some(w) if w > 0.0 && (rho * w).is_finite() => rho * w,
+            // Weighted out: it carries nothing in this measure.
+            Some(_) => continue,
+        };
         let v = |k: usize| [t.uv[k].x, t.uv[k].y];
         // Counter-clockwise, as the boundary integrals of `column_moments` assume.
         let poly = if uv_area > 0.0 {

@@ -35,16 +35,21 @@ pub struct Stretch {
     pub bh: usize,
     /// Texels per block side along each axis (`BLOCK`, or the whole axis when smaller).
     block: (f64, f64),
-    /// `[u factor, v factor]` per block, row-major.
-    factors: Vec<[f32; 2]>,
+    /// `[u factor, v factor, sigma_2 / sigma_1]` per block, row-major.
+    factors: Vec<[f32; 3]>,
     /// Whether some triangle crosses a texture border along `u` (`[0]`) or `v` (`[1]`): only
     /// then does the surface continue across it, through the edge mode.
     pub crosses: [bool; 2],
 }
 
-/// `(|grad u| / sigma_1, |grad v| / sigma_1)` of one triangle with UVs in level-0 texels, or
-/// `None` when it is degenerate.
-pub fn triangle_factors(pos: [glam::DVec3; 3], uv: [glam::DVec2; 3]) -> Option<[f64; 2]> {
+/// The singular values `(sigma_1, sigma_2)` of one triangle's map from its surface to UV
+/// (UV units per unit of surface length: with UVs in level-0 texels, the texels a unit of
+/// surface spans along the most and the least stretched direction), and
+/// `(|grad u|, |grad v|)`; `None` when it is degenerate.
+pub fn triangle_jacobian(
+    pos: [glam::DVec3; 3],
+    uv: [glam::DVec2; 3],
+) -> Option<([f64; 2], [f64; 2])> {
     let (e1, e2) = (pos[1] - pos[0], pos[2] - pos[0]);
     let (d1, d2) = (uv[1] - uv[0], uv[2] - uv[0]);
     // Gram matrix of the surface edges, and J J^T = D G^-1 D^T with D = [d1 d2].
@@ -67,10 +72,24 @@ pub fn triangle_factors(pos: [glam::DVec3; 3], uv: [glam::DVec2; 3]) -> Option<[
     if sigma1_sq.is_nan() || sigma1_sq <= 0.0 || !sigma1_sq.is_finite() {
         return None;
     }
-    Some([
-        (suu.max(0.0) / sigma1_sq).sqrt().min(1.0),
-        (svv.max(0.0) / sigma1_sq).sqrt().min(1.0),
-    ])
+    let sigma2_sq = (0.5 * (tr - disc)).max(0.0);
+    Some((
+        [sigma1_sq.sqrt(), sigma2_sq.sqrt()],
+        [suu.max(0.0).sqrt(), svv.max(0.0).sqrt()],
+    ))
+}
+
+/// `(|grad u| / sigma_1, |grad v| / sigma_1)` of one triangle with UVs in level-0 texels, or
+/// `None` when it is degenerate.
+pub fn triangle_factors(pos: [glam::DVec3; 3], uv: [glam::DVec2; 3]) -> Option<[f64; 2]> {
+    let (s, g) = triangle_jacobian(pos, uv)?;
+    Some([(g[0] / s[0]).min(1.0), (g[1] / s[0]).min(1.0)])
+}
+
+/// `sigma_2 / sigma_1` of one triangle (1: isotropic), or `None` when it is degenerate.
+pub fn triangle_ratio(pos: [glam::DVec3; 3], uv: [glam::DVec2; 3]) -> Option<f64> {
+    let (s, _) = triangle_jacobian(pos, uv)?;
+    Some((s[1] / s[0]).clamp(0.0, 1.0))
 }
 
 impl Stretch {
@@ -79,15 +98,20 @@ impl Stretch {
         let bw = width.div_ceil(BLOCK);
         let bh = height.div_ceil(BLOCK);
         let block = (width as f64 / bw as f64, height as f64 / bh as f64);
-        let mut acc = vec![[0.0f64; 3]; bw * bh];
+        let mut acc = vec![[0.0f64; 4]; bw * bh];
         let mut crosses = [false, false];
         let scale = glam::DVec2::new(width as f64, height as f64);
         for t in &mesh.triangles {
             let area = t.area();
             let uv = t.uv.map(|p| p * scale);
-            let Some(f) = triangle_factors(t.pos, uv) else {
+            let Some((sv, g)) = triangle_jacobian(t.pos, uv) else {
                 continue;
             };
+            let f = [
+                (g[0] / sv[0]).min(1.0),
+                (g[1] / sv[0]).min(1.0),
+                (sv[1] / sv[0]).clamp(0.0, 1.0),
+            ];
             if area.is_nan()
                 || area <= 0.0
                 || !area.is_finite()
@@ -123,18 +147,20 @@ impl Stretch {
                     let a = &mut acc[by * bw + edges.u.index(x, bw)];
                     a[0] += w * f[0];
                     a[1] += w * f[1];
-                    a[2] += w;
+                    a[2] += w * f[2];
+                    a[3] += w;
                     x += sx as i64;
                 }
                 y += sy as i64;
             }
         }
-        let mut img = Image::new(bw, bh, 2);
-        let used: Vec<bool> = acc.iter().map(|a| a[2] > 0.0).collect();
-        for (t, a) in img.data.chunks_mut(2).zip(&acc) {
-            if a[2] > 0.0 {
-                t[0] = (a[0] / a[2]) as f32;
-                t[1] = (a[1] / a[2]) as f32;
+        let mut img = Image::new(bw, bh, 3);
+        let used: Vec<bool> = acc.iter().map(|a| a[3] > 0.0).collect();
+        for (t, a) in img.data.chunks_mut(3).zip(&acc) {
+            if a[3] > 0.0 {
+                for k in 0..3 {
+                    t[k] = (a[k] / a[3]) as f32;
+                }
             } else {
                 t.fill(1.0);
             }
@@ -144,7 +170,7 @@ impl Stretch {
             bw,
             bh,
             block,
-            factors: img.data.chunks(2).map(|t| [t[0], t[1]]).collect(),
+            factors: img.data.chunks(3).map(|t| [t[0], t[1], t[2]]).collect(),
             crosses,
         }
     }
@@ -152,10 +178,19 @@ impl Stretch {
     /// The factors at level-0 texel position `(x, y)` (texel units, `0..width`), from the
     /// nearest block.
     pub fn at(&self, x: f64, y: f64) -> [f64; 2] {
+        let f = self.block_at(x, y);
+        [f64::from(f[0]), f64::from(f[1])]
+    }
+
+    /// The surface-weighted mean of `sigma_2 / sigma_1` at `(x, y)` (1: isotropic).
+    pub fn ratio_at(&self, x: f64, y: f64) -> f64 {
+        f64::from(self.block_at(x, y)[2])
+    }
+
+    fn block_at(&self, x: f64, y: f64) -> [f32; 3] {
         let bx = ((x / self.block.0).floor().max(0.0) as usize).min(self.bw - 1);
         let by = ((y / self.block.1).floor().max(0.0) as usize).min(self.bh - 1);
-        let f = self.factors[by * self.bw + bx];
-        [f64::from(f[0]), f64::from(f[1])]
+        self.factors[by * self.bw + bx]
     }
 }
 

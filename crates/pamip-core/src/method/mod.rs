@@ -17,7 +17,7 @@ pub mod objective;
 mod pam;
 pub mod table;
 
-pub use least_squares::SolveOptions;
+pub use least_squares::{FitFor, SolveOptions};
 pub use table::{MethodInfo, Needs};
 
 use std::fmt;

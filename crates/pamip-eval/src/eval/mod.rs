@@ -25,9 +25,11 @@
 //! end: a failed or interrupted evaluation leaves nothing.
 
 pub mod corpus;
+pub mod flip;
 pub mod html;
 pub mod images;
 pub mod load;
+pub mod overshoot;
 pub mod plot;
 
 use std::path::{Path, PathBuf};
@@ -211,6 +213,8 @@ pub struct Row {
     pub psnr: Option<f64>,
     /// RMSE of linear working values.
     pub rmse_linear: f64,
+    /// Mean FLIP over the compared pixels ([`flip`]).
+    pub flip: f64,
     /// Mean level of detail the test render's probes used.
     pub mean_lod: f64,
     /// Pixels compared.
@@ -232,6 +236,9 @@ pub struct MethodSummary {
     /// RMSE over every compared pixel of every row together (close views, with more pixels,
     /// weigh more).
     pub rmse_pooled: f64,
+    /// Mean of the rows' FLIP, and FLIP over every compared pixel of every row.
+    pub flip: f64,
+    pub flip_pooled: f64,
     /// Rows (view, distance) where this method's RMSE is above `box`'s (null without `box`).
     pub worse_than_box: Option<usize>,
     /// The largest `rmse / rmse(box)` over rows (null without `box`).
@@ -248,6 +255,8 @@ pub struct Report {
     pub settings: serde_json::Value,
     pub results: Vec<Row>,
     pub summary: Vec<MethodSummary>,
+    /// Per method, how far its levels leave the local range of level 0 ([`overshoot`]).
+    pub overshoot: Vec<overshoot::Overshoot>,
     /// Seconds: `measure`, `chains`, `truth`, `render`, `images`, `total`.
     pub timings: serde_json::Map<String, serde_json::Value>,
 }
@@ -511,6 +520,28 @@ pub fn evaluate_into(
     let (chains, measure_s) = build_chains_with(scene, &opts.methods, solve, progress)?;
     let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];
+    let t = Instant::now();
+    let overshoots: Vec<overshoot::Overshoot> = {
+        let img = &scene.texture.image;
+        let name = Path::new(&scene.mesh_name);
+        let m = crate::pipeline::measure_surface(
+            name,
+            &scene.mesh,
+            img.width,
+            img.height,
+            scene.edges,
+            false,
+        )?;
+        let areas = m.texel_areas();
+        chains
+            .iter()
+            .zip(&stored)
+            .map(|((m, _, _), levels)| {
+                overshoot::overshoot(m.name(), &scene.texture, levels, &areas, scene.edges)
+            })
+            .collect()
+    };
+    let overshoot_s = t.elapsed().as_secs_f64();
 
     let mut tr = match opts.renderer {
         Renderer::Software => TestRenderer::Software,
@@ -538,7 +569,7 @@ pub fn evaluate_into(
     let color = scene.texture.color;
     let mut results = Vec::new();
     let mut strips: Vec<images::Strip> = Vec::new();
-    let (mut truth_s, mut render_s, mut images_s) = (0.0, 0.0, 0.0);
+    let (mut truth_s, mut render_s, mut images_s, mut flip_s) = (0.0, 0.0, 0.0, 0.0);
     // Views that differ only in their anisotropy share the camera, hence the truth: it is made
     // once and kept until the last of them (keyed by the first such view and the distance).
     let views = &scene.views;
@@ -571,6 +602,8 @@ pub fn evaluate_into(
             truth_s += t.elapsed().as_secs_f64();
             progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
             let mut renders = Vec::new();
+            // Each method's render, display values and errors; FLIP for all of them at once.
+            let mut tests: Vec<(usize, Render, Vec<f32>, Errors)> = Vec::new();
             for (k, (m, _, _)) in chains.iter().enumerate() {
                 let t = Instant::now();
                 let test = match &mut tr {
@@ -593,6 +626,22 @@ pub fn evaluate_into(
                 if e.pixels == 0 {
                     continue;
                 }
+                tests.push((k, test, dtest, e));
+            }
+            let t = Instant::now();
+            let flips: Vec<f64> = {
+                use rayon::prelude::*;
+                tests
+                    .par_iter()
+                    .map(|(_, test, dtest, _)| {
+                        let (sum, n) = flip::flip_sum(test, truth, dtest, dtruth);
+                        sum / n.max(1) as f64
+                    })
+                    .collect()
+            };
+            flip_s += t.elapsed().as_secs_f64();
+            for ((k, test, dtest, e), fl) in tests.into_iter().zip(flips) {
+                let m = chains[k].0;
                 results.push(Row {
                     method: m.name().to_string(),
                     view: view.name.clone(),
@@ -600,6 +649,7 @@ pub fn evaluate_into(
                     rmse: e.rmse,
                     psnr: psnr(e.rmse),
                     rmse_linear: e.rmse_linear,
+                    flip: fl,
                     mean_lod: test.mean_lod(),
                     pixels: e.pixels,
                 });
@@ -628,6 +678,8 @@ pub fn evaluate_into(
     timings.insert("truth".into(), truth_s.into());
     timings.insert("render".into(), render_s.into());
     timings.insert("images".into(), images_s.into());
+    timings.insert("flip".into(), flip_s.into());
+    timings.insert("overshoot".into(), overshoot_s.into());
     let img = &scene.texture.image;
     let settings = serde_json::json!({
         "scene": scene.kind,
@@ -659,7 +711,9 @@ pub fn evaluate_into(
         "codec": opts.codec,
         "codec_settings": opts.codec.map(|_| format!("{:?}", opts.codec_settings)),
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
-                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
+                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE); \
+                   FLIP (LDR, NVIDIA's reference through nv-flip) over the same pixels",
+        "flip_pixels_per_degree": flip::PIXELS_PER_DEGREE,
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \
                   that hit the mesh",
     });
@@ -667,6 +721,7 @@ pub fn evaluate_into(
         settings,
         results,
         summary,
+        overshoot: overshoots,
         timings,
     };
     let t = Instant::now();
@@ -725,6 +780,12 @@ pub fn summarize(rows: &[Row], chains: &[BuiltChain]) -> Vec<MethodSummary> {
                     let px: usize = mine.iter().map(|r| r.pixels).sum();
                     let se: f64 = mine.iter().map(|r| r.rmse * r.rmse * r.pixels as f64).sum();
                     (se / px.max(1) as f64).sqrt()
+                },
+                flip: mine.iter().map(|r| r.flip).sum::<f64>() / n,
+                flip_pooled: {
+                    let px: usize = mine.iter().map(|r| r.pixels).sum();
+                    let s: f64 = mine.iter().map(|r| r.flip * r.pixels as f64).sum();
+                    s / px.max(1) as f64
                 },
                 worse_than_box: has_box.then(|| {
                     mine.iter()

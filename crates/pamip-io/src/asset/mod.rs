@@ -106,6 +106,10 @@ pub struct GltfOptions {
     /// batch` made before this option existed still match.
     #[serde(skip_serializing_if = "is_default_tolerance")]
     pub tolerance: f64,
+    /// The sampler `pam-render` fits its chains for (`--fit-for`); left out of the JSON when
+    /// it is the default, as `tolerance`.
+    #[serde(skip_serializing_if = "is_default_fit_for")]
+    pub fit_for: crate::method::FitFor,
     /// Cancels the run (a binding's Ctrl-C): the solves stop and nothing is written.
     #[serde(skip)]
     pub cancel: Cancel,
@@ -116,6 +120,10 @@ pub struct GltfOptions {
 
 fn is_default_tolerance(t: &f64) -> bool {
     *t == SolveOptions::default().tolerance
+}
+
+fn is_default_fit_for(f: &crate::method::FitFor) -> bool {
+    *f == crate::method::FitFor::default()
 }
 
 impl Default for GltfOptions {
@@ -131,6 +139,7 @@ impl Default for GltfOptions {
             etc1s: Default::default(),
             zstd_level: encode::DEFAULT_ZSTD_LEVEL,
             tolerance: SolveOptions::default().tolerance,
+            fit_for: Default::default(),
             cancel: Cancel::NEVER,
             gutter: crate::gutter::Gutter::default(),
         }
@@ -787,6 +796,7 @@ fn make_chain(
     let solve = SolveOptions {
         tolerance: opts.tolerance,
         cancel: opts.cancel,
+        fit_for: opts.fit_for,
         ..SolveOptions::default()
     };
     let mut method = opts.method;

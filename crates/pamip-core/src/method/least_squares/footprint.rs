@@ -22,9 +22,14 @@
 
 use rayon::prelude::*;
 
+use super::FitFor;
 use crate::edge::{EdgeMode, Edges};
 use crate::image::Image;
 use crate::measure::Stretch;
+
+/// The largest anisotropy of the anisotropic sampler modelled (EXT_texture_filter_anisotropic's
+/// common maximum, and the evaluation's `--aniso 16`).
+pub(crate) const MAX_ANISO: f64 = 16.0;
 
 /// Gauss-Legendre nodes and weights on `[0, 1]`, two per octave (exact for cubics in
 /// `lambda`; against five nodes `T_l` moves by at most the figure `gauss_nodes_suffice`
@@ -66,6 +71,11 @@ pub(crate) struct Footprint<'a> {
     /// Box sides relative to a pixel's footprint: `1` for the method (see DESIGN.md section 9
     /// for the measurements behind it); `0` leaves `f` itself wherever a grid texel can hold it.
     pub scale: f64,
+    /// The sampler whose footprints and levels of detail the targets model.
+    pub fit_for: FitFor,
+    /// Weigh the levels of detail under a level's hat by the pixels that show them: a view
+    /// one octave farther shows a quarter of the pixels, so `4^-(lambda - l)`.
+    pub pixel_weights: bool,
 }
 
 impl<'a> Footprint<'a> {
@@ -122,6 +132,8 @@ impl<'a> Footprint<'a> {
             sat,
             nodes: NODES,
             scale: 1.0,
+            fit_for: FitFor::default(),
+            pixel_weights: true,
         }
     }
 
@@ -251,16 +263,29 @@ impl<'a> Footprint<'a> {
         fallback: impl Fn(usize, usize, &mut [f64]) + Sync,
     ) -> Vec<f32> {
         let coarsest = levels - 1;
-        // (lambda, weight) over the octaves that see level l.
+        // (lambda, weight) over the octaves that see level l: the trilinear hat, times the
+        // pixels a view at that level of detail has (relative to lambda = l).
+        let tilt = |d: f64| {
+            if self.pixel_weights {
+                (-2.0 * d).exp2()
+            } else {
+                1.0
+            }
+        };
         let mut lods: Vec<(f64, f64)> = Vec::new();
         for &(t, wt) in self.nodes {
             if l >= 1 {
-                lods.push((l as f64 - 1.0 + t, wt * t));
+                lods.push((l as f64 - 1.0 + t, wt * t * tilt(t - 1.0)));
             }
             if l < coarsest {
-                lods.push((l as f64 + t, wt * (1.0 - t)));
+                lods.push((l as f64 + t, wt * (1.0 - t) * tilt(t)));
             }
         }
+        let (tri, aniso) = match self.fit_for {
+            FitFor::Trilinear => (true, false),
+            FitFor::Anisotropic => (false, true),
+            FitFor::Both => (true, true),
+        };
         let (sx, sy) = (self.w as f64 / tw as f64, self.h as f64 / th as f64);
         let ch = self.ch;
         let mut out = vec![0.0f32; tw * th * ch];
@@ -273,18 +298,34 @@ impl<'a> Footprint<'a> {
                 for tx in 0..tw {
                     let (cx, cy) = ((tx as f64 + 0.5) * sx, (ty as f64 + 0.5) * sy);
                     let f = self.stretch.map_or([1.0, 1.0], |s| s.at(cx, cy));
+                    // The anisotropic sampler's probe count along the major axis, and its
+                    // probes' box relative to the trilinear footprint's major axis.
+                    let n = self
+                        .stretch
+                        .map_or(1.0, |s| (1.0 / s.ratio_at(cx, cy).max(1e-9)).min(MAX_ANISO));
+                    let fa = [(n * f[0]).min(1.0), (n * f[1]).min(1.0)];
                     acc.fill(0.0);
                     let mut wsum = 0.0;
-                    for &(lod, wt) in &lods {
-                        let side = self.scale * lod.exp2();
-                        let hx = 0.5 * (side * f[0]).max(sx);
-                        let hy = 0.5 * (side * f[1]).max(sy);
-                        self.box_sum(cx - hx, cx + hx, cy - hy, cy + hy, &mut sum);
-                        if sum[0] > self.min_mass {
-                            for k in 0..ch {
-                                acc[k] += wt * sum[k + 1] / sum[0];
+                    // Per sampler: box factors at its own level of detail, and its share of the
+                    // pixels (a probe lod log2 n finer sees level l from 2^log2(n) farther:
+                    // 1 / n^2 of the pixels).
+                    let samplers = [(tri, f, 1.0), (aniso, fa, 1.0 / (n * n))];
+                    for &(on, f, share) in &samplers {
+                        if !on {
+                            continue;
+                        }
+                        for &(lod, wt) in &lods {
+                            let wt = wt * share;
+                            let side = self.scale * lod.exp2();
+                            let hx = 0.5 * (side * f[0]).max(sx);
+                            let hy = 0.5 * (side * f[1]).max(sy);
+                            self.box_sum(cx - hx, cx + hx, cy - hy, cy + hy, &mut sum);
+                            if sum[0] > self.min_mass {
+                                for k in 0..ch {
+                                    acc[k] += wt * sum[k + 1] / sum[0];
+                                }
+                                wsum += wt;
                             }
-                            wsum += wt;
                         }
                     }
                     let o = &mut row[tx * ch..(tx + 1) * ch];

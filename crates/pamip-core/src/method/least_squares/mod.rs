@@ -86,8 +86,62 @@ use crate::error::Result;
 use crate::gutter::push_pull;
 use crate::image::Image;
 use crate::measure::SurfaceMeasure;
-use problem::{warm_start, Kind, Outcome, Problem};
+use problem::{warm_start, Bounds, Kind, LevelBounds, Outcome, Problem};
 use system::Assembly;
+
+/// The sampler `pam-render` fits a chain for (`--fit-for`; `docs/pam-render.md`).
+///
+/// * `Trilinear`: trilinear filtering (no anisotropy; three.js's default), whose level of
+///   detail follows the footprint's major axis: the targets are the footprint means at that
+///   level of detail, weighted by the pixels that sample each level.
+/// * `Anisotropic`: 16x anisotropic filtering (what engines commonly force), whose probes
+///   take their level of detail from the minor axis (or a sixteenth of the major one): the
+///   targets are the means over each probe's own square, weighted likewise.
+/// * `Both`: half the views with each sampler: each texel's target is the mix of the two,
+///   weighted by the pixels each sampler shows it in.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum FitFor {
+    Trilinear,
+    Anisotropic,
+    #[default]
+    Both,
+}
+
+impl FitFor {
+    pub const NAMES: [&'static str; 3] = ["trilinear", "anisotropic", "both"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            FitFor::Trilinear => "trilinear",
+            FitFor::Anisotropic => "anisotropic",
+            FitFor::Both => "both",
+        }
+    }
+}
+
+impl std::fmt::Display for FitFor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FitFor {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "trilinear" => Ok(FitFor::Trilinear),
+            "anisotropic" => Ok(FitFor::Anisotropic),
+            "both" => Ok(FitFor::Both),
+            _ => Err(format!(
+                "unknown sampler '{s}' (expected one of: {})",
+                FitFor::NAMES.join(", ")
+            )),
+        }
+    }
+}
 
 /// How the least-squares methods solve their systems.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -104,6 +158,8 @@ pub struct SolveOptions {
     /// Checked at every iteration and between solves: a cancelled build stops with
     /// [`crate::Error::Cancelled`]. Default: never cancelled.
     pub cancel: Cancel,
+    /// The sampler `pam-render` fits its chain for (the other methods ignore it).
+    pub fit_for: FitFor,
 }
 
 impl Default for SolveOptions {
@@ -114,6 +170,7 @@ impl Default for SolveOptions {
             bounds: None,
             regularization: 1e-6,
             cancel: Cancel::NEVER,
+            fit_for: FitFor::default(),
         }
     }
 }
@@ -131,11 +188,14 @@ fn group_size(channels: usize, texels: usize, vectors: usize) -> usize {
         .min(channels.max(1))
 }
 
-/// Solves `sys` for every channel, writing the used texels of `out` (images of its levels).
+/// Solves `sys` for every channel, writing the used texels of `out` (images of its levels);
+/// `local` (the constrained methods only): per-texel bounds of the problem's levels, within
+/// `bounds`.
 fn solve_all(
     sys: &Problem,
     opts: &SolveOptions,
     bounds: Option<(f64, f64)>,
+    local: Option<&[LevelBounds]>,
     out: &mut [Image],
 ) -> Vec<Outcome> {
     let ch = sys.asm.channels;
@@ -145,6 +205,13 @@ fn solve_all(
     let mut c0 = 0;
     while c0 < ch && !opts.cancel.is_cancelled() {
         let gs = g.min(ch - c0);
+        let bounds = bounds.map(|(lo, hi)| Bounds {
+            lo,
+            hi,
+            local,
+            channels: ch,
+            c0,
+        });
         let o = match gs {
             1 => solve_group::<1>(sys, c0, opts, bounds, out),
             2 => solve_group::<2>(sys, c0, opts, bounds, out),
@@ -161,7 +228,7 @@ fn solve_group<const G: usize>(
     sys: &Problem,
     c0: usize,
     opts: &SolveOptions,
-    bounds: Option<(f64, f64)>,
+    bounds: Option<Bounds<'_>>,
     out: &mut [Image],
 ) -> Outcome {
     let mut x = warm_start::<G>(sys, c0, bounds);
@@ -259,15 +326,17 @@ fn levels(
     opts: &SolveOptions,
 ) -> (Vec<Image>, SolverReport) {
     let asm = system::assemble_with(measure, level0, method.trilinear);
-    solve_assembly(&asm, level0.channels, edges, method, opts)
+    solve_assembly(&asm, level0.channels, edges, method, opts, None)
 }
 
+/// Solves `asm` for `method`; `local` (constrained methods): per-texel bounds of every level.
 fn solve_assembly(
     asm: &Assembly,
     channels: usize,
     edges: Edges,
     method: LsMethod,
     opts: &SolveOptions,
+    local: Option<&[LevelBounds]>,
 ) -> (Vec<Image>, SolverReport) {
     let mut out: Vec<Image> = asm
         .levels
@@ -286,7 +355,7 @@ fn solve_assembly(
     if method.trilinear {
         if !asm.levels.is_empty() {
             let sys = Problem::new(asm, Kind::Trilinear, eps);
-            for o in solve_all(&sys, opts, bounds, &mut out) {
+            for o in solve_all(&sys, opts, bounds, local, &mut out) {
                 report.iterations.push(o.iterations);
                 report.relative_residual = report.relative_residual.max(o.residual);
             }
@@ -300,7 +369,8 @@ fn solve_assembly(
             .enumerate()
             .map(|(li, img)| {
                 let mut sys = Problem::new(asm, Kind::Bilinear(li), eps);
-                let outcomes = solve_all(&sys, opts, bounds, std::slice::from_mut(img));
+                let local = local.map(|l| &l[li..li + 1]);
+                let outcomes = solve_all(&sys, opts, bounds, local, std::slice::from_mut(img));
                 (outcomes, sys.used.pop().unwrap_or_default())
             })
             .collect();

@@ -13,7 +13,7 @@
 use rayon::prelude::*;
 
 use super::operator::{self, chunks, reduce, split_mut, split_ref};
-use super::problem::{relative, residual, zeros, Outcome, Problem};
+use super::problem::{relative, residual, zeros, Bounds, Outcome, Problem};
 use crate::cancel::Cancel;
 
 /// What an MPRGP iteration does in one channel.
@@ -47,7 +47,7 @@ pub(super) fn mprgp<const G: usize>(
     sys: &Problem,
     c0: usize,
     x: &mut [Vec<f64>],
-    (lo, hi): (f64, f64),
+    bounds: Bounds<'_>,
     tol: f64,
     max_it: usize,
     cancel: Cancel,
@@ -55,8 +55,8 @@ pub(super) fn mprgp<const G: usize>(
     const GAMMA: f64 = 1.0;
     let tex = sys.texels();
     let ch = chunks(&tex);
-    let snap = 1e-13 * (hi - lo);
-    let clampx = |v: f64| {
+    let snap = 1e-13 * bounds.span();
+    let clampx = |v: f64, (lo, hi): (f64, f64)| {
         if v <= lo + snap {
             lo
         } else if v >= hi - snap {
@@ -97,9 +97,12 @@ pub(super) fn mprgp<const G: usize>(
     let mut rz = [0.0; G];
     let mut it = 0;
     // Free gradient phi, chopped gradient beta of one coefficient.
-    let split = |x: f64, g: f64| -> (f64, f64) {
+    let split = |x: f64, g: f64, (lo, hi): (f64, f64)| -> (f64, f64) {
         if x > lo && x < hi {
             (g, 0.0)
+        } else if lo >= hi {
+            // A coefficient fixed by its bounds: no gradient moves it.
+            (0.0, 0.0)
         } else if x <= lo {
             (0.0, g.min(0.0))
         } else {
@@ -116,10 +119,15 @@ pub(super) fn mprgp<const G: usize>(
             q[pos]
                 .par_chunks_mut(G)
                 .zip(x[pos].par_chunks(G).zip(g[pos].par_chunks(G)))
+                .enumerate()
                 .with_min_len(operator::CHUNK)
-                .for_each(|(q, (x, g))| {
+                .for_each(|(j, (q, (x, g)))| {
                     for k in 0..G {
-                        q[k] = if lanes[k] { split(x[k], g[k]).0 } else { 0.0 };
+                        q[k] = if lanes[k] {
+                            split(x[k], g[k], bounds.at(pos, j, k)).0
+                        } else {
+                            0.0
+                        };
                     }
                 });
         }
@@ -129,12 +137,14 @@ pub(super) fn mprgp<const G: usize>(
             let part = t[pos]
                 .par_chunks_mut(G)
                 .zip(x[pos].par_chunks(G).zip(g[pos].par_chunks(G)))
+                .enumerate()
                 .with_min_len(operator::CHUNK)
                 .fold(
                     || [0.0; G],
-                    |mut acc, (t, (x, g))| {
+                    |mut acc, (j, (t, (x, g)))| {
                         for k in 0..G {
-                            let (phi, _) = split(x[k], g[k]);
+                            let (lo, hi) = bounds.at(pos, j, k);
+                            let (phi, _) = split(x[k], g[k], (lo, hi));
                             if !(x[k] > lo && x[k] < hi) {
                                 t[k] = 0.0;
                             }
@@ -171,7 +181,8 @@ pub(super) fn mprgp<const G: usize>(
                         let d = 1.0 / w;
                         for k in 0..G {
                             let i = (j - a) * G + k;
-                            let (phi, beta) = split(x[i], g[i]);
+                            let (lo, hi) = bounds.at(pos, j, k);
+                            let (phi, beta) = split(x[i], g[i], (lo, hi));
                             let red = if phi > 0.0 {
                                 (d * (x[i] - lo) / abar).min(phi)
                             } else {
@@ -237,7 +248,9 @@ pub(super) fn mprgp<const G: usize>(
                             let i = (j - a) * G + k;
                             p[i] = match step[k] {
                                 Step::Done => 0.0,
-                                Step::Proportion => split(x[i], g[i]).1 * f64::from(inv[j]),
+                                Step::Proportion => {
+                                    split(x[i], g[i], bounds.at(pos, j, k)).1 * f64::from(inv[j])
+                                }
                                 Step::Cg { .. } => t[i],
                             };
                         }
@@ -258,6 +271,7 @@ pub(super) fn mprgp<const G: usize>(
                 .into_par_iter()
                 .map(|c| {
                     let (x, p, q, g) = (xs[c], ps[c], qs[c], gs[c]);
+                    let (pos, a, _) = ch[c];
                     let mut s = [0.0; 12];
                     for k in 0..G {
                         s[8 + k] = f64::INFINITY;
@@ -265,6 +279,7 @@ pub(super) fn mprgp<const G: usize>(
                     for t in 0..p.len() / G {
                         for k in 0..G {
                             let i = t * G + k;
+                            let (lo, hi) = bounds.at(pos, a + t, k);
                             s[k] += p[i] * q[i];
                             s[4 + k] += g[i] * p[i];
                             let f = if p[i] > 0.0 {
@@ -332,12 +347,13 @@ pub(super) fn mprgp<const G: usize>(
                                 q[i] = 0.0;
                                 continue;
                             }
-                            x[i] = clampx(x[i] - alpha[k] * p[i]);
+                            let (lo, hi) = bounds.at(pos, j, k);
+                            x[i] = clampx(x[i] - alpha[k] * p[i], (lo, hi));
                             g[i] -= alpha[k] * q[i];
                             if expand[k] {
-                                let (phi, _) = split(x[i], g[i]);
+                                let (phi, _) = split(x[i], g[i], (lo, hi));
                                 let w = f64::from(inv[j]);
-                                let next = clampx((x[i] - abar * phi * w).clamp(lo, hi));
+                                let next = clampx((x[i] - abar * phi * w).clamp(lo, hi), (lo, hi));
                                 q[i] = next - x[i];
                                 x[i] = next;
                             } else {
@@ -391,7 +407,7 @@ pub(super) fn mprgp<const G: usize>(
     // The KKT residual reached, from scratch.
     sys.apply::<G>(x, &mut g, false);
     residual::<G>(sys, c0, &mut g);
-    let kkt = kkt_residual::<G>(sys, x, &g, (lo, hi));
+    let kkt = kkt_residual::<G>(sys, x, &g, bounds);
     let residual = (0..G).map(|k| relative(kkt[k], b2[k])).fold(0.0, f64::max);
     Outcome {
         iterations: it,
@@ -404,7 +420,7 @@ fn kkt_residual<const G: usize>(
     sys: &Problem,
     x: &[Vec<f64>],
     r: &[Vec<f64>],
-    (lo, hi): (f64, f64),
+    bounds: Bounds<'_>,
 ) -> [f64; G] {
     let tex = sys.texels();
     let ch = chunks(&tex);
@@ -414,9 +430,12 @@ fn kkt_residual<const G: usize>(
         for j in a..b {
             for k in 0..G {
                 let i = j * G + k;
+                let (lo, hi) = bounds.at(pos, j, k);
                 let (x, g) = (x[pos][i], -r[pos][i]);
                 let gp = if x > lo && x < hi {
                     g
+                } else if lo >= hi {
+                    0.0
                 } else if x <= lo {
                     g.min(0.0)
                 } else {

@@ -229,6 +229,45 @@ impl<'a> Problem<'a> {
     }
 }
 
+/// Per texel bounds of one level: the local range of level 0 under each texel's hat
+/// ([`crate::measure::local_range`]) within the storable range, channels interleaved.
+pub(crate) struct LevelBounds {
+    pub lo: Vec<f32>,
+    pub hi: Vec<f32>,
+}
+
+/// The box a constrained solve keeps every coefficient in: the storable range `[lo, hi]`, and
+/// within it, when `local` is given, a range per texel and channel (one [`LevelBounds`] per
+/// level of the problem, in its order).
+#[derive(Clone, Copy)]
+pub(crate) struct Bounds<'a> {
+    pub lo: f64,
+    pub hi: f64,
+    pub local: Option<&'a [LevelBounds]>,
+    /// Channels of the per-texel bounds, and the first channel of the group solved.
+    pub channels: usize,
+    pub c0: usize,
+}
+
+impl Bounds<'_> {
+    /// The range of texel `j` of the problem's level `pos`, channel `c0 + k`.
+    #[inline(always)]
+    pub fn at(&self, pos: usize, j: usize, k: usize) -> (f64, f64) {
+        match self.local {
+            None => (self.lo, self.hi),
+            Some(l) => {
+                let i = j * self.channels + self.c0 + k;
+                (f64::from(l[pos].lo[i]), f64::from(l[pos].hi[i]))
+            }
+        }
+    }
+
+    /// The width of the storable range.
+    pub fn span(&self) -> f64 {
+        self.hi - self.lo
+    }
+}
+
 /// One solve's outcome: iterations and the largest relative residual over its channels.
 pub(super) struct Outcome {
     pub iterations: usize,
@@ -239,7 +278,7 @@ pub(super) struct Outcome {
 pub(super) fn warm_start<const G: usize>(
     sys: &Problem,
     c0: usize,
-    bounds: Option<(f64, f64)>,
+    bounds: Option<Bounds<'_>>,
 ) -> Vec<Vec<f64>> {
     (0..sys.used.len())
         .map(|pos| {
@@ -249,7 +288,10 @@ pub(super) fn warm_start<const G: usize>(
                 if sys.used[pos][j] {
                     for (k, t) in t.iter_mut().enumerate() {
                         let x = sys.tent(pos, j, c0 + k);
-                        *t = bounds.map_or(x, |(lo, hi)| x.clamp(lo, hi));
+                        *t = bounds.map_or(x, |b| {
+                            let (lo, hi) = b.at(pos, j, k);
+                            x.clamp(lo, hi)
+                        });
                     }
                 }
             });

@@ -19,32 +19,110 @@
 //! the coupled trilinear form of the same objective costs 3.6 times as much (measured at 1024^2
 //! on Spot) and the targets already carry what the neighbouring levels of detail see.
 
-use super::footprint::Footprint;
+use super::footprint::{Footprint, MAX_ANISO};
 use super::operator::{Block, Coefs};
+use super::problem::LevelBounds;
 use super::system::{self, Assembly};
-use super::{solve_assembly, LsMethod};
+use super::{solve_assembly, FitFor, LsMethod};
 use crate::chain::{MipChain, SolverReport};
 use crate::edge::Edges;
 use crate::error::Result;
 use crate::image::{level_count, level_size, Image};
-use crate::measure::SurfaceMeasure;
+use crate::measure::stretch::triangle_jacobian;
+use crate::measure::{local_range, SurfaceMeasure};
+use crate::mesh::Triangle;
 use crate::method::table::Source;
 use crate::method::SolveOptions;
 
 /// Working set beyond the chain and the measure: the larger of the footprint stage (texel
 /// areas, the summed-area table, `T_1`) and the solve (the least-squares working set with
-/// the couplings, `T_1` in place of level 0 and the coarser targets).
+/// the couplings, `T_1` in place of level 0, the coarser targets and the per-texel bounds).
+/// The view-weighted measure is counted by the caller (`crate::limits`), from its plan.
 pub(crate) fn render_bytes(w: usize, h: usize, channels: usize) -> u64 {
     let (n, c) = ((w * h) as u64, channels as u64);
     let footprint = 8 * n + 8 * (n + 2 * (w + h) as u64 + 1) * (c + 1) + 4 * n * c;
-    let solve = super::working_bytes(w, h, channels) + 4 * n * c + 4 * n * c / 3;
+    let bounds = 2 * 4 * n * c / 3 + 2 * 4 * (w as u64) * c * h as u64 / 2;
+    let solve = super::working_bytes(w, h, channels) + 4 * n * c + 4 * n * c / 3 + bounds;
     footprint.max(solve)
+}
+
+/// How `pam-render` is made; [`Variant::METHOD`] is the method (the others are measured in
+/// `docs/pam-render.md`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Variant {
+    /// Box sides relative to a pixel's footprint (`1`).
+    pub scale: f64,
+    /// Weigh each level's fit by the pixels that sample it ([`view_weight`]) rather than by
+    /// the surface area alone (the paper's weighting).
+    pub view_weights: bool,
+    /// Weigh the levels of detail under a level's hat by the pixels that show them.
+    pub pixel_weights: bool,
+    /// Bound every texel by the local range of level 0 under its hat
+    /// ([`crate::measure::local_range`]), not only by the storable range.
+    pub local_bounds: bool,
+}
+
+impl Variant {
+    pub const METHOD: Variant = Variant {
+        scale: 1.0,
+        view_weights: true,
+        pixel_weights: true,
+        local_bounds: true,
+    };
+
+    /// The method as it was before issue 19: surface-area weights, the plain hat over levels
+    /// of detail, the storable range only.
+    #[cfg(test)]
+    pub const PAPER: Variant = Variant {
+        scale: 1.0,
+        view_weights: false,
+        pixel_weights: false,
+        local_bounds: false,
+    };
+}
+
+/// How much a view protocol that is uniform in log-distance sees triangle `t` at each level
+/// (`w`, `h`: the texture's size), per unit of its surface, up to a factor common to all
+/// triangles: `sigma^2`, with `sigma` the level-0 texels a unit of surface spans along the axis
+/// the sampler takes its level of detail from (see `docs/pam-render.md`, "The weights").
+///
+/// A view at distance `d` gives a surface point the level of detail
+/// `lambda = log2(sigma d / d_1)` (`d_1` the distance of one texel per pixel) and `1 / d^2`
+/// pixels per unit of surface. Over distances uniform in `log2 d`, level `l` gets
+/// `integral hat(lambda - l) 4^-(lambda - log2 sigma) dlambda`, which is `C sigma^2` with the
+/// same `C` for every point and level. Trilinear filtering takes `sigma_1` (the major axis),
+/// 16x anisotropic probes `max(sigma_2, sigma_1 / 16)`; `Both` is half the views with each.
+pub(crate) fn view_weight(t: &Triangle, w: usize, h: usize, fit_for: FitFor) -> f64 {
+    let scale = glam::DVec2::new(w as f64, h as f64);
+    let Some((s, _)) = triangle_jacobian(t.pos, t.uv.map(|p| p * scale)) else {
+        return 0.0;
+    };
+    let tri = s[0] * s[0];
+    let probe = s[1].max(s[0] / MAX_ANISO);
+    let aniso = probe * probe;
+    match fit_for {
+        FitFor::Trilinear => tri,
+        FitFor::Anisotropic => aniso,
+        FitFor::Both => 0.5 * (tri + aniso),
+    }
 }
 
 /// `pam-render`.
 pub(crate) fn build_render(src: &Source<'_>) -> Result<MipChain> {
     let measure = src.measure()?;
-    let (levels, report) = levels(src.level0, measure, src.edges, src.options, 1.0);
+    // TEMPORARY (exploration, issue 19): PAMIP_EXP=vw0,pw0,lb0 switches parts off.
+    let mut v = Variant::METHOD;
+    if let Ok(e) = std::env::var("PAMIP_EXP") {
+        for p in e.split(',') {
+            match p {
+                "vw0" => v.view_weights = false,
+                "pw0" => v.pixel_weights = false,
+                "lb0" => v.local_bounds = false,
+                _ => {}
+            }
+        }
+    }
+    let (levels, report) = levels(src.level0, measure, src.edges, src.options, v)?;
     let mut out = vec![src.level0.clone()];
     out.extend(levels);
     Ok(MipChain {
@@ -53,42 +131,79 @@ pub(crate) fn build_render(src: &Source<'_>) -> Result<MipChain> {
     })
 }
 
-/// Levels `1..L` of `pam-render` with footprints `scale` times a pixel's (`1` is the method).
+/// Levels `1..L` of `pam-render`'s variant `v`.
 pub(crate) fn levels(
     level0: &Image,
     measure: &SurfaceMeasure,
     edges: Edges,
     opts: &SolveOptions,
-    scale: f64,
-) -> (Vec<Image>, SolverReport) {
-    let Some(asm) = assembly(level0, measure, edges, scale) else {
-        return (
-            Vec::new(),
-            SolverReport {
-                iterations: Vec::new(),
-                relative_residual: 0.0,
-            },
-        );
+    v: Variant,
+) -> Result<(Vec<Image>, SolverReport)> {
+    let empty = SolverReport {
+        iterations: Vec::new(),
+        relative_residual: 0.0,
+    };
+    let Some(asm) = assembly(level0, measure, edges, opts.fit_for, v)? else {
+        return Ok((Vec::new(), empty));
     };
     let method = LsMethod {
         trilinear: false,
         constrained: true,
     };
-    solve_assembly(&asm, level0.channels, edges, method, opts)
+    let local = v
+        .local_bounds
+        .then(|| local_bounds(level0, measure, edges, opts.bounds.unwrap_or((0.0, 1.0))));
+    Ok(solve_assembly(
+        &asm,
+        level0.channels,
+        edges,
+        method,
+        opts,
+        local.as_deref(),
+    ))
+}
+
+/// Per level `1..L`, each texel's local range of level 0 within the storable range
+/// `(lo, hi)` (the storable range alone where no surface lies under its hat).
+fn local_bounds(
+    level0: &Image,
+    measure: &SurfaceMeasure,
+    edges: Edges,
+    (lo, hi): (f64, f64),
+) -> Vec<LevelBounds> {
+    let areas = measure.texel_areas();
+    let (lo, hi) = (lo as f32, hi as f32);
+    (1..level_count(level0.width, level0.height))
+        .map(|l| {
+            let r = local_range(level0, &areas, edges, l);
+            let mut b = LevelBounds { lo: r.lo, hi: r.hi };
+            for (a, z) in b.lo.iter_mut().zip(b.hi.iter_mut()) {
+                if a.is_finite() {
+                    *a = a.clamp(lo, hi);
+                    *z = z.clamp(lo, hi);
+                } else {
+                    (*a, *z) = (lo, hi);
+                }
+            }
+            b
+        })
+        .collect()
 }
 
 /// `pam-render`'s systems: `M_ll` of every level with `b_l = integral phi_lj T_l rho` (see
-/// the module docs); `None` for a one-level chain.
+/// the module docs), over the view-weighted measure when `v.view_weights`; `None` for a
+/// one-level chain.
 pub(super) fn assembly(
     level0: &Image,
     measure: &SurfaceMeasure,
     edges: Edges,
-    scale: f64,
-) -> Option<Assembly> {
+    fit_for: FitFor,
+    v: Variant,
+) -> Result<Option<Assembly>> {
     let (w, h, ch) = (level0.width, level0.height, level0.channels);
     let count = level_count(w, h);
     if count < 2 {
-        return None;
+        return Ok(None);
     }
     // The targets first; the summed-area table is dropped before the assembly (they would
     // share the peak).
@@ -96,7 +211,9 @@ pub(super) fn assembly(
         let areas = measure.texel_areas();
         let mut fp = Footprint::new(level0, &areas, edges, measure.stretch());
         drop(areas);
-        fp.scale = scale;
+        fp.scale = v.scale;
+        fp.fit_for = fit_for;
+        fp.pixel_weights = v.pixel_weights;
         // T_1 on level 0's grid; where no box meets the surface, level 0 itself (the bilinear
         // level 0 of the truth, DESIGN.md section 7, reads it there too).
         let t1 = fp.level_target(1, count, w, h, false, |x, y, o| {
@@ -125,7 +242,14 @@ pub(super) fn assembly(
             .collect();
         (target0, targets)
     };
-    let mut asm = system::assemble_with(measure, &target0, true);
+    let weighted = match v.view_weights {
+        true => measure
+            .reweighted(|t| view_weight(t, w, h, fit_for))
+            .transpose()?,
+        false => None,
+    };
+    let mut asm = system::assemble_with(weighted.as_ref().unwrap_or(measure), &target0, true);
+    drop(weighted);
     drop(target0);
     // Level index li is level l = li + 1; its target sits on level index li - 1.
     for (li, tl) in (1..asm.levels.len()).zip(&targets) {
@@ -135,7 +259,7 @@ pub(super) fn assembly(
             row.b.copy_from_slice(&b[ty * lw * ch..(ty + 1) * lw * ch]);
         }
     }
-    Some(asm)
+    Ok(Some(asm))
 }
 
 /// `M_l,l-1 t` for level index `li` (`t` on level `li - 1`'s texels, `ch` interleaved).
@@ -245,8 +369,9 @@ mod tests {
         total
     }
 
-    /// pam-render's levels minimise its own objective among chains in the range: no other
-    /// method's chain (clamped to the range) does better at any level.
+    /// pam-render's levels minimise its own objective within its bounds (every texel in the
+    /// local range of level 0 under its hat): no other method's chain, projected onto those
+    /// bounds, does better at any level.
     #[test]
     fn no_chain_in_range_has_a_smaller_objective() {
         let mesh = atlas();
@@ -255,7 +380,9 @@ mod tests {
         for mode in [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror] {
             let edges = Edges::both(mode);
             let m = SurfaceMeasure::new(&mesh, w, h, edges);
-            let asm = assembly(&img, &m, edges, 1.0).unwrap();
+            let asm = assembly(&img, &m, edges, FitFor::Both, Variant::METHOD)
+                .unwrap()
+                .unwrap();
             let opts = SolveOptions {
                 tolerance: 1e-10,
                 ..SolveOptions::default()
@@ -264,6 +391,7 @@ mod tests {
                 .with_measure(&m)
                 .with_solve_options(opts);
             let render = b.build(Method::PamRender).unwrap();
+            let local = local_bounds(&img, &m, edges, (0.0, 1.0));
             for other in [
                 Method::Box,
                 Method::PamBox,
@@ -274,7 +402,14 @@ mod tests {
                 let chain = b.build(other).unwrap();
                 for li in 0..asm.levels.len() {
                     let mut c = chain.levels[li + 1].clone();
-                    c.data.iter_mut().for_each(|v| *v = v.clamp(0.0, 1.0));
+                    let lb = &local[li];
+                    for (i, v) in c.data.iter_mut().enumerate() {
+                        *v = v.clamp(lb.lo[i], lb.hi[i]);
+                    }
+                    // pam-render's own levels are inside them.
+                    for (i, v) in render.levels[li + 1].data.iter().enumerate() {
+                        assert!(*v >= lb.lo[i] && *v <= lb.hi[i], "texel {i} out of bounds");
+                    }
                     let (er, eo) = (
                         objective(&asm, li, &render.levels[li + 1]),
                         objective(&asm, li, &c),
@@ -298,7 +433,9 @@ mod tests {
         let img = Image::filled(w, h, &[0.25, 0.5]);
         let edges = Edges::both(EdgeMode::Repeat);
         let m = SurfaceMeasure::new(&mesh, w, h, edges);
-        let asm = assembly(&img, &m, edges, 1.0).unwrap();
+        let asm = assembly(&img, &m, edges, FitFor::Both, Variant::METHOD)
+            .unwrap()
+            .unwrap();
         for (li, s) in asm.levels.iter().enumerate() {
             for row in &s.rows {
                 for (jx, &den) in row.den.iter().enumerate() {
@@ -329,7 +466,11 @@ mod tests {
             tolerance: 1e-10,
             ..SolveOptions::default()
         };
-        let (levels, _) = super::levels(&img, &m, edges, &opts, 0.0);
+        let v = Variant {
+            scale: 0.0,
+            ..Variant::PAPER
+        };
+        let (levels, _) = super::levels(&img, &m, edges, &opts, v).unwrap();
         let pbc = MipBuilder::new(&img, edges)
             .with_measure(&m)
             .with_solve_options(opts)

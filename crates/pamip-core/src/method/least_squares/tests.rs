@@ -318,7 +318,10 @@ fn phases() {
                     trilinear: phase.starts_with("tri"),
                     constrained: phase.ends_with("-c"),
                 };
-                format!("{:?}", solve_assembly(&asm, 3, edges, method, &opts).1)
+                format!(
+                    "{:?}",
+                    solve_assembly(&asm, 3, edges, method, &opts, None).1
+                )
             }
             _ => String::new(),
         };

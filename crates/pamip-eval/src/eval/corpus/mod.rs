@@ -96,6 +96,18 @@ pub const SPOT_DIRECTIONS: usize = 8;
 pub const ANISO: u32 = 16;
 /// Tilt of the plane's held-out oblique views from its normal, degrees.
 pub const OBLIQUE_DEG: f64 = 60.0;
+/// The real assets (issue 19), relative to the assets directory: each scene's name, its mesh
+/// file as shipped and, where the file names no texture, the texture beside it. glTF scenes
+/// take the file's first base-colour texture and its sampler's edge modes.
+pub const REAL_ASSETS: [(&str, &str, Option<&str>); 3] = [
+    ("avocado", "real/Avocado/Avocado.gltf", None),
+    ("waterbottle", "real/WaterBottle/WaterBottle.gltf", None),
+    (
+        "blub",
+        "real/blub/blub_triangulated.obj",
+        Some("real/blub/blub_texture.png"),
+    ),
+];
 
 /// Which mesh a scene uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -105,6 +117,8 @@ pub enum CorpusMesh {
     Spot,
     /// [`scene::nonuniform_plane`].
     Plane,
+    /// A real asset: index into [`REAL_ASSETS`].
+    Real(usize),
 }
 
 /// Which texture a scene maps.
@@ -131,13 +145,13 @@ pub struct SceneSpec {
     pub content: Content,
 }
 
-/// Every scene, in the corpus's order: Spot's, then the plane's.
+/// Every scene, in the corpus's order: Spot's, the plane's, then the real assets'.
 pub fn scenes() -> Vec<SceneSpec> {
     let mut out = Vec::new();
     for mesh in [CorpusMesh::Spot, CorpusMesh::Plane] {
         let prefix = match mesh {
-            CorpusMesh::Spot => "spot",
             CorpusMesh::Plane => "plane",
+            _ => "spot",
         };
         let mut add = |what: &str, content| {
             out.push(SceneSpec {
@@ -156,6 +170,13 @@ pub fn scenes() -> Vec<SceneSpec> {
         }
         add("text", Content::Text);
         add("noise", Content::Noise);
+    }
+    for (i, (name, _, _)) in REAL_ASSETS.iter().enumerate() {
+        out.push(SceneSpec {
+            name: format!("{name}-own"),
+            mesh: CorpusMesh::Real(i),
+            content: Content::Own,
+        });
     }
     out
 }
@@ -227,7 +248,7 @@ pub fn plane_views() -> Vec<View> {
 /// Whether a view's rows are held out of tuning (see the module docs).
 pub fn is_held_out(mesh: CorpusMesh, view: &str) -> bool {
     match mesh {
-        CorpusMesh::Spot => {
+        CorpusMesh::Spot | CorpusMesh::Real(_) => {
             let dir = view.split('-').next().unwrap_or(view);
             dir.strip_prefix('v')
                 .and_then(|k| k.parse::<usize>().ok())
@@ -342,8 +363,40 @@ pub fn load(specs: &[SceneSpec], opts: &CorpusOptions, plan: &OutputPlan) -> Res
         scenes: Vec::new(),
         skipped: Vec::new(),
     };
+    // The real assets' meshes, each loaded once (None: its file is missing).
+    let mut real: Vec<Option<crate::mesh::LoadedMesh>> = Vec::new();
+    for (i, (_, file, _)) in REAL_ASSETS.iter().enumerate() {
+        let path = opts.assets.join(file);
+        let needed = specs.iter().any(|s| s.mesh == CorpusMesh::Real(i));
+        real.push(if needed && exists(&path) {
+            let m = crate::mesh::load(&path, &Default::default())?;
+            plan.input(&path);
+            plan.inputs(&m.files);
+            Some(m)
+        } else {
+            None
+        });
+    }
     for spec in specs {
+        let mut edges = edges;
         let (mesh, mesh_name, views): (&Mesh, String, Vec<View>) = match spec.mesh {
+            CorpusMesh::Real(i) => {
+                let path = opts.assets.join(REAL_ASSETS[i].1);
+                match &real[i] {
+                    Some(m) => {
+                        // As shipped: the sampler's edge modes where the file has one.
+                        edges = m.edges.unwrap_or(edges);
+                        (&m.mesh, path.display().to_string(), spot_views())
+                    }
+                    None => {
+                        out.skipped.push(Skipped {
+                            scene: spec.name.clone(),
+                            missing: path,
+                        });
+                        continue;
+                    }
+                }
+            }
             CorpusMesh::Spot => match &spot {
                 Some(m) => (&m.mesh, spot_path.display().to_string(), spot_views()),
                 None => {
@@ -372,6 +425,10 @@ pub fn load(specs: &[SceneSpec], opts: &CorpusOptions, plan: &OutputPlan) -> Res
         };
         let source = match (spec.content, spec.mesh) {
             (Content::Own, CorpusMesh::Spot) => spot.as_ref().and_then(|m| m.texture.clone()),
+            (Content::Own, CorpusMesh::Real(i)) => match REAL_ASSETS[i].2 {
+                Some(t) => Some(TextureRef::File(opts.assets.join(t))),
+                None => real[i].as_ref().and_then(|m| m.texture.clone()),
+            },
             (Content::Asset(f), _) => Some(TextureRef::File(opts.assets.join(f))),
             _ => None,
         };
@@ -395,15 +452,15 @@ pub fn load(specs: &[SceneSpec], opts: &CorpusOptions, plan: &OutputPlan) -> Res
                 (t, name)
             }
             None if matches!(spec.content, Content::Own | Content::Asset(_))
-                && spec.mesh == CorpusMesh::Spot =>
+                && spec.mesh != CorpusMesh::Plane =>
             {
-                return Err(Error::input(&spot_path, "names no texture"));
+                return Err(Error::input(file, "names no texture"));
             }
             None => generated(spec.content, opts.generated_size, &mut check)?,
         };
         let mut s = Scene::orbit(mesh.clone(), texture, edges, 1, 1, FOV_Y_DEG);
         s.kind = match spec.mesh {
-            CorpusMesh::Spot => "orbit",
+            CorpusMesh::Spot | CorpusMesh::Real(_) => "orbit",
             CorpusMesh::Plane => "plane",
         };
         s.mesh_name = mesh_name;
@@ -465,12 +522,21 @@ pub struct CorpusRow {
     pub row: Row,
 }
 
+/// One scene's overshoot, per method ([`crate::eval::overshoot`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct SceneOvershoot {
+    pub scene: String,
+    pub methods: Vec<crate::eval::overshoot::Overshoot>,
+}
+
 /// Everything `corpus.json` holds.
 #[derive(Clone, Debug, Serialize)]
 pub struct CorpusReport {
     pub settings: serde_json::Value,
     /// The tables: per scene and over the corpus, tuning and held-out rows apart.
     pub summary: Summary,
+    /// Per scene and method, how far the levels leave the local range of level 0.
+    pub overshoot: Vec<SceneOvershoot>,
     pub skipped: Vec<Skipped>,
     pub rows: Vec<CorpusRow>,
     /// Seconds per scene, and `total`.
@@ -550,6 +616,7 @@ pub fn evaluate_into(
     let t_total = Instant::now();
     let eo = opts.eval_options();
     let mut rows = Vec::new();
+    let mut overshoot = Vec::new();
     let mut timings = serde_json::Map::new();
     let total = loaded.scenes.len();
     for (index, s) in loaded.scenes.iter().enumerate() {
@@ -563,6 +630,10 @@ pub fn evaluate_into(
         let report = super::evaluate_into(&s.scene, &eo, opts.solve, &dir, plan, &mut |p| {
             progress(CorpusProgress::Eval(p))
         })?;
+        overshoot.push(SceneOvershoot {
+            scene: s.spec.name.clone(),
+            methods: report.overshoot,
+        });
         rows.extend(report.results.into_iter().map(|row| CorpusRow {
             scene: s.spec.name.clone(),
             held_out: is_held_out(s.spec.mesh, &row.view),
@@ -581,6 +652,7 @@ pub fn evaluate_into(
             "texture": s.scene.texture_name,
             "texture_size": [s.scene.texture.image.width, s.scene.texture.image.height],
             "channels": s.scene.texture.image.channels,
+            "edges": s.scene.edges,
             "views": s.scene.views.iter().map(|v| serde_json::json!({
                 "name": v.name,
                 "aniso": v.aniso,
@@ -595,7 +667,7 @@ pub fn evaluate_into(
         "text_seed": TEXT_SEED,
         "noise_seed": NOISE_SEED,
         "fov_y_deg": FOV_Y_DEG,
-        "edges": "repeat",
+        "edges": "repeat, but the real assets' glTF samplers (each scene's edges)",
         "tolerance": opts.solve.tolerance,
         "min_pixels": summary::MIN_PIXELS,
         "target": format!(
@@ -611,6 +683,7 @@ pub fn evaluate_into(
     let report = CorpusReport {
         settings,
         summary,
+        overshoot,
         skipped: loaded.skipped.clone(),
         rows,
         timings,

@@ -34,6 +34,10 @@ fn corpus_table(title: &str, lines: &[MethodLine]) -> Table {
             "method",
             "mean RMSE",
             "mean / box",
+            "pooled RMSE",
+            "pooled / box",
+            "mean FLIP",
+            "pooled FLIP",
             "worst row / box",
             "worst row",
             &target_head(),
@@ -50,6 +54,10 @@ fn corpus_table(title: &str, lines: &[MethodLine]) -> Table {
                     l.method.clone(),
                     num(Some(l.mean_rmse), 5),
                     num(l.mean_vs_box, 3),
+                    num(Some(l.pooled_rmse), 5),
+                    num(l.pooled_vs_box, 3),
+                    num(Some(l.mean_flip), 4),
+                    num(Some(l.pooled_flip), 4),
                     num(l.worst_ratio, 3),
                     // box against itself has no worst row.
                     l.worst_row
@@ -66,10 +74,12 @@ fn corpus_table(title: &str, lines: &[MethodLine]) -> Table {
     }
 }
 
-fn cells(l: &MethodLine) -> [String; 5] {
+fn cells(l: &MethodLine) -> [String; 7] {
     [
         num((l.rows > 0).then_some(l.mean_rmse), 5),
         num(l.mean_vs_box, 3),
+        num(l.pooled_vs_box, 3),
+        num((l.rows > 0).then_some(l.mean_flip), 4),
         num(l.worst_ratio, 3),
         l.above_target.to_string(),
         l.above_box.to_string(),
@@ -107,6 +117,57 @@ fn tables(r: &CorpusReport) -> Vec<Table> {
             })
             .collect(),
     });
+    // Each scene's mean FLIP, tuning rows (the lowest is the best).
+    let mut head = vec!["scene".to_string()];
+    head.extend(methods.iter().cloned());
+    out.push(Table {
+        title: "Mean FLIP, per scene (tuning rows)".into(),
+        link: None,
+        head: head.clone(),
+        rows: s
+            .scenes
+            .iter()
+            .map(|sc| {
+                let mut row = vec![sc.scene.clone()];
+                row.extend(sc.tuning.iter().map(|l| num(Some(l.mean_flip), 4)));
+                row
+            })
+            .collect(),
+    });
+    // Overshoot: per scene and method, over its levels: the largest excess (8-bit steps) and
+    // the largest share of a level's surface texels beyond their range by more than 4 steps.
+    out.push(Table {
+        title: format!(
+            "Overshoot beyond the local range of level 0 (largest excess, 8-bit steps / worst \
+             level's % of surface texels > 4 steps; target: <= {} and <= {}%)",
+            crate::eval::overshoot::TARGET_MAX_STEPS,
+            100.0 * crate::eval::overshoot::TARGET_FRACTION_ABOVE_4
+        ),
+        link: None,
+        head,
+        rows: r
+            .overshoot
+            .iter()
+            .map(|so| {
+                let mut row = vec![so.scene.clone()];
+                row.extend(methods.iter().map(|m| {
+                    so.methods
+                        .iter()
+                        .find(|o| &o.method == m)
+                        .map(|o| {
+                            format!(
+                                "{} / {:.2}%{}",
+                                o.max_steps(),
+                                100.0 * o.worst_fraction(0),
+                                if o.meets_target() { "" } else { " *" }
+                            )
+                        })
+                        .unwrap_or_else(|| "-".into())
+                }));
+                row
+            })
+            .collect(),
+    });
     let t = target_head();
     for sc in &s.scenes {
         out.push(Table {
@@ -116,11 +177,15 @@ fn tables(r: &CorpusReport) -> Vec<Table> {
                 "method",
                 "mean RMSE",
                 "/ box",
+                "pooled / box",
+                "FLIP",
                 "worst / box",
                 &t,
                 "> box",
                 "held out: mean RMSE",
                 "/ box",
+                "pooled / box",
+                "FLIP",
                 "worst / box",
                 &t,
                 "> box",

@@ -30,6 +30,16 @@ pub struct MethodLine {
     /// `mean_rmse` over `box`'s mean of the same rows (for the corpus: the mean of the scenes'
     /// ratios).
     pub mean_vs_box: Option<f64>,
+    /// Compared pixels over the rows, and the RMSE over all of them together (the second
+    /// aggregation: a close view's many pixels count for more than a distant view's few).
+    pub pixels: usize,
+    pub pooled_rmse: f64,
+    /// `pooled_rmse` over `box`'s of the same rows.
+    pub pooled_vs_box: Option<f64>,
+    /// Mean FLIP of the rows (for the corpus: the mean of the scenes' means), and FLIP over all
+    /// compared pixels together.
+    pub mean_flip: f64,
+    pub pooled_flip: f64,
     /// Rows with at least [`MIN_PIXELS`] pixels and a `box` row: those the next fields count.
     pub counted: usize,
     /// The largest `rmse / rmse(box)` over the counted rows.
@@ -111,6 +121,20 @@ fn line(method: &str, rows: &[&CorpusRow], boxes: &HashMap<Key, f64>) -> MethodL
     };
     let mean_rmse = mean(&|r| Some(r.row.rmse)).unwrap_or(0.0);
     let mean_box = mean(&|r| boxes.get(&key(r)).copied());
+    let mean_flip = mean(&|r| Some(r.row.flip)).unwrap_or(0.0);
+    let pixels: usize = mine.iter().map(|r| r.row.pixels).sum();
+    let pool = |f: &dyn Fn(&CorpusRow) -> Option<f64>| -> Option<f64> {
+        let mut s = 0.0;
+        for r in &mine {
+            s += f(r)? * r.row.pixels as f64;
+        }
+        Some(s / pixels.max(1) as f64)
+    };
+    let pooled_rmse = pool(&|r| Some(r.row.rmse * r.row.rmse))
+        .unwrap_or(0.0)
+        .sqrt();
+    let pooled_box = pool(&|r| boxes.get(&key(r)).map(|b| b * b)).map(f64::sqrt);
+    let pooled_flip = pool(&|r| Some(r.row.flip)).unwrap_or(0.0);
     let mut worst: Option<(f64, String)> = None;
     let (mut counted, mut above_t, mut above_b) = (0, 0, 0);
     for r in &mine {
@@ -133,6 +157,11 @@ fn line(method: &str, rows: &[&CorpusRow], boxes: &HashMap<Key, f64>) -> MethodL
         rows: n,
         mean_rmse,
         mean_vs_box: mean_box.map(|b| ratio(mean_rmse, b)),
+        pixels,
+        pooled_rmse,
+        pooled_vs_box: pooled_box.map(|b| ratio(pooled_rmse, b)),
+        mean_flip,
+        pooled_flip,
         counted,
         worst_ratio: worst.as_ref().map(|w| w.0),
         worst_row: worst.map(|w| w.1),
@@ -183,12 +212,32 @@ fn corpus_lines(
                             .all(|l| ls[k].mean_rmse <= l.mean_rmse)
                 })
                 .count();
+            let pixels: usize = per.iter().map(|l| l.pixels).sum();
+            let pooled = |f: &dyn Fn(&MethodLine) -> f64| {
+                per.iter().map(|l| f(l) * l.pixels as f64).sum::<f64>() / pixels.max(1) as f64
+            };
+            let pooled_rmse = pooled(&|l| l.pooled_rmse * l.pooled_rmse).sqrt();
+            // box's pooled RMSE over the same rows, from each scene's ratio.
+            let pooled_box = per
+                .iter()
+                .map(|l| {
+                    l.pooled_vs_box
+                        .map(|q| (l.pooled_rmse / q.max(1e-300)).powi(2))
+                })
+                .zip(&per)
+                .try_fold(0.0, |acc, (b, l)| b.map(|b| acc + b * l.pixels as f64))
+                .map(|s| (s / pixels.max(1) as f64).sqrt());
             MethodLine {
                 method: m.clone(),
                 rows: per.iter().map(|l| l.rows).sum(),
                 mean_rmse: per.iter().map(|l| l.mean_rmse).sum::<f64>() / n,
                 mean_vs_box: (!ratios.is_empty() && ratios.len() == per.len())
                     .then(|| ratios.iter().sum::<f64>() / ratios.len() as f64),
+                pixels,
+                pooled_rmse,
+                pooled_vs_box: pooled_box.map(|b| ratio(pooled_rmse, b)),
+                mean_flip: per.iter().map(|l| l.mean_flip).sum::<f64>() / n,
+                pooled_flip: pooled(&|l| l.pooled_flip),
                 counted: per.iter().map(|l| l.counted).sum(),
                 worst_ratio: worst.as_ref().map(|w| w.0),
                 worst_row: worst.and_then(|w| w.1),
