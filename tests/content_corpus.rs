@@ -89,6 +89,9 @@ fn the_corpus_is_frozen() {
         "plane-page",
         "plane-text",
         "plane-noise",
+        "avocado-own",
+        "waterbottle-own",
+        "blub-own",
     ];
     assert_eq!(names, want);
     let o = CorpusOptions::frozen("x");
@@ -170,7 +173,13 @@ fn every_scene_loads_the_same_texels_twice() {
     let tmp = tempfile::tempdir().unwrap();
     let assets = fake_assets(tmp.path());
     let opts = small(&assets);
-    let load = || corpus::load(&corpus::scenes(), &opts, &OutputPlan::new()).unwrap();
+    // The real assets (glTF and OBJ files as shipped) have no stand-in here: their scenes
+    // skip when missing (missing_assets_are_reported_and_the_generated_scenes_run).
+    let specs: Vec<corpus::SceneSpec> = corpus::scenes()
+        .into_iter()
+        .filter(|s| !matches!(s.mesh, CorpusMesh::Real(_)))
+        .collect();
+    let load = || corpus::load(&specs, &opts, &OutputPlan::new()).unwrap();
     let (a, b) = (load(), load());
     assert!(a.skipped.is_empty(), "{:?}", a.skipped);
     assert_eq!(a.scenes.len(), 19);
@@ -181,7 +190,7 @@ fn every_scene_loads_the_same_texels_twice() {
         assert_eq!(x.scene.views, y.scene.views, "{name}");
         assert_eq!(x.scene.mesh.triangles.len(), y.scene.mesh.triangles.len());
         let views = match x.spec.mesh {
-            CorpusMesh::Spot => 16,
+            CorpusMesh::Spot | CorpusMesh::Real(_) => 16,
             CorpusMesh::Plane => 6,
         };
         assert_eq!(x.scene.views.len(), views, "{name}");
@@ -232,8 +241,9 @@ fn missing_assets_are_reported_and_the_generated_scenes_run() {
     let out = tmp.path().join("out");
     let r = run(&corpus::scenes(), &opts, &out);
     let skipped: Vec<&str> = r.skipped.iter().map(|s| s.scene.as_str()).collect();
-    assert_eq!(skipped.len(), 16, "{skipped:?}");
+    assert_eq!(skipped.len(), 19, "{skipped:?}");
     assert!(skipped.iter().all(|s| s.starts_with("spot-")
+        || ["avocado-own", "waterbottle-own", "blub-own"].contains(s)
         || [
             "plane-astronaut",
             "plane-brick",
@@ -244,7 +254,12 @@ fn missing_assets_are_reported_and_the_generated_scenes_run() {
         ]
         .contains(s)));
     for s in &r.skipped {
-        let want = if s.scene.starts_with("spot-") {
+        let real = corpus::REAL_ASSETS
+            .iter()
+            .find(|a| s.scene == format!("{}-own", a.0));
+        let want = if let Some(a) = real {
+            none.join(a.1)
+        } else if s.scene.starts_with("spot-") {
             none.join(corpus::SPOT_MESH)
         } else {
             none.join("textures")
@@ -561,4 +576,40 @@ fn the_command_line_refuses_what_would_unfreeze_the_corpus() {
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!out.exists());
+}
+
+/// The overshoot table (issue 19): on the generated scenes (the plane's checker with one-texel
+/// lines, its text and its noise), pam-render meets the target at every level (no surface
+/// texel beyond the local range of level 0 by more than 16 steps, at most 0.1% by more than
+/// 4), while the unbounded least-squares fit does not; box and pam-box never leave it by more
+/// than their rounding in linear light. The table in `corpus.md` says so.
+#[test]
+fn pam_render_meets_the_overshoot_target_on_the_generated_scenes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = CorpusOptions {
+        methods: vec![Method::PamBox, Method::PamBilinear, Method::PamRender],
+        generated_size: 128,
+        ..small(&tmp.path().join("no-assets"))
+    };
+    let out = tmp.path().join("out");
+    let specs = corpus::select(&["plane-*".to_string()]).unwrap();
+    let r = run(&specs, &opts, &out);
+    assert_eq!(r.overshoot.len(), 3);
+    let mut unbounded = 0.0f64;
+    for so in &r.overshoot {
+        for o in &so.methods {
+            assert_eq!(o.levels.len(), 7, "{} {}", so.scene, o.method);
+            match o.method.as_str() {
+                "pam-render" => {
+                    assert!(o.meets_target(), "{} {o:?}", so.scene);
+                    assert_eq!(o.max_steps(), 0.0, "{} {o:?}", so.scene);
+                }
+                "box" | "pam-box" => assert!(o.max_steps() <= 2.0, "{} {o:?}", so.scene),
+                _ => unbounded = unbounded.max(o.max_steps()),
+            }
+        }
+    }
+    assert!(unbounded > 16.0, "pam-bilinear's overshoot: {unbounded}");
+    let md = std::fs::read_to_string(out.join("corpus.md")).unwrap();
+    assert!(md.contains("Overshoot beyond the local range"), "{md}");
 }

@@ -288,3 +288,71 @@ fn kaiser_makes_each_level_from_the_previous_one_within_the_bounds() {
         }
     }
 }
+
+/// A checker with one-texel lines: the content on which least-squares fits ring most.
+fn checker_lines(w: usize, h: usize) -> Image {
+    let mut img = Image::new(w, h, 3);
+    for y in 0..h {
+        for x in 0..w {
+            let v = if x % 9 == 0 || y % 7 == 0 || ((x / 4) + (y / 4)) % 2 == 0 {
+                0.95
+            } else {
+                0.05
+            };
+            let t = img.texel_mut(x, y);
+            t.copy_from_slice(&[v, 1.0 - v, 0.5 * v]);
+        }
+    }
+    img
+}
+
+/// pam-render has no overshoot, by construction: on generated atlases (charts of 100-fold
+/// density differences, slivers, a lone small chart), on noise and on hard one-texel lines,
+/// in every edge mode and for power-of-two and odd sizes, every texel whose hat meets the
+/// surface lies within the local range of level 0 under its hat, at every level and for
+/// every sampler it can be fitted for.
+#[test]
+fn pam_render_never_leaves_the_local_range_of_level_0() {
+    use pamip::measure::local_range;
+    use pamip::method::{FitFor, SolveOptions};
+    for mesh in [common::atlas(), common::sparse(), common::square(3.0)] {
+        for (w, h) in [(64, 64), (45, 30)] {
+            for (k, img) in [common::noise(w, h, 3, 7), checker_lines(w, h)]
+                .into_iter()
+                .enumerate()
+            {
+                for mode in MODES {
+                    for fit_for in [FitFor::Trilinear, FitFor::Anisotropic, FitFor::Both] {
+                        let edges = Edges::both(mode);
+                        let measure = SurfaceMeasure::new(&mesh, w, h, edges);
+                        let areas = measure.texel_areas();
+                        let chain = MipBuilder::new(&img, edges)
+                            .with_measure(&measure)
+                            .with_solve_options(SolveOptions {
+                                fit_for,
+                                ..SolveOptions::default()
+                            })
+                            .build(Method::PamRender)
+                            .unwrap();
+                        for l in 1..chain.levels.len() {
+                            let r = local_range(&img, &areas, edges, l);
+                            let level = &chain.levels[l];
+                            for (i, v) in level.data.iter().enumerate() {
+                                if r.used[i / 3] {
+                                    assert!(
+                                        *v >= r.lo[i] && *v <= r.hi[i],
+                                        "{mode} {w}x{h} content {k} {fit_for} level {l} texel \
+                                         {}: {v} outside [{}, {}]",
+                                        i / 3,
+                                        r.lo[i],
+                                        r.hi[i]
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -3,10 +3,12 @@
 //! 8-bit steps of the stored values.
 //!
 //! For every level `l >= 1` of a chain as shipped (stored values, after gutter compaction and
-//! quantisation), each texel whose hat covers some level-0 texel with surface is compared with
-//! the minimum and maximum of those level-0 texels (stored values; both are the same texels
-//! in linear light, since the sRGB encoding is monotone) in every channel; its excess is the
-//! largest distance beyond that range, times 255. A filter with non-negative weights over the
+//! quantisation), each texel the surface touches (its own square holds a level-0 texel with
+//! surface) is compared with the minimum and maximum of the level-0 texels with surface under
+//! its hat (stored values; both are the same texels in linear light, since the sRGB encoding
+//! is monotone) in every channel; its excess is the largest distance beyond that range, times
+//! 255. (Texels whose hat meets the surface but whose square does not hold gutter colours in
+//! the methods that fill gutters by push-pull; they are not counted.) A filter with non-negative weights over the
 //! surface under the hat has none; least-squares fits ring past it where the hat meets the
 //! surface in a sliver.
 
@@ -29,7 +31,7 @@ pub const TARGET_FRACTION_ABOVE_4: f64 = 0.001;
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct LevelOvershoot {
     pub level: usize,
-    /// Texels whose hat covers level-0 texels with surface.
+    /// Texels whose square holds level-0 texels with surface.
     pub texels: usize,
     /// Of those, how many are beyond their range by more than 4, 16 and 64 steps.
     pub above_4: usize,
@@ -79,9 +81,11 @@ pub fn overshoot(
     edges: Edges,
 ) -> Overshoot {
     let stored0 = texture.to_stored(&levels[0]);
+    let (w, h) = (stored0.width, stored0.height);
     let out = (1..levels.len())
         .map(|l| {
             let r = local_range(&stored0, areas, edges, l);
+            let covered = covered(areas, w, h, r.width, r.height);
             let s = texture.to_stored(&levels[l]);
             let ch = s.channels;
             let mut lo = LevelOvershoot {
@@ -93,7 +97,7 @@ pub fn overshoot(
                 max_steps: 0.0,
             };
             for (j, &used) in r.used.iter().enumerate() {
-                if !used {
+                if !(used && covered[j]) {
                     continue;
                 }
                 lo.texels += 1;
@@ -117,4 +121,23 @@ pub fn overshoot(
         method: method.to_string(),
         levels: out,
     }
+}
+
+/// Per texel of a `lw x lh` level: whether its square holds a level-0 texel with surface (the
+/// level-0 texels `[floor(i s), ceil((i + 1) s))` along each axis, `s = w / lw`).
+fn covered(areas: &[f64], w: usize, h: usize, lw: usize, lh: usize) -> Vec<bool> {
+    let span = |n0: usize, nl: usize, j: usize| {
+        let s = n0 as f64 / nl as f64;
+        let a = (j as f64 * s).floor() as usize;
+        let b = (((j + 1) as f64 * s).ceil() as usize).min(n0);
+        a..b.max(a + 1).min(n0)
+    };
+    let mut out = vec![false; lw * lh];
+    for j in 0..lh {
+        for i in 0..lw {
+            out[j * lw + i] =
+                span(h, lh, j).any(|y| span(w, lw, i).any(|x| areas[y * w + x] > 0.0));
+        }
+    }
+    out
 }

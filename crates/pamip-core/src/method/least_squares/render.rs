@@ -153,14 +153,18 @@ pub(crate) fn levels(
     let local = v
         .local_bounds
         .then(|| local_bounds(level0, measure, edges, opts.bounds.unwrap_or((0.0, 1.0))));
-    Ok(solve_assembly(
-        &asm,
-        level0.channels,
-        edges,
-        method,
-        opts,
-        local.as_deref(),
-    ))
+    let (mut out, report) =
+        solve_assembly(&asm, level0.channels, edges, method, opts, local.as_deref());
+    // The gutter colours of texels whose hat reaches level-0 texels with surface (but not the
+    // surface itself, so the solve left them to push-pull) keep that range too.
+    if let Some(local) = &local {
+        for (img, b) in out.iter_mut().zip(local) {
+            for (i, v) in img.data.iter_mut().enumerate() {
+                *v = v.clamp(b.lo[i], b.hi[i]);
+            }
+        }
+    }
+    Ok((out, report))
 }
 
 /// Per level `1..L`, each texel's local range of level 0 within the storable range
