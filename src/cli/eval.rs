@@ -270,17 +270,27 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
             }
         );
         println!(
-            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>11} {:>13}",
-            "rank", "method", "RMSE", "PSNR dB", "pooled", "worse/box", "max RMSE/box"
+            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>7} {:>7} {:>11} {:>13}",
+            "rank",
+            "method",
+            "RMSE",
+            "PSNR dB",
+            "pooled",
+            "FLIP",
+            "pooled",
+            "worse/box",
+            "max RMSE/box"
         );
         for s in &report.summary {
             println!(
-                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>11} {:>13}",
+                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>7.4} {:>7.4} {:>11} {:>13}",
                 s.rank,
                 s.method,
                 s.rmse,
                 s.psnr,
                 s.rmse_pooled,
+                s.flip,
+                s.flip_pooled,
                 s.worse_than_box
                     .map(|n| n.to_string())
                     .unwrap_or_else(|| "-".into()),

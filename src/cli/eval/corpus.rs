@@ -143,15 +143,26 @@ pub(super) fn run(a: &EvalArgs) -> anyhow::Result<()> {
 fn print_lines(lines: &[MethodLine]) {
     let f = |x: Option<f64>| x.map_or_else(|| "-".into(), |v| format!("{v:.3}"));
     println!(
-        "    {:<26} {:>9} {:>9} {:>9} {:>10} {:>7} {:>7} {:>6}",
-        "method", "mean RMSE", "mean/box", "worst/box", ">1.02 box", ">box", "counted", "best"
+        "    {:<26} {:>9} {:>9} {:>11} {:>7} {:>9} {:>10} {:>7} {:>7} {:>6}",
+        "method",
+        "mean RMSE",
+        "mean/box",
+        "pooled/box",
+        "FLIP",
+        "worst/box",
+        ">1.02 box",
+        ">box",
+        "counted",
+        "best"
     );
     for l in lines {
         println!(
-            "    {:<26} {:>9.5} {:>9} {:>9} {:>10} {:>7} {:>7} {:>6}",
+            "    {:<26} {:>9.5} {:>9} {:>11} {:>7.4} {:>9} {:>10} {:>7} {:>7} {:>6}",
             l.method,
             l.mean_rmse,
             f(l.mean_vs_box),
+            f(l.pooled_vs_box),
+            l.mean_flip,
             f(l.worst_ratio),
             l.above_target,
             l.above_box,

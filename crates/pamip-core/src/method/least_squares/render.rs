@@ -110,18 +110,7 @@ pub(crate) fn view_weight(t: &Triangle, w: usize, h: usize, fit_for: FitFor) -> 
 /// `pam-render`.
 pub(crate) fn build_render(src: &Source<'_>) -> Result<MipChain> {
     let measure = src.measure()?;
-    // TEMPORARY (exploration, issue 19): PAMIP_EXP=vw0,pw0,lb0 switches parts off.
-    let mut v = Variant::METHOD;
-    if let Ok(e) = std::env::var("PAMIP_EXP") {
-        for p in e.split(',') {
-            match p {
-                "vw0" => v.view_weights = false,
-                "pw0" => v.pixel_weights = false,
-                "lb0" => v.local_bounds = false,
-                _ => {}
-            }
-        }
-    }
+    let v = Variant::METHOD;
     let (levels, report) = levels(src.level0, measure, src.edges, src.options, v)?;
     let mut out = vec![src.level0.clone()];
     out.extend(levels);

@@ -10,13 +10,18 @@
 //!   worst cases (`spot-checker`, `spot-text`, `spot-noise`);
 //! * `plane-*`: the built-in nonuniform plane with its own checker (`plane-own`: the 8-texel
 //!   checker with one-texel lines every 32 texels), with each texture of [`ASSET_TEXTURES`]
-//!   and with the generated `plane-text` and `plane-noise`.
+//!   and with the generated `plane-text` and `plane-noise`;
+//! * the real assets of [`REAL_ASSETS`] (issue 19), each through its file as shipped with its
+//!   own baked atlas: `avocado-own` and `waterbottle-own` (Khronos glTF sample models: the
+//!   first base-colour texture, the sampler's edge modes), `blub-own` (Keenan Crane's Blub,
+//!   OBJ, its PNG beside it). Their views and held-out split are Spot's.
 //!
 //! Generated textures are [`GENERATED_SIZE`] texels square, 8-bit sRGB: the checker is the
 //! plane's ([`crate::render::scene::plane_texture`]), the text [`content::text`] (grey,
 //! one-texel strokes, seed [`TEXT_SEED`]) and the noise [`content::noise`] (RGB, seed
 //! [`NOISE_SEED`]). Asset textures are decoded as `pamip generate` decodes them (8-bit: sRGB).
-//! Every scene's edge mode is `repeat` (the OBJ has no sampler; pamip's default).
+//! Every scene's edge mode is `repeat` (the OBJ has no sampler; pamip's default), but a glTF's
+//! sampler wins for its own scene.
 //!
 //! Views ([`spot_views`], [`plane_views`]): Spot from 8 Fibonacci directions, each with
 //! trilinear filtering (`v0`..`v7`) and with 16x anisotropic filtering (`v0-aniso16`, ...);
