@@ -46,6 +46,7 @@ fn report_json_has_the_documented_schema() {
         "rmse",
         "psnr",
         "rmse_linear",
+        "flip",
         "mean_lod",
         "pixels",
     ];
@@ -59,6 +60,9 @@ fn report_json_has_the_documented_schema() {
         assert!(r["rmse"].as_f64().unwrap() >= 0.0);
         assert!(r["pixels"].as_u64().unwrap() > 0);
         assert!(r["psnr"].as_f64().unwrap() > 0.0);
+        // FLIP is a mean over the compared pixels, in [0, 1], and some error is visible.
+        let f = r["flip"].as_f64().unwrap();
+        assert!(f > 0.0 && f <= 1.0, "{f}");
         assert!([1.0, 2.0, 4.0].contains(&r["distance"].as_f64().unwrap()));
     }
     // Distances increase the level of detail.
@@ -84,9 +88,35 @@ fn report_json_has_the_documented_schema() {
             "rmse",
             "psnr",
             "rmse_linear",
+            "rmse_pooled",
+            "flip",
+            "flip_pooled",
             "worse_than_box",
         ] {
             assert!(s.get(k).is_some(), "summary lacks {k}");
+        }
+    }
+    // The overshoot of every method, per level 1..L (the plane's 64^2 texture: 6 levels);
+    // pam-box stays within the local range of level 0 up to its rounding in linear light.
+    let over = v["overshoot"].as_array().unwrap();
+    assert_eq!(over.len(), 2);
+    for o in over {
+        let levels = o["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), 6, "{o}");
+        for l in levels {
+            for k in [
+                "level",
+                "texels",
+                "above_4",
+                "above_16",
+                "above_64",
+                "max_steps",
+            ] {
+                assert!(l.get(k).is_some(), "overshoot lacks {k}");
+            }
+            if o["method"] == "pam-box" {
+                assert!(l["max_steps"].as_f64().unwrap() <= 2.0, "{l}");
+            }
         }
     }
     let b = summary.iter().find(|s| s["method"] == "box").unwrap();
