@@ -356,3 +356,41 @@ fn pam_render_never_leaves_the_local_range_of_level_0() {
         }
     }
 }
+
+/// `fit_for` is pam-render's alone: on a stretched chart the three samplers give three
+/// different chains, and every other method's chain is the same for all three.
+#[test]
+fn fit_for_changes_pam_render_only() {
+    use pamip::method::{FitFor, SolveOptions};
+    let mesh = common::square(3.0);
+    let img = common::noise(64, 64, 3, 11);
+    let edges = Edges::both(EdgeMode::Repeat);
+    let measure = SurfaceMeasure::new(&mesh, 64, 64, edges);
+    let build = |m: Method, fit_for: FitFor| {
+        MipBuilder::new(&img, edges)
+            .with_measure(&measure)
+            .with_solve_options(SolveOptions {
+                fit_for,
+                ..SolveOptions::default()
+            })
+            .build(m)
+            .unwrap()
+            .levels
+    };
+    let all = [FitFor::Trilinear, FitFor::Anisotropic, FitFor::Both];
+    let render: Vec<_> = all.iter().map(|&f| build(Method::PamRender, f)).collect();
+    for i in 0..3 {
+        for j in i + 1..3 {
+            assert_ne!(render[i], render[j], "{} and {}", all[i], all[j]);
+        }
+    }
+    for m in [Method::PamBox, Method::PamBilinearConstrained] {
+        assert_eq!(
+            build(m, FitFor::Trilinear),
+            build(m, FitFor::Anisotropic),
+            "{m}"
+        );
+    }
+    assert_eq!("anisotropic".parse::<FitFor>(), Ok(FitFor::Anisotropic));
+    assert!("bilinear".parse::<FitFor>().is_err());
+}
