@@ -674,11 +674,12 @@ fn channels(
     })
 }
 
-/// The solver and the gutter policy of a call's `tolerance` (`None`: pamip's default) and
-/// `gutter`, checked as the CLI checks `--tolerance` and `--gutter`.
+/// The solver and the gutter policy of a call's `tolerance` (`None`: pamip's default),
+/// `fit_for` and `gutter`, checked as the CLI checks `--tolerance`, `--fit-for` and `--gutter`.
 fn process(
     py: Python<'_>,
     tolerance: Option<&Bound<'_, PyAny>>,
+    fit_for: Option<&Bound<'_, PyAny>>,
     gutter: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<ProcessOptions> {
     let tolerance = real(py, tolerance, "tolerance", SolveOptions::DEFAULT_TOLERANCE)?;
@@ -687,6 +688,9 @@ fn process(
         ..ProcessOptions::default()
     };
     p.solve.tolerance = tolerance;
+    if let Some(f) = opt_text(py, fit_for, "fit_for")? {
+        p.solve.fit_for = parse(py, "fit_for", &f)?;
+    }
     p.check().map_err(|e| py_error(py, e))?;
     Ok(p)
 }
@@ -720,10 +724,10 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 /// See the package's docstring and `pamip/__init__.pyi`.
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
-    color=None, normal_map=None, alpha=None, alpha_coverage=None, tolerance=None,
+    color=None, normal_map=None, alpha=None, alpha_coverage=None, tolerance=None, fit_for=None,
     max_memory=None, v_up=None, gutter=None),
     text_signature = "(positions, uvs, texture, *, indices=None, method=None, edge=None, \
-    color=None, normal_map=False, alpha='straight', alpha_coverage=None, tolerance=1e-06, \
+    color=None, normal_map=False, alpha='straight', alpha_coverage=None, tolerance=1e-06, fit_for='both', \
     max_memory=None, v_up=False, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
@@ -739,6 +743,7 @@ fn mip_chain<'py>(
     alpha: Option<&Bound<'py, PyAny>>,
     alpha_coverage: Option<&Bound<'py, PyAny>>,
     tolerance: Option<&Bound<'py, PyAny>>,
+    fit_for: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
     v_up: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
@@ -751,7 +756,7 @@ fn mip_chain<'py>(
         },
         color: self::color(py, color)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, fit_for, gutter)?,
         limits: limits(py, max_memory)?,
     };
     let v_up = flag(py, v_up, "v_up", false)?;
@@ -989,11 +994,11 @@ fn method_list(py: Python<'_>, names: Option<&Bound<'_, PyAny>>) -> PyResult<Opt
 #[pyfunction]
 #[pyo3(signature = (mesh, *, out=None, texture=None, texture_index=None, methods=None,
     edge=None, color=None, formats=None, codec=None, normal_map=None, alpha=None,
-    alpha_coverage=None, tolerance=None, max_memory=None, uastc_quality=None, zstd_level=None,
+    alpha_coverage=None, tolerance=None, fit_for=None, max_memory=None, uastc_quality=None, zstd_level=None,
     objective=None, gutter=None),
     text_signature = "(mesh, *, out='pamip-out', texture=None, texture_index=None, \
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=False, \
-    alpha='straight', alpha_coverage=None, tolerance=1e-06, max_memory=None, uastc_quality=2, \
+    alpha='straight', alpha_coverage=None, tolerance=1e-06, fit_for='both', max_memory=None, uastc_quality=2, \
     zstd_level=18, objective=False, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
@@ -1011,6 +1016,7 @@ fn generate<'py>(
     alpha: Option<&Bound<'py, PyAny>>,
     alpha_coverage: Option<&Bound<'py, PyAny>>,
     tolerance: Option<&Bound<'py, PyAny>>,
+    fit_for: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: Option<&Bound<'py, PyAny>>,
     zstd_level: Option<&Bound<'py, PyAny>>,
@@ -1036,7 +1042,7 @@ fn generate<'py>(
         },
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, fit_for, gutter)?,
         objective: flag(py, objective, "objective", false)?,
         output: OutputOptions {
             out: opt_path(py, out, "out")?.unwrap_or_else(|| OutputOptions::default().out),
@@ -1063,10 +1069,10 @@ fn generate<'py>(
 /// written to `output`. Returns the report as a dict.
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec=None, alpha=None,
-    alpha_coverage=None, mask_coverage=None, tolerance=None, max_memory=None,
+    alpha_coverage=None, mask_coverage=None, tolerance=None, fit_for=None, max_memory=None,
     uastc_quality=None, zstd_level=None, gutter=None),
     text_signature = "(input, output, *, method=None, codec='uastc', alpha='straight', \
-    alpha_coverage=None, mask_coverage=True, tolerance=1e-06, max_memory=None, \
+    alpha_coverage=None, mask_coverage=True, tolerance=1e-06, fit_for='both', max_memory=None, \
     uastc_quality=2, zstd_level=18, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
@@ -1079,6 +1085,7 @@ fn process_gltf<'py>(
     alpha_coverage: Option<&Bound<'py, PyAny>>,
     mask_coverage: Option<&Bound<'py, PyAny>>,
     tolerance: Option<&Bound<'py, PyAny>>,
+    fit_for: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
     uastc_quality: Option<&Bound<'py, PyAny>>,
     zstd_level: Option<&Bound<'py, PyAny>>,
@@ -1096,7 +1103,7 @@ fn process_gltf<'py>(
         alpha: parse(py, "alpha", &alpha)?,
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
         mask_coverage: flag(py, mask_coverage, "mask_coverage", true)?,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, fit_for, gutter)?,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
@@ -1114,11 +1121,11 @@ fn process_gltf<'py>(
 #[pyfunction]
 #[pyo3(signature = (mesh=None, *, out=None, scene=None, texture=None, texture_index=None,
     methods=None, views=None, distances=None, size=None, samples=None, aniso=None, edge=None,
-    color=None, fov=None, plane_texture_size=None, images=None, tolerance=None,
+    color=None, fov=None, plane_texture_size=None, images=None, tolerance=None, fit_for=None,
     max_memory=None, gutter=None),
     text_signature = "(mesh=None, *, out='pamip-eval', scene='orbit', texture=None, \
     texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1, \
-    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-06, \
+    edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-06, fit_for='both', \
     max_memory=None, gutter=None)")]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
@@ -1140,6 +1147,7 @@ fn eval<'py>(
     plane_texture_size: Option<&Bound<'py, PyAny>>,
     images: Option<&Bound<'py, PyAny>>,
     tolerance: Option<&Bound<'py, PyAny>>,
+    fit_for: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -1178,7 +1186,7 @@ fn eval<'py>(
         samples,
         image_views: count(py, images, "images", eval_defaults.image_views)?,
         renderer: ev::Renderer::Software,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, fit_for, gutter)?,
         ..Default::default()
     };
     let out = opt_path(py, out, "out")?.unwrap_or_else(|| PathBuf::from("pamip-eval"));

@@ -50,6 +50,8 @@ pub struct BenchArgs {
     /// that would need more stops with an error that says how much.
     #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
     max_memory: Option<u64>,
+    #[command(flatten)]
+    fit_for: super::FitForArg,
 }
 
 #[derive(serde::Serialize)]
@@ -76,6 +78,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let limits = Limits {
         max_memory: a.max_memory,
+    };
+    let solve = pamip::method::SolveOptions {
+        fit_for: a.fit_for.fit_for,
+        ..Default::default()
     };
     let mut methods = vec![Method::Box];
     let chosen = if a.methods.is_empty() {
@@ -151,7 +157,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         let mut box_secs = f64::NAN;
         for &m in &methods {
             let (secs, peak, iterations) =
-                time_method(&file, &mesh, &mut img, edges, m, a.repeat.max(1))?;
+                time_method(&file, &mesh, &mut img, edges, m, a.repeat.max(1), solve)?;
             if m == Method::Box {
                 box_secs = secs;
             }
@@ -249,7 +255,9 @@ fn time_phases(
             source.format,
             source.color,
         );
-        let (box_secs, _, _) = time_method(file, mesh, &mut img, edges, Method::Box, repeat)?;
+        let solve = pamip::method::SolveOptions::default();
+        let (box_secs, _, _) =
+            time_method(file, mesh, &mut img, edges, Method::Box, repeat, solve)?;
         let mut measure_secs = f64::INFINITY;
         let mut measure = None;
         for _ in 0..repeat {
@@ -301,12 +309,14 @@ fn time_method(
     edges: Edges,
     m: Method,
     repeat: usize,
+    solve: pamip::method::SolveOptions,
 ) -> anyhow::Result<(f64, usize, Option<Vec<usize>>)> {
     let methods = [m];
-    let request = ChainRequest {
+    let mut request = ChainRequest {
         measure_always: false,
         ..ChainRequest::new(file, mesh, edges, &methods)
     };
+    request.process.solve = solve;
     let mut best = f64::INFINITY;
     let mut iterations = None;
     let base = alloc_peak::reset();

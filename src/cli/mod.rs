@@ -93,13 +93,15 @@ struct Common {
     encoder: CodecArgs,
 }
 
-/// `--tolerance` and `--gutter`: how chains are made, the same options in every command that
-/// makes them.
+/// `--tolerance`, `--fit-for` and `--gutter`: how chains are made, the same options in every
+/// command that makes them.
 #[derive(Args, Debug, Clone)]
 pub struct ProcessArgs {
     /// Relative residual at which the least-squares methods stop (docs/design.md section 5).
     #[arg(long, value_name = "T", default_value_t = pamip::method::SolveOptions::DEFAULT_TOLERANCE, value_parser = parse_tolerance)]
     pub tolerance: f64,
+    #[command(flatten)]
+    pub fit_for: FitForArg,
     #[command(flatten)]
     pub gutter: GutterArg,
 }
@@ -111,6 +113,7 @@ impl ProcessArgs {
             ..ProcessOptions::default()
         };
         p.solve.tolerance = self.tolerance;
+        p.solve.fit_for = self.fit_for.fit_for;
         p
     }
 }
@@ -128,6 +131,20 @@ pub struct GutterArg {
 }
 
 pub fn parse_gutter(s: &str) -> Result<pamip::gutter::Gutter, String> {
+    s.parse()
+}
+
+/// `--fit-for`, the same option in every command that builds chains.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct FitForArg {
+    /// The sampler pam-render fits its chain for: trilinear (no anisotropic filtering, as
+    /// three.js by default), anisotropic (16x anisotropic filtering, as engines commonly force)
+    /// or both (half the views each). The other methods ignore it (docs/design.md section 9).
+    #[arg(long = "fit-for", value_name = "SAMPLER", default_value_t = pamip::method::FitFor::default(), value_parser = parse_fit_for)]
+    pub fit_for: pamip::method::FitFor,
+}
+
+pub fn parse_fit_for(s: &str) -> Result<pamip::method::FitFor, String> {
     s.parse()
 }
 

@@ -26,9 +26,11 @@
 //! end: a failed or interrupted evaluation leaves nothing.
 
 pub mod corpus;
+pub mod flip;
 pub mod html;
 pub mod images;
 pub mod load;
+pub mod overshoot;
 pub mod plot;
 
 use std::path::{Path, PathBuf};
@@ -225,6 +227,8 @@ pub struct Row {
     pub psnr: Option<f64>,
     /// RMSE of linear working values.
     pub rmse_linear: f64,
+    /// Mean FLIP over the compared pixels ([`flip`]).
+    pub flip: f64,
     /// Mean level of detail the test render's probes used.
     pub mean_lod: f64,
     /// Pixels compared.
@@ -246,6 +250,9 @@ pub struct MethodSummary {
     /// RMSE over every compared pixel of every row together (close views, with more pixels,
     /// weigh more).
     pub rmse_pooled: f64,
+    /// Mean of the rows' FLIP, and FLIP over every compared pixel of every row.
+    pub flip: f64,
+    pub flip_pooled: f64,
     /// Rows (view, distance) where this method's RMSE is above `box`'s (null without `box`).
     pub worse_than_box: Option<usize>,
     /// The largest `rmse / rmse(box)` over rows (null without `box`).
@@ -262,6 +269,8 @@ pub struct Report {
     pub settings: serde_json::Value,
     pub results: Vec<Row>,
     pub summary: Vec<MethodSummary>,
+    /// Per method, how far its levels leave the local range of level 0 ([`overshoot`]).
+    pub overshoot: Vec<overshoot::Overshoot>,
     /// Seconds: `measure`, `chains`, `truth`, `render`, `images`, `total`.
     pub timings: serde_json::Map<String, serde_json::Value>,
 }
@@ -460,7 +469,8 @@ fn psnr(rmse: f64) -> Option<f64> {
 }
 
 /// Every method's chain of `scene`, made by the chain stage of every command
-/// ([`make_chains`]: one measurement, the gutter policy of `process`), with the measuring time
+/// ([`make_chains`]: one measurement, the gutter policy of `process`), with the per-texel
+/// surface areas of that measurement (for the overshoot statistics) and the measuring time
 /// (seconds). UVs past the limits and a mesh with nothing to measure are errors naming the
 /// scene's mesh; a method that fails fails the evaluation.
 pub fn make_scene_chains(
@@ -468,20 +478,22 @@ pub fn make_scene_chains(
     methods: &[Method],
     process: ProcessOptions,
     progress: &mut dyn FnMut(Progress),
-) -> Result<(Vec<MadeChain>, f64)> {
+) -> Result<(Vec<MadeChain>, Vec<f64>, f64)> {
     let name = Path::new(&scene.mesh_name);
     let request = ChainRequest {
         process,
+        keep_texel_areas: true,
         ..ChainRequest::new(name, &scene.mesh, scene.edges, methods)
     };
     let mut texture = scene.texture.clone();
-    let made = make_chains(&request, &mut texture, &mut |stage| {
+    let mut made = make_chains(&request, &mut texture, &mut |stage| {
         if let crate::pipeline::Stage::Method(m) = stage {
             progress(Progress::Chain(m))
         }
     })?;
     let seconds = made.measure_seconds;
-    Ok((made.all_or_error()?, seconds))
+    let areas = made.texel_areas.take().unwrap_or_default();
+    Ok((made.all_or_error()?, areas, seconds))
 }
 
 /// Every file an evaluation of `scene` with `opts` may write into `out`: `report.json`,
@@ -551,9 +563,20 @@ pub fn evaluate(
     }
     crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
-    let (chains, measure_s) = make_scene_chains(scene, &opts.methods, opts.process, progress)?;
+    let (chains, areas, measure_s) =
+        make_scene_chains(scene, &opts.methods, opts.process, progress)?;
     let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];
+    let t = Instant::now();
+    let overshoots: Vec<overshoot::Overshoot> = chains
+        .iter()
+        .zip(&stored)
+        .map(|(c, levels)| {
+            let m = c.method;
+            overshoot::overshoot(m.name(), &scene.texture, levels, &areas, scene.edges)
+        })
+        .collect();
+    let overshoot_s = t.elapsed().as_secs_f64();
 
     let mut tr = match opts.renderer {
         Renderer::Software => TestRenderer::Software,
@@ -581,7 +604,7 @@ pub fn evaluate(
     let color = scene.texture.color;
     let mut results = Vec::new();
     let mut strips: Vec<images::Strip> = Vec::new();
-    let (mut truth_s, mut render_s, mut images_s) = (0.0, 0.0, 0.0);
+    let (mut truth_s, mut render_s, mut images_s, mut flip_s) = (0.0, 0.0, 0.0, 0.0);
     // Views that differ only in their anisotropy share the camera, hence the truth: it is made
     // once and kept until the last of them (keyed by the first such view and the distance).
     let views = &scene.views;
@@ -614,6 +637,8 @@ pub fn evaluate(
             truth_s += t.elapsed().as_secs_f64();
             progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
             let mut renders = Vec::new();
+            // Each method's render, display values and errors; FLIP for all of them at once.
+            let mut tests: Vec<(usize, Render, Vec<f32>, Errors)> = Vec::new();
             for (k, m) in chains.iter().map(|c| c.method).enumerate() {
                 let t = Instant::now();
                 let test = match &mut tr {
@@ -636,6 +661,22 @@ pub fn evaluate(
                 if e.pixels == 0 {
                     continue;
                 }
+                tests.push((k, test, dtest, e));
+            }
+            let t = Instant::now();
+            let flips: Vec<f64> = {
+                use rayon::prelude::*;
+                tests
+                    .par_iter()
+                    .map(|(_, test, dtest, _)| {
+                        let (sum, n) = flip::flip_sum(test, truth, dtest, dtruth);
+                        sum / n.max(1) as f64
+                    })
+                    .collect()
+            };
+            flip_s += t.elapsed().as_secs_f64();
+            for ((k, test, dtest, e), fl) in tests.into_iter().zip(flips) {
+                let m = chains[k].method;
                 results.push(Row {
                     method: m.name().to_string(),
                     view: view.name.clone(),
@@ -643,6 +684,7 @@ pub fn evaluate(
                     rmse: e.rmse,
                     psnr: psnr(e.rmse),
                     rmse_linear: e.rmse_linear,
+                    flip: fl,
                     mean_lod: test.mean_lod(),
                     pixels: e.pixels,
                 });
@@ -671,6 +713,8 @@ pub fn evaluate(
     timings.insert("truth".into(), truth_s.into());
     timings.insert("render".into(), render_s.into());
     timings.insert("images".into(), images_s.into());
+    timings.insert("flip".into(), flip_s.into());
+    timings.insert("overshoot".into(), overshoot_s.into());
     let img = &scene.texture.image;
     let settings = serde_json::json!({
         "scene": scene.kind,
@@ -702,7 +746,9 @@ pub fn evaluate(
         "codec": opts.codec.codec,
         "codec_settings": opts.codec.codec.map(|_| format!("{:?}", opts.codec.settings)),
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
-                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
+                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE); \
+                   FLIP (LDR, NVIDIA's reference through nv-flip) over the same pixels",
+        "flip_pixels_per_degree": flip::PIXELS_PER_DEGREE,
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \
                   that hit the mesh",
     });
@@ -710,6 +756,7 @@ pub fn evaluate(
         settings,
         results,
         summary,
+        overshoot: overshoots,
         timings,
     };
     let t = Instant::now();
@@ -769,6 +816,12 @@ pub fn summarize(rows: &[Row], chains: &[MadeChain]) -> Vec<MethodSummary> {
                     let px: usize = mine.iter().map(|r| r.pixels).sum();
                     let se: f64 = mine.iter().map(|r| r.rmse * r.rmse * r.pixels as f64).sum();
                     (se / px.max(1) as f64).sqrt()
+                },
+                flip: mine.iter().map(|r| r.flip).sum::<f64>() / n,
+                flip_pooled: {
+                    let px: usize = mine.iter().map(|r| r.pixels).sum();
+                    let s: f64 = mine.iter().map(|r| r.flip * r.pixels as f64).sum();
+                    s / px.max(1) as f64
                 },
                 worse_than_box: has_box.then(|| {
                     mine.iter()

@@ -50,6 +50,9 @@ pub struct ChainRequest<'a> {
     /// image-space methods (`gltf`, whose fallback is box anyway, and `bench`, which times box
     /// alone).
     pub measure_always: bool,
+    /// Keep the surface area each level-0 texel carries in [`Chains::texel_areas`] (what an
+    /// evaluation's overshoot statistics read), so that nothing measures the surface twice.
+    pub keep_texel_areas: bool,
     /// What a mesh with nothing to measure (no triangle with both a 3-D and a UV area) gets:
     /// `false`, the input error; `true`, `box` chains instead of the surface methods', with a
     /// warning (a glTF asset may map a texture that way, and box needs no surface).
@@ -69,6 +72,7 @@ impl<'a> ChainRequest<'a> {
             process: ProcessOptions::default(),
             objective: false,
             measure_always: true,
+            keep_texel_areas: false,
             box_fallback: false,
         }
     }
@@ -195,6 +199,9 @@ pub struct Chains {
     /// The surface method that `box` replaced, when [`ChainRequest::box_fallback`] found
     /// nothing to measure (the caller warns).
     pub fell_back: Option<Method>,
+    /// The surface area of each level-0 texel, when [`ChainRequest::keep_texel_areas`] (and
+    /// the surface was measured).
+    pub texel_areas: Option<Vec<f64>>,
 }
 
 impl Chains {
@@ -284,6 +291,10 @@ pub fn make_chains(
     // Last, so that the alpha coverage and the push-pull of un-premultiplying see the full
     // gutters: the blocks no sample reaches become flat.
     let reach = measure.as_ref().and_then(|m| req.process.gutter.reach(m));
+    let texel_areas = measure
+        .as_ref()
+        .filter(|_| req.keep_texel_areas)
+        .map(|m| m.texel_areas());
     drop(measure);
     let mut chains = Vec::with_capacity(built.len());
     for ((m, mut chain, seconds), objective) in built.into_iter().zip(objectives) {
@@ -309,6 +320,7 @@ pub fn make_chains(
         measure_seconds,
         objective_seconds,
         fell_back,
+        texel_areas,
     })
 }
 
