@@ -260,17 +260,27 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
             }
         );
         println!(
-            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>11} {:>13}",
-            "rank", "method", "RMSE", "PSNR dB", "pooled", "worse/box", "max RMSE/box"
+            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>7} {:>7} {:>11} {:>13}",
+            "rank",
+            "method",
+            "RMSE",
+            "PSNR dB",
+            "pooled",
+            "FLIP",
+            "pooled",
+            "worse/box",
+            "max RMSE/box"
         );
         for s in &report.summary {
             println!(
-                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>11} {:>13}",
+                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>7.4} {:>7.4} {:>11} {:>13}",
                 s.rank,
                 s.method,
                 s.rmse,
                 s.psnr,
                 s.rmse_pooled,
+                s.flip,
+                s.flip_pooled,
                 s.worse_than_box
                     .map(|n| n.to_string())
                     .unwrap_or_else(|| "-".into()),
@@ -333,7 +343,7 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     let camera = scene.orbit.camera(view, a.distance, a.scene.size);
     let frame = Frame::new(&scene.mesh, &camera);
     let process = a.scene.process.options();
-    let (chains, _) = eval::make_scene_chains(&scene, &methods, process, &mut |_| {})?;
+    let (chains, _, _) = eval::make_scene_chains(&scene, &methods, process, &mut |_| {})?;
     let stored = eval::as_stored(&scene.texture, &chains[0].levels);
     let r = if a.truth {
         render::truth(&frame, &stored[0], scene.edges, a.scene.samples)

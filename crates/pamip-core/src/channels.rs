@@ -377,8 +377,12 @@ fn match_coverage(level: &mut Image, reference: f32, target: f64, q: fn(f32) -> 
             }
         }
     };
+    // Only positive alphas move (a negative or zero one stays below the reference whatever
+    // the scale), so that a huge scale (a tiny alpha's `t / a`) never turns one infinite.
     level.data.par_chunks_mut(ch).for_each(|x| {
-        x[ch - 1] = (x[ch - 1] * scale).min(1.0);
+        if x[ch - 1] > 0.0 {
+            x[ch - 1] = (x[ch - 1] * scale).min(1.0);
+        }
     });
     // Texels of equal alpha at the boundary can make `want` unreachable by scaling alone:
     // move the texels nearest the reference across it, one quantisation step each.

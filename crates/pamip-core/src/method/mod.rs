@@ -18,7 +18,7 @@ pub mod table;
 
 pub use crate::measure::Needs;
 pub use least_squares::profile;
-pub use least_squares::SolveOptions;
+pub use least_squares::{FitFor, SolveOptions};
 pub use table::MethodInfo;
 
 use std::fmt;

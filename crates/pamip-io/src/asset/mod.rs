@@ -196,7 +196,7 @@ mod wire {
     use crate::channels::AlphaMode;
     use crate::encode::{etc1s::Etc1sOptions, uastc::UastcOptions, Codec, CodecSettings};
     use crate::gutter::Gutter;
-    use crate::method::{Method, SolveOptions};
+    use crate::method::{FitFor, Method, SolveOptions};
     use crate::pipeline::ProcessOptions;
 
     #[derive(serde::Serialize, serde::Deserialize)]
@@ -217,13 +217,21 @@ mod wire {
         #[serde(skip_serializing_if = "is_default_tolerance")]
         tolerance: f64,
         gutter: Gutter,
-        /// Left out when unset, for the same reason.
+        /// The sampler `pam-render` fits its chains for; left out when it is the default, as
+        /// `tolerance`.
+        #[serde(skip_serializing_if = "is_default_fit_for")]
+        fit_for: FitFor,
+        /// Left out when unset, as `tolerance`.
         #[serde(skip_serializing_if = "Option::is_none")]
         max_texel_density: Option<f64>,
     }
 
     fn is_default_tolerance(t: &f64) -> bool {
         *t == SolveOptions::DEFAULT_TOLERANCE
+    }
+
+    fn is_default_fit_for(f: &FitFor) -> bool {
+        *f == FitFor::default()
     }
 
     impl Default for Options {
@@ -246,6 +254,7 @@ mod wire {
                 zstd_level: o.settings.zstd_level,
                 tolerance: o.process.solve.tolerance,
                 gutter: o.process.gutter,
+                fit_for: o.process.solve.fit_for,
                 max_texel_density: o.max_texel_density,
             }
         }
@@ -255,6 +264,7 @@ mod wire {
         fn from(w: Options) -> Self {
             let mut process = ProcessOptions::default();
             process.solve.tolerance = w.tolerance;
+            process.solve.fit_for = w.fit_for;
             process.gutter = w.gutter;
             super::GltfOptions {
                 method: w.method,

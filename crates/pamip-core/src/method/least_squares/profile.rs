@@ -124,6 +124,13 @@ pub fn time_phase(
     // As the method builds it: the couplings only for the trilinear forms.
     let asm = assemble_with(measure, level0, method.trilinear);
     let t = Instant::now();
-    std::hint::black_box(solve_assembly(&asm, level0.channels, edges, method, opts));
+    std::hint::black_box(solve_assembly(
+        &asm,
+        level0.channels,
+        edges,
+        method,
+        opts,
+        None,
+    ));
     Ok(t.elapsed().as_secs_f64())
 }
