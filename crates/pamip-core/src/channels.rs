@@ -25,9 +25,6 @@
 //! assert_eq!(chain.levels[1].data, vec![1.0, 0.0, 0.0, 0.5]);
 //! ```
 
-use std::fmt;
-use std::str::FromStr;
-
 use rayon::prelude::*;
 
 use crate::chain::MipChain;
@@ -55,27 +52,12 @@ pub enum AlphaMode {
     Premultiplied,
 }
 
-impl fmt::Display for AlphaMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            AlphaMode::Straight => "straight",
-            AlphaMode::Premultiplied => "premultiplied",
-        })
-    }
-}
-
-impl FromStr for AlphaMode {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "straight" => Ok(AlphaMode::Straight),
-            "premultiplied" => Ok(AlphaMode::Premultiplied),
-            _ => Err(format!(
-                "unknown alpha mode '{s}' (expected straight or premultiplied)"
-            )),
-        }
-    }
-}
+crate::named_values!(
+    AlphaMode,
+    "alpha mode",
+    Or,
+    [Straight = "straight", Premultiplied = "premultiplied"]
+);
 
 /// What the channels of a texture mean, for filtering.
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]

@@ -1,8 +1,5 @@
 //! Colour spaces (docs/design.md section 6): sRGB data is filtered in linear light, as the GPU does.
 
-use std::fmt;
-use std::str::FromStr;
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ColorSpace {
@@ -12,31 +9,12 @@ pub enum ColorSpace {
     Linear,
 }
 
-impl ColorSpace {
-    pub const NAMES: [&'static str; 2] = ["srgb", "linear"];
-}
-
-impl fmt::Display for ColorSpace {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            ColorSpace::Srgb => "srgb",
-            ColorSpace::Linear => "linear",
-        })
-    }
-}
-
-impl FromStr for ColorSpace {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "srgb" => Ok(ColorSpace::Srgb),
-            "linear" => Ok(ColorSpace::Linear),
-            _ => Err(format!(
-                "unknown colour space '{s}' (expected srgb or linear)"
-            )),
-        }
-    }
-}
+crate::named_values!(
+    ColorSpace,
+    "colour space",
+    Or,
+    [Srgb = "srgb", Linear = "linear"]
+);
 
 /// The sRGB electro-optical transfer function (IEC 61966-2-1), encoded -> linear.
 pub fn srgb_to_linear(c: f32) -> f32 {

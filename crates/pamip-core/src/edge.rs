@@ -1,9 +1,6 @@
 //! Edge modes: how texture coordinates outside `[0, 1]` and the taps beyond the border behave
 //! (docs/design.md section 2). The same mode builds the levels and renders them.
 
-use std::fmt;
-use std::str::FromStr;
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EdgeMode {
@@ -16,9 +13,14 @@ pub enum EdgeMode {
     Mirror,
 }
 
-impl EdgeMode {
-    pub const NAMES: [&'static str; 3] = ["repeat", "clamp", "mirror"];
+crate::named_values!(
+    EdgeMode,
+    "edge mode",
+    OneOf,
+    [Repeat = "repeat", Clamp = "clamp", Mirror = "mirror"]
+);
 
+impl EdgeMode {
     /// Maps any integer texel index to one inside `0..n` (image-space filters and taps).
     pub fn index(self, i: i64, n: usize) -> usize {
         let n = n as i64;
@@ -35,31 +37,6 @@ impl EdgeMode {
             }
         };
         j as usize
-    }
-}
-
-impl fmt::Display for EdgeMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            EdgeMode::Repeat => "repeat",
-            EdgeMode::Clamp => "clamp",
-            EdgeMode::Mirror => "mirror",
-        })
-    }
-}
-
-impl FromStr for EdgeMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "repeat" => Ok(EdgeMode::Repeat),
-            "clamp" => Ok(EdgeMode::Clamp),
-            "mirror" => Ok(EdgeMode::Mirror),
-            _ => Err(format!(
-                "unknown edge mode '{s}' (expected one of: {})",
-                EdgeMode::NAMES.join(", ")
-            )),
-        }
     }
 }
 

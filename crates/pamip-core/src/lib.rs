@@ -30,6 +30,7 @@ pub mod image;
 pub mod measure;
 pub mod mesh;
 pub mod method;
+pub mod names;
 pub mod resample;
 pub mod texture;
 

@@ -21,9 +21,6 @@ pub use least_squares::profile;
 pub use least_squares::SolveOptions;
 pub use table::MethodInfo;
 
-use std::fmt;
-use std::str::FromStr;
-
 use crate::chain::MipChain;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
@@ -122,27 +119,7 @@ pub fn needs_of(methods: &[Method]) -> Needs {
         .fold(Needs::NOTHING, |n, m| n.union(m.needs()))
 }
 
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-                format!(
-                    "unknown method '{s}' (expected one of: {})",
-                    names.join(", ")
-                )
-            })
-    }
-}
+crate::named_values!(Method, "method", OneOf);
 
 /// Builds mip chains of one level-0 image, sharing the surface measure between methods.
 pub struct MipBuilder<'a> {

@@ -26,16 +26,7 @@ pub enum SceneKind {
     Plane,
 }
 
-impl std::str::FromStr for SceneKind {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "orbit" => Ok(SceneKind::Orbit),
-            "plane" => Ok(SceneKind::Plane),
-            _ => Err(format!("unknown scene '{s}' (expected orbit or plane)")),
-        }
-    }
-}
+pamip_core::named_values!(SceneKind, "scene", Or, [Orbit = "orbit", Plane = "plane"]);
 
 /// The scene and how it is seen (the options `eval` and `render` share; defaults as theirs).
 #[derive(Clone, Debug, PartialEq)]

@@ -71,16 +71,12 @@ pub enum Renderer {
     Gpu,
 }
 
-impl std::str::FromStr for Renderer {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "software" => Ok(Renderer::Software),
-            "gpu" => Ok(Renderer::Gpu),
-            _ => Err(format!("unknown renderer '{s}' (expected software or gpu)")),
-        }
-    }
-}
+pamip_core::named_values!(
+    Renderer,
+    "renderer",
+    Or,
+    [Software = "software", Gpu = "gpu"]
+);
 
 /// What the plane scene calls its mesh ([`Scene::mesh_name`]; errors about it name this).
 pub const PLANE_MESH: &str = "built-in nonuniform plane";

@@ -24,9 +24,6 @@ pub mod bc;
 pub mod etc1s;
 pub mod uastc;
 
-use std::fmt;
-use std::str::FromStr;
-
 use crate::color::ColorSpace;
 use crate::image::Image;
 use pamip_core::texture::quantize_u8;
@@ -48,43 +45,17 @@ pub enum Codec {
     Etc1s,
 }
 
+pamip_core::named_values!(
+    Codec,
+    "codec",
+    OneOf,
+    [Uastc = "uastc", Etc1s = "etc1s", Bc7 = "bc7", None = "none"]
+);
+
 impl Codec {
-    pub const NAMES: [&'static str; 4] = ["uastc", "etc1s", "bc7", "none"];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Codec::None => "none",
-            Codec::Bc7 => "bc7",
-            Codec::Uastc => "uastc",
-            Codec::Etc1s => "etc1s",
-        }
-    }
-
     /// Whether the codec is one of Basis Universal's (KTX2 only, `KHR_texture_basisu`).
     pub fn is_basis(self) -> bool {
         matches!(self, Codec::Uastc | Codec::Etc1s)
-    }
-}
-
-impl fmt::Display for Codec {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Codec {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "none" => Ok(Codec::None),
-            "bc7" => Ok(Codec::Bc7),
-            "uastc" => Ok(Codec::Uastc),
-            "etc1s" => Ok(Codec::Etc1s),
-            _ => Err(format!(
-                "unknown codec '{s}' (expected one of: {})",
-                Codec::NAMES.join(", ")
-            )),
-        }
     }
 }
 

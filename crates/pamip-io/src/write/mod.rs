@@ -100,26 +100,17 @@ pub enum FileFormat {
     Dds,
 }
 
-impl FileFormat {
-    /// The file name extension.
-    pub fn extension(self) -> &'static str {
-        match self {
-            FileFormat::Png => "png",
-            FileFormat::Ktx2 => "ktx2",
-            FileFormat::Dds => "dds",
-        }
-    }
-}
+pamip_core::named_values!(
+    FileFormat,
+    "format",
+    Or,
+    [Png = "png", Ktx2 = "ktx2", Dds = "dds"]
+);
 
-impl std::str::FromStr for FileFormat {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "png" => Ok(FileFormat::Png),
-            "ktx2" => Ok(FileFormat::Ktx2),
-            "dds" => Ok(FileFormat::Dds),
-            _ => Err(format!("unknown format '{s}' (expected png, ktx2 or dds)")),
-        }
+impl FileFormat {
+    /// The file name extension: the format's name.
+    pub fn extension(self) -> &'static str {
+        self.name()
     }
 }
 

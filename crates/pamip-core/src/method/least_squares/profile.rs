@@ -2,8 +2,6 @@
 //! stream of the base grid's cells, the assembly of the normal equations (docs/design.md
 //! section 4), the system of one solve, and each solver on a finished assembly (section 5).
 
-use std::fmt;
-use std::str::FromStr;
 use std::time::Instant;
 
 use super::problem::{Kind, Problem};
@@ -33,51 +31,20 @@ pub enum Phase {
     TrilinearConstrained,
 }
 
-impl Phase {
-    pub const ALL: [Phase; 7] = [
-        Phase::Stream,
-        Phase::Assemble,
-        Phase::System,
-        Phase::Bilinear,
-        Phase::BilinearConstrained,
-        Phase::Trilinear,
-        Phase::TrilinearConstrained,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Phase::Stream => "stream",
-            Phase::Assemble => "assemble",
-            Phase::System => "system",
-            Phase::Bilinear => "bilinear",
-            Phase::BilinearConstrained => "bilinear-c",
-            Phase::Trilinear => "trilinear",
-            Phase::TrilinearConstrained => "trilinear-c",
-        }
-    }
-}
-
-impl fmt::Display for Phase {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Phase {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Phase::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Phase::ALL.iter().map(|p| p.name()).collect();
-                format!(
-                    "unknown phase '{s}' (expected one of: {})",
-                    names.join(", ")
-                )
-            })
-    }
-}
+crate::named_values!(
+    Phase,
+    "phase",
+    OneOf,
+    [
+        Stream = "stream",
+        Assemble = "assemble",
+        System = "system",
+        Bilinear = "bilinear",
+        BilinearConstrained = "bilinear-c",
+        Trilinear = "trilinear",
+        TrilinearConstrained = "trilinear-c",
+    ]
+);
 
 /// Runs `phase` on `level0` over `measure` (which must hold the moments) and returns its
 /// seconds. The solver phases assemble first, outside the time.
