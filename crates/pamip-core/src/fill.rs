@@ -125,16 +125,7 @@ pub(crate) fn pull(
 mod tests {
     use super::*;
     use crate::edge::EdgeMode;
-
-    const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
-
-    fn garbage(w: usize, h: usize, ch: usize) -> Image {
-        let mut im = Image::new(w, h, ch);
-        for (i, v) in im.data.iter_mut().enumerate() {
-            *v = ((i * 7919) % 1000) as f32 / 10.0 - 50.0;
-        }
-        im
-    }
+    use crate::test_util::garbage;
 
     fn dist(a: &[f32], b: &[f32]) -> f32 {
         a.iter()
@@ -147,7 +138,7 @@ mod tests {
     #[test]
     fn used_texels_unchanged_and_no_nan() {
         for &(w, h) in &[(16usize, 16usize), (7, 5), (33, 17), (1, 9), (100, 70)] {
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let orig = garbage(w, h, 3);
                 let used: Vec<bool> = (0..w * h).map(|k| (k * 31 + k / 3) % 5 == 0).collect();
                 let mut im = orig.clone();
@@ -174,7 +165,7 @@ mod tests {
     #[test]
     fn single_texel_spreads_everywhere() {
         for &(w, h) in &[(16usize, 16usize), (13, 7), (5, 1)] {
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let mut im = garbage(w, h, 3);
                 let mut used = vec![false; w * h];
                 let k = (h / 2) * w + w / 3;
@@ -191,7 +182,7 @@ mod tests {
     #[test]
     fn constant_region_gives_constant_image() {
         for &(w, h) in &[(32usize, 32usize), (37, 23)] {
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let mut im = garbage(w, h, 3);
                 let mut used = vec![false; w * h];
                 for y in h / 4..h / 2 {
@@ -213,7 +204,7 @@ mod tests {
         let a = [1.0f32, 0.0, 0.0];
         let b = [0.0f32, 0.0, 1.0];
         for &(w, h) in &[(64usize, 64usize), (61, 45)] {
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let mut im = Image::filled(w, h, &[1.0, 0.0, 1.0]);
                 let mut used = vec![false; w * h];
                 // Chart A: x in [4, w/3), chart B: x in [2w/3, w - 4); rows [4, h - 4).

@@ -297,22 +297,13 @@ fn blocks(near: &[bool], w: usize, h: usize) -> (usize, usize, Vec<bool>) {
 mod tests {
     use super::*;
     use crate::edge::EdgeMode;
-
-    const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
-
-    fn garbage(w: usize, h: usize, ch: usize) -> Image {
-        let mut im = Image::new(w, h, ch);
-        for (i, v) in im.data.iter_mut().enumerate() {
-            *v = ((i * 7919) % 1000) as f32 / 10.0 - 50.0;
-        }
-        im
-    }
+    use crate::test_util::garbage;
 
     #[test]
     fn dilation_is_the_brute_force_one_in_every_mode() {
         for n in [1usize, 2, 5, 13, 40] {
             for band in [0usize, 1, 3, 16, 50] {
-                for mode in MODES {
+                for mode in EdgeMode::ALL {
                     let src: Vec<bool> = (0..n).map(|i| (i * 7 + 3) % 11 == 0).collect();
                     let mut out = vec![false; n];
                     dilate_line(&src, &mut out, mode, band);
@@ -332,7 +323,7 @@ mod tests {
     fn huge_bands_cost_what_the_line_costs() {
         let t = std::time::Instant::now();
         for n in [1usize, 2, 5, 13, 40] {
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let src: Vec<bool> = (0..n).map(|i| (i * 7 + 3) % 11 == 0).collect();
                 let (mut a, mut b) = (vec![false; n], vec![false; n]);
                 dilate_line(&src, &mut a, mode, usize::MAX);
@@ -352,7 +343,7 @@ mod tests {
     #[test]
     fn reach_keeps_every_block_within_the_band_and_compact_flattens_the_rest() {
         for &(w, h) in &[(64usize, 64usize), (45, 30), (7, 33)] {
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let edges = Edges::both(mode);
                 // Two small "charts" of touched level-0 texels.
                 let mut areas = vec![0.0; w * h];

@@ -32,6 +32,8 @@ pub mod mesh;
 pub mod method;
 pub mod names;
 pub mod resample;
+#[cfg(test)]
+mod test_util;
 pub mod texture;
 
 pub use chain::MipChain;

@@ -400,7 +400,6 @@ pub fn kaiser_level(prev: &Image, w: usize, h: usize, edges: Edges) -> Image {
 mod tests {
     use super::*;
 
-    const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
     const SIZES: [(usize, usize); 6] = [(7, 5), (16, 16), (1, 8), (8, 1), (13, 2), (200, 130)];
 
     fn hash(x: usize, y: usize, c: usize) -> f32 {
@@ -467,7 +466,7 @@ mod tests {
             // Arbitrary positive weights: still constant.
             let wts: Vec<f64> = (0..w * h).map(|k| 0.1 + (k % 7) as f64).collect();
             assert_const(&box_reduce(&im, &wts).0, &value, 1e-6);
-            for mode in MODES {
+            for mode in EdgeMode::ALL {
                 let e = Edges::both(mode);
                 for l in 1..4 {
                     let (dw, dh) = level_size(w, h, l);
@@ -579,7 +578,7 @@ mod tests {
     #[test]
     fn equal_size_is_a_copy() {
         let im = noise(9, 6, 3);
-        for mode in MODES {
+        for mode in EdgeMode::ALL {
             let e = Edges::both(mode);
             assert_eq!(tent_level(&im, 9, 6, e), im);
             assert_eq!(lanczos3_level(&im, 9, 6, e), im);
@@ -669,7 +668,7 @@ mod tests {
 
     #[test]
     fn kaiser_weights_sum_to_one_for_every_size_and_edge_mode() {
-        for mode in MODES {
+        for mode in EdgeMode::ALL {
             for (n, m) in [
                 (16, 8),
                 (451, 225),
@@ -707,7 +706,7 @@ mod tests {
         }
         // Texel 0 of the next level from the definition: taps at source centres j + 1/2 for
         // j in -6..=6 around 1, each index mapped by the mode, weights normalised.
-        for mode in MODES {
+        for mode in EdgeMode::ALL {
             let (mut num, mut den) = (0.0f64, 0.0f64);
             for j in -6i64..=6 {
                 let wt = kaiser_kernel((j as f64 + 0.5 - 1.0) / 2.0);

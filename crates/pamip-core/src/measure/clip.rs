@@ -403,13 +403,8 @@ mod column_tests {
 
     #[test]
     fn column_moments_equal_clipped_polygon_moments() {
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut r = crate::test_util::Lcg(12345);
+        let mut rnd = || r.next();
         for _ in 0..2000 {
             let mut v = [[0.0; 2]; 3];
             for p in v.iter_mut() {

@@ -3,38 +3,11 @@ use glam::{DVec2, DVec3};
 use super::*;
 use crate::edge::EdgeMode;
 use crate::mesh::Triangle;
+use crate::test_util;
 
-/// A small deterministic generator (tests must not depend on a crate's RNG stream).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
+/// `n` random triangles of radius 0.05 to 0.15 over `[lo, hi]^2`.
 fn random_mesh(n: usize, seed: u64, lo: f64, hi: f64) -> Mesh {
-    let mut r = Lcg(seed);
-    let mut triangles = Vec::new();
-    for _ in 0..n {
-        // Centres far enough inside that every vertex stays in [lo, hi].
-        let span = hi - lo - 0.3;
-        let c = DVec2::new(lo + 0.15 + span * r.next(), lo + 0.15 + span * r.next());
-        let mut uv = [DVec2::ZERO; 3];
-        let mut pos = [DVec3::ZERO; 3];
-        // Well-shaped triangles (quadrature in the tests cannot resolve slivers).
-        let (theta, radius) = (r.next() * 6.3, 0.05 + 0.1 * r.next());
-        for k in 0..3 {
-            let a = theta + k as f64 * 2.1 + 0.3 * r.next();
-            uv[k] = c + DVec2::new(a.cos(), a.sin()) * radius;
-            pos[k] = DVec3::new(r.next(), r.next(), r.next()) * 2.0;
-        }
-        triangles.push(Triangle { pos, uv });
-    }
-    Mesh { triangles }
+    test_util::random_mesh(n, seed, lo, hi, 0.1)
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -255,11 +228,7 @@ pub(crate) fn unit_square(size: f64) -> Mesh {
 fn result_is_identical_for_any_thread_count() {
     let mesh = random_mesh(300, 7, -0.5, 1.5);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        test_util::on_threads(threads, || {
             let m = SurfaceMeasure::new(&mesh, 64, 48, Edges::both(EdgeMode::Repeat));
             (0..m.ya.cells())
                 .map(|q| {

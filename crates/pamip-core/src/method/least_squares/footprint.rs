@@ -408,14 +408,7 @@ mod tests {
     #[test]
     fn gauss_nodes_suffice() {
         let (w, h) = (64, 48);
-        let mut img = Image::new(w, h, 1);
-        let mut s = 7u64;
-        for v in img.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) as f32;
-        }
+        let img = crate::test_util::noise(w, h, 1, 7);
         let areas = vec![1.0; w * h];
         let mut fp = Footprint::new(&img, &areas, Edges::both(EdgeMode::Repeat), None);
         let levels = crate::image::level_count(w, h);

@@ -213,15 +213,7 @@ mod tests {
     }
 
     fn noise(w: usize, h: usize, ch: usize) -> Image {
-        let mut img = Image::new(w, h, ch);
-        let mut s = 12345u64;
-        for v in img.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) as f32;
-        }
-        img
+        crate::test_util::noise(w, h, ch, 12345)
     }
 
     /// Per level, `E_l(c) = c' (M_ll + tau) c / 2 - c' (b_l + tau t)`, the objective the

@@ -9,42 +9,11 @@ use crate::edge::EdgeMode;
 use crate::image::level_count;
 use crate::measure::grid::{level_len, Tap};
 use crate::mesh::{Mesh, Triangle};
+use crate::test_util::{self, noise};
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
+/// `n` random triangles of radius 0.05 to 0.2 over `[lo, hi]^2`.
 fn random_mesh(n: usize, seed: u64, lo: f64, hi: f64) -> Mesh {
-    let mut r = Lcg(seed);
-    let mut triangles = Vec::new();
-    for _ in 0..n {
-        let span = hi - lo - 0.3;
-        let c = DVec2::new(lo + 0.15 + span * r.next(), lo + 0.15 + span * r.next());
-        let (theta, radius) = (r.next() * 6.3, 0.05 + 0.15 * r.next());
-        let mut uv = [DVec2::ZERO; 3];
-        let mut pos = [DVec3::ZERO; 3];
-        for k in 0..3 {
-            let a = theta + k as f64 * 2.1 + 0.3 * r.next();
-            uv[k] = c + DVec2::new(a.cos(), a.sin()) * radius;
-            pos[k] = DVec3::new(r.next(), r.next(), r.next()) * 2.0;
-        }
-        triangles.push(Triangle { pos, uv });
-    }
-    Mesh { triangles }
-}
-
-fn noise(w: usize, h: usize, ch: usize, seed: u64) -> Image {
-    let mut r = Lcg(seed);
-    let mut img = Image::new(w, h, ch);
-    img.data.iter_mut().for_each(|x| *x = r.next() as f32);
-    img
+    test_util::random_mesh(n, seed, lo, hi, 0.15)
 }
 
 fn product(t: &Tap, u: &Tap) -> [f64; 3] {
