@@ -348,16 +348,7 @@ fn match_coverage(level: &mut Image, reference: f32, target: f64, q: fn(f32) -> 
 
 /// The greatest value below `t` that is stored below the reference (`t` from [`threshold`]).
 fn last_below(t: f32, q: fn(f32) -> f32) -> f32 {
-    let reference = q(t);
-    let (mut lo, mut hi) = (0.0f32, t);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if q(mid) >= reference {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
+    let (lo, _) = bisect(t, q(t), q);
     q(lo).min(lo)
 }
 
@@ -369,7 +360,13 @@ fn threshold(reference: f32, q: fn(f32) -> f32) -> Option<f32> {
     if q(0.0) >= reference {
         return Some(0.0);
     }
-    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+    Some(bisect(1.0, reference, q).1)
+}
+
+/// `[lo, hi]` inside `[0, top]` after 60 halvings, with `q(lo) < reference <= q(hi)` where the
+/// ends of `[0, top]` are on those sides.
+fn bisect(top: f32, reference: f32, q: fn(f32) -> f32) -> (f32, f32) {
+    let (mut lo, mut hi) = (0.0f32, top);
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if q(mid) >= reference {
@@ -378,7 +375,7 @@ fn threshold(reference: f32, q: fn(f32) -> f32) -> Option<f32> {
             lo = mid;
         }
     }
-    Some(hi)
+    (lo, hi)
 }
 
 #[cfg(test)]
