@@ -547,16 +547,7 @@ impl<'a> FirstBands<'a> {
                 let ty = power_map(self.nest_y[q].1, self.nest_y[q].2);
                 let taps_y = fy.taps(0, q);
                 for (p, mm) in fine.iter().enumerate() {
-                    if mm[0] == 0.0 {
-                        continue;
-                    }
-                    let pc = self.nest_x[p].0;
-                    move_rho(mm, &self.tx[p], &ty, &mut rho[pc]);
-                    if let Some(img) = self.level0 {
-                        let fo = &mut f[pc * 4 * ch..(pc + 1) * 4 * ch];
-                        let (tx, nx, ny) = (&self.taps_x[p], self.nest_x[p], self.nest_y[q]);
-                        add_f_moments(mm, img, tx, &taps_y, nx, ny, fo);
-                    }
+                    self.add_cell((p, q), mm, (&ty, &taps_y), rho, f);
                 }
             }
             return;
@@ -620,18 +611,31 @@ impl<'a> FirstBands<'a> {
             let ty = power_map(ay, by);
             let nxb = m.xa.cells();
             for (cell, mm) in cut_cells.iter().zip(cut) {
-                let p = cell - q * nxb;
-                if mm[0] == 0.0 {
-                    continue;
-                }
-                let pc = self.nest_x[p].0;
-                move_rho(mm, &self.tx[p], &ty, &mut rho[pc]);
-                if let Some(img) = self.level0 {
-                    let fo = &mut f[pc * 4 * ch..(pc + 1) * 4 * ch];
-                    let (tx, nx, ny) = (&self.taps_x[p], self.nest_x[p], self.nest_y[q]);
-                    add_f_moments(mm, img, tx, &taps_y, nx, ny, fo);
-                }
+                self.add_cell((cell - q * nxb, q), mm, (&ty, &taps_y), rho, f);
             }
+        }
+    }
+
+    /// Adds the moments `mm` of base cell `(p, q)` to its coarse cell's in `rho` and, with
+    /// `level0`, in `f`; `(ty, taps_y)`: row `q`'s power map in its coarse row and its taps.
+    fn add_cell(
+        &self,
+        (p, q): (usize, usize),
+        mm: &[f64; 9],
+        (ty, taps_y): (&[[f64; 3]; 3], &[Tap; 2]),
+        rho: &mut [[f64; 9]],
+        f: &mut [f64],
+    ) {
+        if mm[0] == 0.0 {
+            return;
+        }
+        let pc = self.nest_x[p].0;
+        move_rho(mm, &self.tx[p], ty, &mut rho[pc]);
+        if let Some(img) = self.level0 {
+            let ch = img.channels;
+            let fo = &mut f[pc * 4 * ch..(pc + 1) * 4 * ch];
+            let (tx, nx, ny) = (&self.taps_x[p], self.nest_x[p], self.nest_y[q]);
+            add_f_moments(mm, img, tx, taps_y, nx, ny, fo);
         }
     }
 }
