@@ -82,20 +82,17 @@ impl Needs {
     /// Per-texel areas only (`box-ignore`, `pam-box`): the texel grid, a quarter of the cells.
     pub const AREAS: Needs = Needs {
         areas: true,
-        moments: false,
-        stretch: false,
+        ..Needs::NOTHING
     };
     /// The moments (`pam-tent`, the least-squares methods, the trilinear objective).
     pub const MOMENTS: Needs = Needs {
-        areas: true,
         moments: true,
-        stretch: false,
+        ..Needs::AREAS
     };
     /// The moments and the stretch (`pam-render`).
     pub const FOOTPRINT: Needs = Needs {
-        areas: true,
-        moments: true,
         stretch: true,
+        ..Needs::MOMENTS
     };
 
     /// What either needs.
@@ -200,8 +197,7 @@ impl SurfaceMeasure {
         edges: Edges,
         needs: Needs,
     ) -> Result<Self> {
-        let (xa, ya) = Self::axes(width, height, edges, needs.moments);
-        let mut m = Self::build(mesh, width, height, edges, xa, ya, needs.moments)?;
+        let mut m = Self::build(mesh, width, height, edges, needs.moments)?;
         if needs.stretch {
             m.stretch = Some(Stretch::new(mesh, width, height, edges));
         }
@@ -239,12 +235,13 @@ impl SurfaceMeasure {
         edges: Edges,
         needs: Needs,
     ) -> Result<MeasurePlan> {
-        assert!(width > 0 && height > 0, "texture size must be positive");
         let (xa, ya) = Self::axes(width, height, edges, needs.moments);
         plan::prepare(mesh, &xa, &ya, needs.moments).map(|p| p.2)
     }
 
+    /// The grid's axes: the base grid's with `moments`, else the texel grid's.
     fn axes(width: usize, height: usize, edges: Edges, moments: bool) -> (Axis, Axis) {
+        assert!(width > 0 && height > 0, "texture size must be positive");
         if moments {
             let levels = level_count(width, height);
             (
@@ -267,11 +264,9 @@ impl SurfaceMeasure {
         width: usize,
         height: usize,
         edges: Edges,
-        xa: Axis,
-        ya: Axis,
         moments: bool,
     ) -> Result<SurfaceMeasure> {
-        assert!(width > 0 && height > 0, "texture size must be positive");
+        let (xa, ya) = Self::axes(width, height, edges, moments);
         let ny = ya.cells();
         let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments)?;
 
