@@ -192,23 +192,8 @@ fn solve_group<const G: usize>(
 ) -> Outcome {
     let mut x = warm_start::<G>(sys, c0, bounds);
     let o = match bounds {
-        None => pcg::pcg::<G>(
-            sys,
-            c0,
-            &mut x,
-            opts.tolerance,
-            opts.max_iterations,
-            opts.cancel,
-        ),
-        Some(b) => mprgp::mprgp::<G>(
-            sys,
-            c0,
-            &mut x,
-            b,
-            opts.tolerance,
-            opts.max_iterations,
-            opts.cancel,
-        ),
+        None => pcg::pcg::<G>(sys, c0, &mut x, opts),
+        Some(b) => mprgp::mprgp::<G>(sys, c0, &mut x, b, opts),
     };
     for (pos, (img, x)) in out.iter_mut().zip(&x).enumerate() {
         let ch = img.channels;

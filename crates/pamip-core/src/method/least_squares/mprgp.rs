@@ -13,8 +13,8 @@
 use rayon::prelude::*;
 
 use super::operator::{self, chunks, reduce, split_mut, split_ref};
-use super::problem::{relative, residual, zeros, Outcome, Problem};
-use crate::cancel::Cancel;
+use super::problem::{ratio, relative, residual, zeros, Outcome, Problem};
+use super::SolveOptions;
 
 /// What an MPRGP iteration does in one channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,10 +48,9 @@ pub(super) fn mprgp<const G: usize>(
     c0: usize,
     x: &mut [Vec<f64>],
     (lo, hi): (f64, f64),
-    tol: f64,
-    max_it: usize,
-    cancel: Cancel,
+    opts: &SolveOptions,
 ) -> Outcome {
+    let (tol, max_it, cancel) = (opts.tolerance, opts.max_iterations, opts.cancel);
     const GAMMA: f64 = 1.0;
     let tex = sys.texels();
     let ch = chunks(&tex);
@@ -356,13 +355,7 @@ pub(super) fn mprgp<const G: usize>(
             std::array::from_fn(|k| matches!(step[k], Step::Cg { .. }) && !expand[k]);
         if cont.iter().any(|&c| c) {
             let d = face(x, &g, &mut q, &mut t, cont);
-            let beta: [f64; G] = std::array::from_fn(|k| {
-                if cont[k] && rz[k] > 0.0 {
-                    d[k] / rz[k]
-                } else {
-                    0.0
-                }
-            });
+            let beta = ratio(cont, d, rz);
             for k in 0..G {
                 if cont[k] {
                     rz[k] = d[k];

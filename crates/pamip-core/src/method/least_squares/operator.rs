@@ -127,22 +127,8 @@ impl Block<'_> {
 /// `out += a M_ll x` on texel row `ty`.
 fn same_row<const G: usize>(s: &LevelSystem, ty: usize, x: &[f64], a: f64, out: &mut [f64]) {
     let row = &s.rows[ty];
-    let tables = Stencil {
-        rows: s.y.part[ty],
-        ky: &s.y.k[ty],
-        cols: &s.x.part,
-        kx: &s.x.k,
-        width: s.width(),
-    };
-    stencil_row::<G>(
-        s,
-        ty,
-        &tables,
-        |rec, sy| &row.explicit[rec][3 * sy..3 * sy + 3],
-        x,
-        a,
-        out,
-    );
+    let explicit = |rec: usize, sy: usize| &row.explicit[rec][3 * sy..3 * sy + 3];
+    stencil_row::<G>(s, ty, &Stencil::of(s, ty, None), explicit, x, a, out);
 }
 
 /// `out += a M_l,l+1 x_(l+1)` on texel row `ty` of level `l` (`s`); `u` is level `l + 1`.
@@ -155,22 +141,8 @@ fn up_row<const G: usize>(
     out: &mut [f64],
 ) {
     let row = &s.rows[ty];
-    let tables = Stencil {
-        rows: s.y.up[ty],
-        ky: &s.y.kc[ty],
-        cols: &s.x.up,
-        kx: &s.x.kc,
-        width: u.width(),
-    };
-    stencil_row::<G>(
-        s,
-        ty,
-        &tables,
-        |rec, sy| &row.coupling[sy][rec][..],
-        x,
-        a,
-        out,
-    );
+    let explicit = |rec: usize, sy: usize| &row.coupling[sy][rec][..];
+    stencil_row::<G>(s, ty, &Stencil::of(s, ty, Some(u)), explicit, x, a, out);
 }
 
 /// Where a product's 3 x 3 stencils read: the partner rows of texel row `ty` and their 1-D
@@ -181,6 +153,30 @@ struct Stencil<'a> {
     cols: &'a [[u32; 3]],
     kx: &'a [[f64; 3]],
     width: usize,
+}
+
+impl<'a> Stencil<'a> {
+    /// The stencils of texel row `ty` of `s` in `M_ll` (`up`: `None`) or in `M_l,l+1` (`up`:
+    /// level `l + 1`).
+    fn of(s: &'a LevelSystem, ty: usize, up: Option<&LevelSystem>) -> Self {
+        let (x, y) = (&s.x, &s.y);
+        match up {
+            None => Stencil {
+                rows: y.part[ty],
+                ky: &y.k[ty],
+                cols: &x.part,
+                kx: &x.k,
+                width: s.width(),
+            },
+            Some(u) => Stencil {
+                rows: y.up[ty],
+                ky: &y.kc[ty],
+                cols: &x.up,
+                kx: &x.kc,
+                width: u.width(),
+            },
+        }
+    }
 }
 
 /// `out += a M x` on texel row `ty` of `s` for the stencils `t` (`M_ll` or `M_l,l+1`): a compact

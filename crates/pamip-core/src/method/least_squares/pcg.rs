@@ -10,18 +10,17 @@
 use rayon::prelude::*;
 
 use super::operator::{split_mut, split_ref};
-use super::problem::{relative, residual, zeros, Outcome, Problem};
-use crate::cancel::Cancel;
+use super::problem::{ratio, relative, residual, zeros, Outcome, Problem};
+use super::SolveOptions;
 
 /// Preconditioned conjugate gradients on the channels `c0..c0 + G`.
 pub(super) fn pcg<const G: usize>(
     sys: &Problem,
     c0: usize,
     x: &mut [Vec<f64>],
-    tol: f64,
-    max_it: usize,
-    cancel: Cancel,
+    opts: &SolveOptions,
 ) -> Outcome {
+    let (tol, max_it, cancel) = (opts.tolerance, opts.max_iterations, opts.cancel);
     let mut r = zeros::<G>(sys);
     sys.apply::<G>(x, &mut r, false);
     let s = residual::<G>(sys, c0, &mut r);
@@ -40,13 +39,7 @@ pub(super) fn pcg<const G: usize>(
     let mut it = 0;
     while active.iter().any(|&a| a) && it < max_it && !cancel.is_cancelled() {
         let pq = sys.apply::<G>(&p, &mut q, false);
-        let alpha: [f64; G] = std::array::from_fn(|k| {
-            if active[k] && pq[k] > 0.0 {
-                rz[k] / pq[k]
-            } else {
-                0.0
-            }
-        });
+        let alpha = ratio(active, rz, pq);
         for k in 0..G {
             if active[k] && pq[k] <= 0.0 {
                 active[k] = false; // breakdown: only at an exact solution
@@ -63,13 +56,7 @@ pub(super) fn pcg<const G: usize>(
         if !active.iter().any(|&a| a) {
             break;
         }
-        let beta: [f64; G] = std::array::from_fn(|k| {
-            if active[k] && rz[k] > 0.0 {
-                rz_new[k] / rz[k]
-            } else {
-                0.0
-            }
-        });
+        let beta = ratio(active, rz_new, rz);
         rz = rz_new;
         let mut ps = split_mut(&mut p, G);
         let zs = split_ref(&q, G);

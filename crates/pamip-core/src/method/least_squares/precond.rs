@@ -451,22 +451,16 @@ impl LevelPrecond {
             }
             (rw, rz)
         };
+        let chunks: Vec<RowPair<'_>> = x
+            .chunks_mut(2 * rl)
+            .zip(r.chunks_mut(2 * rl))
+            .zip(q.chunks_mut(2 * rl))
+            .zip(p.chunks(2 * rl))
+            .collect();
         let parts: Vec<([f64; G], [f64; G])> = if parallel {
-            x.par_chunks_mut(2 * rl)
-                .zip(r.par_chunks_mut(2 * rl))
-                .zip(q.par_chunks_mut(2 * rl))
-                .zip(p.par_chunks(2 * rl))
-                .enumerate()
-                .map(body0)
-                .collect()
+            chunks.into_par_iter().enumerate().map(body0).collect()
         } else {
-            x.chunks_mut(2 * rl)
-                .zip(r.chunks_mut(2 * rl))
-                .zip(q.chunks_mut(2 * rl))
-                .zip(p.chunks(2 * rl))
-                .enumerate()
-                .map(body0)
-                .collect()
+            chunks.into_iter().enumerate().map(body0).collect()
         };
         let (mut rw, mut rz) = ([0.0; G], [0.0; G]);
         for (a, b) in parts {

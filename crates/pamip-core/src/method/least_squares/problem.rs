@@ -299,6 +299,18 @@ fn sum_parts(parts: &[[f64; 8]]) -> [f64; 8] {
     t
 }
 
+/// Per channel `num / den` where `on` and `den > 0`, else 0: the step length or direction
+/// update of a CG iteration, which a finished or broken-down channel does not take.
+pub(super) fn ratio<const G: usize>(on: [bool; G], num: [f64; G], den: [f64; G]) -> [f64; G] {
+    std::array::from_fn(|k| {
+        if on[k] && den[k] > 0.0 {
+            num[k] / den[k]
+        } else {
+            0.0
+        }
+    })
+}
+
 pub(super) fn relative(r2: f64, b2: f64) -> f64 {
     if b2 > 0.0 {
         (r2 / b2).sqrt()
