@@ -76,6 +76,26 @@ pub fn load_texture_file(path: &Path, color: Option<ColorSpace>) -> Result<Textu
     )
 }
 
+/// Refuses an image whose header gives an empty size or one beyond [`MAX_TEXTURE_SIZE`],
+/// before it is decoded.
+fn check_header_size(path: &Path, w: usize, h: usize) -> Result<()> {
+    if w == 0 || h == 0 {
+        return Err(Error::input(
+            path,
+            format!("the image is empty ({w} x {h} texels)"),
+        ));
+    }
+    if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
+        return Err(Error::input(
+            path,
+            format!(
+                "texture is {w}x{h}; the largest supported is {MAX_TEXTURE_SIZE} x {MAX_TEXTURE_SIZE}"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn unsupported(path: &Path, detail: impl std::fmt::Display) -> Error {
     let detail = detail.to_string().replace(['\n', '\r'], " ");
     Error::input(
@@ -117,20 +137,7 @@ fn decode(
     };
     let (w, h) = decoder.dimensions();
     let (w, h) = (w as usize, h as usize);
-    if w == 0 || h == 0 {
-        return Err(Error::input(
-            path,
-            format!("the image is empty ({w} x {h} texels)"),
-        ));
-    }
-    if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
-        return Err(Error::input(
-            path,
-            format!(
-                "texture is {w}x{h}; the largest supported is {MAX_TEXTURE_SIZE} x {MAX_TEXTURE_SIZE}"
-            ),
-        ));
-    }
+    check_header_size(path, w, h)?;
     check(&TextureInfo {
         width: w,
         height: h,
@@ -211,20 +218,7 @@ fn decode_exr_grey(
         }
     };
     let (w, h) = (header.layer_size.width(), header.layer_size.height());
-    if w == 0 || h == 0 {
-        return Err(Error::input(
-            path,
-            format!("the image is empty ({w} x {h} texels)"),
-        ));
-    }
-    if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
-        return Err(Error::input(
-            path,
-            format!(
-                "texture is {w}x{h}; the largest supported is {MAX_TEXTURE_SIZE} x {MAX_TEXTURE_SIZE}"
-            ),
-        ));
-    }
+    check_header_size(path, w, h)?;
     let channels = if grey { 1 } else { 2 };
     check(&TextureInfo {
         width: w,
