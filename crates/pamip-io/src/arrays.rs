@@ -337,15 +337,12 @@ pub fn check_shapes(
 pub fn check_copies(what: &str, bytes: u64, limits: &Limits) -> Result<()> {
     let budget = limits.memory_budget();
     if bytes > budget {
-        let from = match limits.max_memory {
-            Some(_) => "max_memory",
-            None => "the default: this machine's physical memory; raise it with max_memory",
-        };
         return Err(Error::Limit(format!(
             "{what}: copying them would need about {}, more than the memory budget of {} \
-             ({from}); give smaller arrays",
+             ({}); give smaller arrays",
             crate::limits::format_bytes(bytes),
-            crate::limits::format_bytes(budget)
+            crate::limits::format_bytes(budget),
+            limits.budget_source("max_memory"),
         )));
     }
     Ok(())

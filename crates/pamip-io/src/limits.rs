@@ -43,6 +43,40 @@ impl Limits {
     pub fn memory_budget(&self) -> u64 {
         self.max_memory.or_else(physical_memory).unwrap_or(u64::MAX)
     }
+
+    /// Where [`Limits::memory_budget`] comes from, for a message that something is over it:
+    /// `option` (`--max-memory`, the bindings' `max_memory`) when it was given, else the
+    /// default and how to raise it.
+    pub fn budget_source(&self, option: &str) -> String {
+        match self.max_memory {
+            Some(_) => option.to_string(),
+            None => format!("the default: this machine's physical memory; raise it with {option}"),
+        }
+    }
+
+    /// Refuses a run estimated at `bytes` over [`Limits::memory_budget`], before anything
+    /// large is allocated, with the [`Error::Limit`] of every command: `this run would need
+    /// about B of memory (<what>), more than the budget of M (<source>); <advice>`. Returns the
+    /// budget.
+    pub fn check_run(
+        &self,
+        bytes: u64,
+        what: impl FnOnce() -> String,
+        advice: &str,
+    ) -> Result<u64> {
+        let budget = self.memory_budget();
+        if bytes > budget {
+            return Err(Error::Limit(format!(
+                "this run would need about {} of memory ({}), more than the budget of {} ({}); \
+                 {advice}",
+                format_bytes(bytes),
+                what(),
+                format_bytes(budget),
+                self.budget_source("--max-memory"),
+            )));
+        }
+        Ok(budget)
+    }
 }
 
 /// Refuses a texture or image size (`what`: the option or file it comes from) with a side of

@@ -262,6 +262,25 @@ pub struct Report {
     pub timings: serde_json::Map<String, serde_json::Value>,
 }
 
+impl Report {
+    /// The entries of the settings' list `key` (`methods`, `views`); none when it is missing.
+    pub(crate) fn setting_list(&self, key: &str) -> &[serde_json::Value] {
+        self.settings
+            .get(key)
+            .and_then(|v| v.as_array())
+            .map_or(&[], |a| a.as_slice())
+    }
+
+    /// The methods of the settings, in their order: a method's colour in the plots and on the
+    /// page is its position here.
+    pub(crate) fn setting_methods(&self) -> Vec<String> {
+        self.setting_list("methods")
+            .iter()
+            .filter_map(|s| s.as_str().map(String::from))
+            .collect()
+    }
+}
+
 /// What a progress display hears.
 #[derive(Clone, Debug)]
 pub enum Progress {
@@ -333,7 +352,7 @@ pub fn check_memory(
     limits: &crate::limits::Limits,
     held: u64,
 ) -> Result<crate::limits::MemoryEstimate> {
-    use crate::limits::{estimate_eval_memory, format_bytes, RenderShape, RunShape};
+    use crate::limits::{estimate_eval_memory, RenderShape, RunShape};
     let img = &scene.texture.image;
     let mut methods = opts.methods.clone();
     methods.sort();
@@ -384,18 +403,10 @@ pub fn check_memory(
         },
     );
     estimate.bytes += held;
-    let budget = limits.memory_budget();
-    if estimate.bytes > budget {
-        let from = match limits.max_memory {
-            Some(_) => "--max-memory",
-            None => "the default: this machine's physical memory; raise it with --max-memory",
-        };
-        return Err(Error::Limit(format!(
-            "this run would need about {} of memory ({} x {} texture, {} channels, {} \
-             method(s), {} triangles, renders of {} x {} pixels with {} x {} truth samples), \
-             more than the budget of {} ({from}); choose fewer methods, a smaller --size or \
-             --samples, or a smaller texture",
-            format_bytes(estimate.bytes),
+    let what = || {
+        format!(
+            "{} x {} texture, {} channels, {} method(s), {} triangles, renders of {} x {} pixels \
+             with {} x {} truth samples",
             img.width,
             img.height,
             img.channels,
@@ -405,9 +416,10 @@ pub fn check_memory(
             opts.size,
             opts.samples,
             opts.samples,
-            format_bytes(budget),
-        )));
-    }
+        )
+    };
+    let advice = "choose fewer methods, a smaller --size or --samples, or a smaller texture";
+    limits.check_run(estimate.bytes, what, advice)?;
     Ok(estimate)
 }
 

@@ -20,7 +20,7 @@ use crate::channels::Channels;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
+use crate::limits::{estimate_memory, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, Needs, SurfaceMeasure};
 use crate::mesh::Mesh;
 use crate::method::objective::Objective;
@@ -128,25 +128,18 @@ impl<'a> ChainRequest<'a> {
         limits: &Limits,
     ) -> Result<MemoryReport> {
         let (estimate, plan) = self.estimate_memory(info, formats)?;
-        let budget = limits.memory_budget();
-        if estimate.bytes > budget {
-            let from = match limits.max_memory {
-                Some(_) => "--max-memory",
-                None => "the default: this machine's physical memory; raise it with --max-memory",
-            };
-            return Err(Error::Limit(format!(
-                "this run would need about {} of memory ({} x {} texture, {} channels, {} method(s), \
-                 {} triangles), more than the budget of {} ({from}); choose fewer methods or a \
-                 smaller texture",
-                format_bytes(estimate.bytes),
+        let what = || {
+            format!(
+                "{} x {} texture, {} channels, {} method(s), {} triangles",
                 info.width,
                 info.height,
                 info.format.channels,
                 self.methods.len(),
                 self.mesh.triangles.len(),
-                format_bytes(budget),
-            )));
-        }
+            )
+        };
+        let advice = "choose fewer methods or a smaller texture";
+        let budget = limits.check_run(estimate.bytes, what, advice)?;
         Ok(MemoryReport {
             estimate,
             budget,
