@@ -50,16 +50,7 @@ white-space:nowrap}img{display:block}.note{color:#555;font-size:13px}";
 pub fn index(report: &Report, plots: &[Plot], strips: &[Strip]) -> String {
     let methods: Vec<String> = report.summary.iter().map(|s| s.method.clone()).collect();
     // Colour of each method: its position in the settings' list (as in the plots).
-    let order: Vec<String> = report
-        .settings
-        .get("methods")
-        .and_then(|m| m.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|s| s.as_str().map(String::from))
-                .collect()
-        })
-        .unwrap_or_default();
+    let order = report.setting_methods();
     let swatch = |m: &str| {
         let i = order.iter().position(|o| o == m).unwrap_or(0);
         let (r, g, b) = method_color(i);
@@ -155,25 +146,19 @@ pub fn index(report: &Report, plots: &[Plot], strips: &[Strip]) -> String {
     }
 
     // Views.
+    fn view_name(v: &serde_json::Value) -> Option<&str> {
+        v.get("name")?.as_str()
+    }
     let views: Vec<String> = report
-        .settings
-        .get("views")
-        .and_then(|v| v.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|v| v.get("name").and_then(|n| n.as_str()).map(String::from))
-                .collect()
-        })
-        .unwrap_or_default();
+        .setting_list("views")
+        .iter()
+        .filter_map(|v| view_name(v).map(String::from))
+        .collect();
     for v in &views {
         let aniso = report
-            .settings
-            .get("views")
-            .and_then(|a| a.as_array())
-            .and_then(|a| {
-                a.iter()
-                    .find(|x| x.get("name").and_then(|n| n.as_str()) == Some(v))
-            })
+            .setting_list("views")
+            .iter()
+            .find(|x| view_name(x) == Some(v))
             .and_then(|x| x.get("aniso"))
             .map(|a| a.to_string())
             .unwrap_or_default();

@@ -108,16 +108,7 @@ pub fn file_name(view: Option<&str>) -> String {
 /// The plots of a report, each with its SVG text: the mean over views, then one per view
 /// (files [`file_name`]).
 pub fn plots(report: &Report, views: &[View], factors: &[f64]) -> Result<Vec<(Plot, String)>> {
-    let methods: Vec<String> = report
-        .settings
-        .get("methods")
-        .and_then(|m| m.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|s| s.as_str().map(String::from))
-                .collect()
-        })
-        .unwrap_or_default();
+    let methods = report.setting_methods();
     let max_log2 = (factors.len().max(1) - 1) as f64;
     let mut plots = Vec::new();
     let mut add = |view: Option<&str>, series: Series| -> Result<()> {
