@@ -1,6 +1,6 @@
 //! Block compression and UASTC: pamip's levels encoded (BC4, BC5, BC7 through intel_tex_2;
-//! UASTC through basis-universal), written as DDS and KTX2, read back, decoded (bcdec_rs,
-//! Basis Universal's transcoder) and compared with the levels that went in.
+//! UASTC through basis-universal), written as DDS and KTX2, read back, decoded (bcdec_rs in
+//! `bc::decompress`, Basis Universal's transcoder) and compared with the levels that went in.
 
 use pamip::encode::uastc::{self, UastcOptions};
 use pamip::encode::{bc, to_rgba8, BlockFormat};
@@ -36,46 +36,6 @@ fn chain(w: usize, h: usize, channels: usize) -> Vec<Image> {
         .collect()
 }
 
-/// Decodes one level of BC blocks to RGBA8 (R only for BC4, RG for BC5, zero-filled).
-fn decode_bc(blocks: &[u8], w: usize, h: usize, f: BlockFormat) -> Vec<u8> {
-    let (bw, bh) = (w.div_ceil(4), h.div_ceil(4));
-    let mut out = vec![0u8; w * h * 4];
-    for by in 0..bh {
-        for bx in 0..bw {
-            let b = &blocks[(by * bw + bx) * f.block_bytes()..][..f.block_bytes()];
-            let mut rgba = [0u8; 64];
-            match f {
-                BlockFormat::Bc7 { .. } => bcdec_rs::bc7(b, &mut rgba, 16),
-                BlockFormat::Bc5 => {
-                    let mut rg = [0u8; 32];
-                    bcdec_rs::bc5(b, &mut rg, 8, false);
-                    for i in 0..16 {
-                        rgba[4 * i] = rg[2 * i];
-                        rgba[4 * i + 1] = rg[2 * i + 1];
-                    }
-                }
-                BlockFormat::Bc4 => {
-                    let mut r = [0u8; 16];
-                    bcdec_rs::bc4(b, &mut r, 4, false);
-                    for i in 0..16 {
-                        rgba[4 * i] = r[i];
-                    }
-                }
-            }
-            for y in 0..4 {
-                for x in 0..4 {
-                    let (px, py) = (bx * 4 + x, by * 4 + y);
-                    if px < w && py < h {
-                        out[(py * w + px) * 4..][..4]
-                            .copy_from_slice(&rgba[(y * 4 + x) * 4..][..4]);
-                    }
-                }
-            }
-        }
-    }
-    out
-}
-
 /// RMSE and largest difference over the channels `ch` of RGBA8 texels.
 fn error(a: &[u8], b: &[u8], ch: std::ops::Range<usize>) -> (f64, u8) {
     let (mut sq, mut n, mut max) = (0.0, 0, 0);
@@ -103,7 +63,7 @@ fn bc7_bc5_bc4_decode_back_within_bounds_at_every_level() {
         let blocks = bc::compress_chain(&levels, f);
         for (l, (b, img)) in blocks.iter().zip(&levels).enumerate() {
             assert_eq!(b.len(), f.level_bytes(img.width, img.height));
-            let got = decode_bc(b, img.width, img.height, f);
+            let got = bc::decompress(b, img.width, img.height, f);
             let (rmse, max) = error(&got, &to_rgba8(img), ch.clone());
             eprintln!(
                 "{} level {l} ({}x{}): RMSE {rmse:.2}, max {max}",
@@ -140,7 +100,7 @@ fn dds_holds_every_level_with_a_dx10_header() {
     let mut at = 148;
     for (l, img) in levels.iter().enumerate() {
         let n = f.level_bytes(img.width, img.height);
-        let got = decode_bc(&dds[at..at + n], img.width, img.height, f);
+        let got = bc::decompress(&dds[at..at + n], img.width, img.height, f);
         let (rmse, max) = error(&got, &to_rgba8(img), 0..4);
         assert!(rmse < 1.5, "level {l}: RMSE {rmse:.2}, max {max}");
         at += n;

@@ -52,34 +52,23 @@ pub fn compress(level: &Image, format: BlockFormat) -> Vec<u8> {
         .for_each(|(dst, src)| {
             let rows = src.len() / row_bytes;
             debug_assert_eq!(rows % 4, 0);
+            // The strip as each encoder's surface: the same rows, 4, 2 or 1 bytes a texel.
+            macro_rules! surface {
+                ($kind:ident) => {
+                    itex::$kind {
+                        data: src,
+                        width: pw as u32,
+                        height: rows as u32,
+                        stride: row_bytes as u32,
+                    }
+                };
+            }
             match format {
                 BlockFormat::Bc7 { .. } => {
-                    let s = itex::RgbaSurface {
-                        data: src,
-                        width: pw as u32,
-                        height: rows as u32,
-                        stride: row_bytes as u32,
-                    };
-                    itex::bc7::compress_blocks_into(&settings, &s, dst);
+                    itex::bc7::compress_blocks_into(&settings, &surface!(RgbaSurface), dst)
                 }
-                BlockFormat::Bc5 => {
-                    let s = itex::RgSurface {
-                        data: src,
-                        width: pw as u32,
-                        height: rows as u32,
-                        stride: row_bytes as u32,
-                    };
-                    itex::bc5::compress_blocks_into(&s, dst);
-                }
-                BlockFormat::Bc4 => {
-                    let s = itex::RSurface {
-                        data: src,
-                        width: pw as u32,
-                        height: rows as u32,
-                        stride: row_bytes as u32,
-                    };
-                    itex::bc4::compress_blocks_into(&s, dst);
-                }
+                BlockFormat::Bc5 => itex::bc5::compress_blocks_into(&surface!(RgSurface), dst),
+                BlockFormat::Bc4 => itex::bc4::compress_blocks_into(&surface!(RSurface), dst),
             }
         });
     debug_assert_eq!(ph % 4, 0);
