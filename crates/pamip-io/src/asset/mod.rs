@@ -565,38 +565,29 @@ impl AssetPlan {
         limits: &Limits,
         progress: &mut dyn FnMut(usize, usize, &str),
     ) -> Result<MadeAsset> {
-        let AssetPlan {
-            input,
-            output,
-            opts,
-            bytes,
-            container: mut c,
-            groups,
-            image_names,
-            bin_name,
-            copies,
-            rewrites,
-            extension,
-            inputs: _,
-            mut warnings,
-            rewrite_warnings,
-            start,
-        } = self;
-        let out_dir = parent(&output);
+        let (mut c, mut warnings) = (self.container, self.warnings);
+        let out_dir = parent(&self.output);
         let mut images = Vec::new();
         let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-        for (g, group) in groups.iter().enumerate() {
+        for (g, group) in self.groups.iter().enumerate() {
             let label = image_label(&c.json, group.source);
-            progress(g, groups.len(), &label);
+            progress(g, self.groups.len(), &label);
             let t0 = Instant::now();
-            let made = make_chain(&input, &bytes, group, &opts, limits, &mut warnings)?;
+            let made = make_chain(
+                &self.input,
+                &self.bytes,
+                group,
+                &self.opts,
+                limits,
+                &mut warnings,
+            )?;
             let image = array(&mut c.json, "images").len();
-            let mime = match opts.file_format() {
+            let mime = match self.opts.file_format() {
                 FileFormat::Ktx2 => "image/ktx2",
                 _ => "image/vnd-ms.dds",
             };
             let size = made.bytes.len();
-            let uri = match &image_names[g] {
+            let uri = match &self.image_names[g] {
                 None => {
                     let view = c.append_to_bin(&made.bytes);
                     array(&mut c.json, "images")
@@ -616,7 +607,7 @@ impl AssetPlan {
                 if !tex["extensions"].is_object() {
                     tex["extensions"] = serde_json::json!({});
                 }
-                tex["extensions"][extension] = serde_json::json!({ "source": image });
+                tex["extensions"][self.extension] = serde_json::json!({ "source": image });
             }
             images.push(ImageReport {
                 textures: group.textures.clone(),
@@ -639,23 +630,23 @@ impl AssetPlan {
                 seconds: t0.elapsed().as_secs_f64(),
             });
         }
-        progress(groups.len(), groups.len(), "writing");
+        progress(self.groups.len(), self.groups.len(), "writing");
         if !images.is_empty() {
             let used = array(&mut c.json, "extensionsUsed");
-            if !used.iter().any(|e| e.as_str() == Some(extension)) {
-                used.push(Value::from(extension));
+            if !used.iter().any(|e| e.as_str() == Some(self.extension)) {
+                used.push(Value::from(self.extension));
             }
         }
-        if let Some(name) = &bin_name {
+        if let Some(name) = &self.bin_name {
             let bin = c.bin.take().unwrap_or_default();
             c.json["buffers"][0]["uri"] = Value::from(crate::uri::encode(name));
             files.push((out_dir.join(name), bin));
         }
-        for (from, to) in copies {
+        for (from, to) in self.copies {
             let data = crate::input::read_input(&from)?;
             files.push((to, data));
         }
-        for (uri, new_uri) in &rewrites {
+        for (uri, new_uri) in &self.rewrites {
             for key in ["buffers", "images"] {
                 for item in array(&mut c.json, key).iter_mut() {
                     if item["uri"].as_str() == Some(uri.as_str()) {
@@ -664,23 +655,23 @@ impl AssetPlan {
                 }
             }
         }
-        warnings.extend(rewrite_warnings);
-        let main = if document::is_glb(&output) {
+        warnings.extend(self.rewrite_warnings);
+        let main = if document::is_glb(&self.output) {
             c.to_glb()?
         } else {
             c.to_gltf_text()?
         };
-        files.push((output.clone(), main));
+        files.push((self.output.clone(), main));
         Ok(MadeAsset {
             report: GltfReport {
-                input,
-                output,
-                codec: opts.codec,
-                extension,
+                input: self.input,
+                output: self.output,
+                codec: self.opts.codec,
+                extension: self.extension,
                 images,
                 warnings,
                 files: files.iter().map(|(p, _)| p.clone()).collect(),
-                seconds: start.elapsed().as_secs_f64(),
+                seconds: self.start.elapsed().as_secs_f64(),
             },
             files,
         })
