@@ -26,7 +26,7 @@ pub mod alloc;
 pub use pamip_eval::{eval, render};
 pub use pamip_io::{
     arrays, asset, batch, cancel, chain, channels, color, demo, edge, encode, error, fill, gutter,
-    image, input, limits, measure, mesh, method, pipeline, resample, texture, uri, write,
+    image, input, limits, measure, mesh, method, names, pipeline, resample, texture, uri, write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

@@ -53,6 +53,13 @@ pub fn level_size(w: usize, h: usize, l: usize) -> (usize, usize) {
     ((w >> l).max(1), (h >> l).max(1))
 }
 
+/// The UV of the centre of texel `(x, y)` of a `w x h` texture, `((x + 1/2) / w, (y + 1/2) / h)`
+/// (docs/design.md section 2). Rounded to `f32`, it is the quotient computed in `f32` for every
+/// size up to `2^24`.
+pub fn texel_centre(x: usize, y: usize, w: usize, h: usize) -> (f64, f64) {
+    ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64)
+}
+
 /// Number of levels of a full chain, level 0 included; the last one is `1 x 1`.
 pub fn level_count(w: usize, h: usize) -> usize {
     let m = w.max(h).max(1);

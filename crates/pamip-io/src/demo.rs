@@ -334,7 +334,7 @@ const CUBE_COLORS: [[f64; 3]; 6] = [
 
 /// Colour of texel `(x, y)` of a `w x h` texture inside `chart`.
 fn chart_color(chart: &Chart, x: usize, y: usize, w: usize, h: usize) -> [f64; 3] {
-    let (u, v) = ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+    let (u, v) = crate::image::texel_centre(x, y, w, h);
     let size = chart.uv_max - chart.uv_min;
     let a = ((u - chart.uv_min.x) / size.x).clamp(0.0, 1.0);
     let b = ((v - chart.uv_min.y) / size.y).clamp(0.0, 1.0);

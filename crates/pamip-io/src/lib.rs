@@ -11,7 +11,8 @@
 #![allow(clippy::needless_range_loop)]
 
 pub use pamip_core::{
-    cancel, chain, channels, color, edge, error, fill, gutter, image, measure, method, resample,
+    cancel, chain, channels, color, edge, error, fill, gutter, image, measure, method, names,
+    resample,
 };
 pub use pamip_core::{
     ColorSpace, EdgeMode, Edges, Error, Image, Method, MipChain, Result, SurfaceMeasure, Texture,

@@ -173,10 +173,7 @@ pub fn plane_texture(size: usize) -> Image {
     let tau = std::f64::consts::TAU;
     for y in 0..size {
         for x in 0..size {
-            let (u, v) = (
-                (x as f64 + 0.5) / size as f64,
-                (y as f64 + 0.5) / size as f64,
-            );
+            let (u, v) = crate::image::texel_centre(x, y, size, size);
             let base = [
                 0.55 + 0.4 * (tau * u).cos(),
                 0.55 + 0.4 * (tau * (v + 1.0 / 3.0)).cos(),

@@ -36,10 +36,8 @@ pub fn sample_images(size: usize) -> [Image; 3] {
     let tau = std::f32::consts::TAU;
     for y in 0..size {
         for x in 0..size {
-            let (u, v) = (
-                (x as f32 + 0.5) / size as f32,
-                (y as f32 + 0.5) / size as f32,
-            );
+            let (u, v) = crate::image::texel_centre(x, y, size, size);
+            let (u, v) = (u as f32, v as f32);
             let c = ex.texture.texel(x, y);
             // Holes: discs on a 6x6 lattice.
             let (fu, fv) = ((u * 6.0).fract() - 0.5, (v * 6.0).fract() - 0.5);
