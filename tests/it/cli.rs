@@ -13,11 +13,36 @@ fn pamip(args: &[&str]) -> Output {
         .expect("run pamip")
 }
 
+/// `pamip generate <mesh> <args>`.
+fn generate(mesh: &Path, args: &[&str]) -> Output {
+    pamip(&[&["generate", s(mesh)], args].concat())
+}
+
+/// `o`, checked to be a success (its stderr shown when it is not).
+fn ok(o: Output) -> Output {
+    assert!(o.status.success(), "{}", stderr(&o));
+    o
+}
+
+/// A path as an argument.
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
 /// A small atlas scene on disk: OBJ + MTL + PNG, made by the library's own demo writer.
-fn scene(dir: &Path) -> PathBuf {
+fn scene_in(dir: &Path) -> PathBuf {
     let ex = pamip::demo::example(64);
     pamip::demo::write_example(&ex, dir).unwrap();
     dir.join("demo.obj")
+}
+
+/// [`scene_in`] a new temporary directory: the directory, the OBJ and an output directory in
+/// it (not made).
+fn scene() -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene_in(tmp.path());
+    let out = tmp.path().join("out");
+    (tmp, mesh, out)
 }
 
 fn files(dir: &Path) -> Vec<String> {
@@ -33,21 +58,12 @@ fn files(dir: &Path) -> Vec<String> {
 
 #[test]
 fn generate_writes_every_level_and_a_ktx2_per_method() {
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
-    let out = tmp.path().join("out");
-    let o = pamip(&[
-        "generate",
-        mesh.to_str().unwrap(),
-        "--method",
-        "box",
-        "--method",
-        "pam-box",
-        "--out",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_tmp, mesh, out) = scene();
+    let to = s(&out);
+    let args = [
+        "--method", "box", "--method", "pam-box", "--out", to, "--json",
+    ];
+    let o = ok(generate(&mesh, &args));
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert_eq!(report["inputs"]["width"], 64);
     assert_eq!(report["inputs"]["color"], "srgb");
@@ -94,14 +110,11 @@ fn generate_writes_every_level_and_a_ktx2_per_method() {
 /// `--tolerance` changes where they stop.
 #[test]
 fn json_reports_solver_and_objective() {
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
+    let (tmp, mesh, _) = scene();
     let run = |tol: &str, out: &str| -> serde_json::Value {
         let out = tmp.path().join(out);
-        let mut args = vec!["generate", mesh.to_str().unwrap(), "-f", "ktx2", "--json"];
-        args.extend(["--tolerance", tol, "--out", out.to_str().unwrap()]);
-        let o = pamip(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let args = ["-f", "ktx2", "--json", "--tolerance", tol, "--out", s(&out)];
+        let o = ok(generate(&mesh, &args));
         serde_json::from_slice(&o.stdout).unwrap()
     };
     let tight = run("1e-8", "tight");
@@ -156,36 +169,21 @@ fn json_reports_solver_and_objective() {
         }
     }
     // A tolerance outside (0, 1) is refused before anything runs.
-    let o = pamip(&[
-        "generate",
-        mesh.to_str().unwrap(),
-        "-m",
-        "box",
-        "--tolerance",
-        "0",
-    ]);
+    let o = generate(&mesh, &["-m", "box", "--tolerance", "0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("tolerance"));
 }
 
 #[test]
 fn linear_colour_and_png_only() {
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
-    let out = tmp.path().join("o");
-    let o = pamip(&[
-        "generate",
-        mesh.to_str().unwrap(),
-        "-m",
-        "tent",
-        "--color",
-        "linear",
-        "--format",
-        "png",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
+    let (_tmp, mesh, out) = scene();
+    let to = s(&out);
+    ok(generate(
+        &mesh,
+        &[
+            "-m", "tent", "--color", "linear", "--format", "png", "-o", to,
+        ],
+    ));
     let names = files(&out);
     assert_eq!(names.len(), 7);
     assert!(names.iter().all(|n| n.ends_with(".png")));
@@ -211,21 +209,12 @@ fn srgb_and_linear_filtering_differ_as_expected() {
     pamip::demo::write_obj(&mesh, &tmp.path().join("sq.obj"), "sq.mtl").unwrap();
     for (color, want) in [("srgb", 188u8), ("linear", 128u8)] {
         let out = tmp.path().join(color);
-        let o = pamip(&[
-            "generate",
-            tmp.path().join("sq.obj").to_str().unwrap(),
-            "-t",
-            tmp.path().join("c.png").to_str().unwrap(),
-            "-m",
-            "box",
-            "-f",
-            "png",
-            "--color",
-            color,
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (texture, to) = (tmp.path().join("c.png"), s(&out));
+        let texture = s(&texture);
+        let args = [
+            "-t", texture, "-m", "box", "-f", "png", "--color", color, "-o", to,
+        ];
+        ok(generate(&tmp.path().join("sq.obj"), &args));
         let mip2 = image::open(out.join("c.box.mip2.png")).unwrap().to_rgb8();
         assert_eq!(mip2.get_pixel(0, 0).0[0], want, "{color}");
     }
@@ -254,7 +243,7 @@ fn bad_input_fails_cleanly() {
     let out = d.join("never");
     let o = out.to_str().unwrap();
     let p = |n: &str| d.join(n).to_str().unwrap().to_string();
-    let mesh = scene(d);
+    let mesh = scene_in(d);
     let mesh = mesh.to_str().unwrap();
 
     // A missing mesh and a missing texture.
@@ -278,75 +267,7 @@ fn bad_input_fails_cleanly() {
         "not a supported image",
         &out,
     );
-    // A mesh without UVs.
-    std::fs::write(d.join("nouv.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    assert_clean_failure(
-        &[
-            "generate",
-            &p("nouv.obj"),
-            "-t",
-            &p("demo_texture.png"),
-            "-o",
-            o,
-        ],
-        "nouv.obj",
-        "texture coordinates",
-        &out,
-    );
-    // NaN coordinates.
-    std::fs::write(
-        d.join("nan.obj"),
-        "v 0 0 0\nv nan 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
-    )
-    .unwrap();
-    assert_clean_failure(
-        &[
-            "generate",
-            &p("nan.obj"),
-            "-t",
-            &p("demo_texture.png"),
-            "-o",
-            o,
-        ],
-        "nan.obj",
-        "non-finite",
-        &out,
-    );
-    // Zero triangles.
-    std::fs::write(d.join("empty.obj"), "v 0 0 0\nvt 0 0\n").unwrap();
-    assert_clean_failure(
-        &[
-            "generate",
-            &p("empty.obj"),
-            "-t",
-            &p("demo_texture.png"),
-            "-o",
-            o,
-        ],
-        "empty.obj",
-        "no triangles",
-        &out,
-    );
-    // Only degenerate triangles: nothing to measure.
-    std::fs::write(
-        d.join("flat.obj"),
-        "v 0 0 0\nv 1 0 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
-    )
-    .unwrap();
-    assert_clean_failure(
-        &[
-            "generate",
-            &p("flat.obj"),
-            "-t",
-            &p("demo_texture.png"),
-            "-o",
-            o,
-        ],
-        "flat.obj",
-        "nothing to measure",
-        &out,
-    );
-    // glTF: texture index out of range, and a broken buffer.
+    // glTF: texture index out of range.
     let gltf = |buffer_uri: &str, len: usize| {
         format!(
             r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"uri":"{buffer_uri}","byteLength":{len}}}],
@@ -370,42 +291,48 @@ fn bad_input_fails_cleanly() {
         "out of range",
         &out,
     );
-    std::fs::write(
-        d.join("buf.gltf"),
-        gltf("data:application/octet-stream;base64,AAAA", 36),
-    )
-    .unwrap();
-    assert_clean_failure(
-        &[
-            "generate",
-            &p("buf.gltf"),
-            "-t",
-            &p("demo_texture.png"),
-            "-o",
-            o,
-        ],
-        "buf.gltf",
-        "buffer",
-        &out,
-    );
+    // With the demo texture: a mesh without UVs, NaN coordinates, zero triangles, only
+    // degenerate ones (nothing to measure), and a glTF with a broken buffer.
+    let broken_buffer = gltf("data:application/octet-stream;base64,AAAA", 36);
+    for (name, text, what) in [
+        (
+            "nouv.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "texture coordinates",
+        ),
+        (
+            "nan.obj",
+            "v 0 0 0\nv nan 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+            "non-finite",
+        ),
+        ("empty.obj", "v 0 0 0\nvt 0 0\n", "no triangles"),
+        (
+            "flat.obj",
+            "v 0 0 0\nv 1 0 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+            "nothing to measure",
+        ),
+        ("buf.gltf", broken_buffer.as_str(), "buffer"),
+    ] {
+        std::fs::write(d.join(name), text).unwrap();
+        let texture = p("demo_texture.png");
+        assert_clean_failure(
+            &["generate", &p(name), "-t", &texture, "-o", o],
+            name,
+            what,
+            &out,
+        );
+    }
 }
 
 #[test]
 fn outputs_beside_the_inputs_leave_the_inputs_alone() {
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
+    let (tmp, mesh, _) = scene();
     let inputs = ["demo.obj", "demo.mtl", "demo_texture.png"];
     let before: Vec<Vec<u8>> = inputs
         .iter()
         .map(|n| std::fs::read(tmp.path().join(n)).unwrap())
         .collect();
-    let o = pamip(&[
-        "generate",
-        mesh.to_str().unwrap(),
-        "-o",
-        tmp.path().to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
+    ok(generate(&mesh, &["-o", s(tmp.path())]));
     for (n, b) in inputs.iter().zip(&before) {
         assert_eq!(
             &std::fs::read(tmp.path().join(n)).unwrap(),
@@ -423,8 +350,7 @@ fn every_command_has_help() {
         vec!["demo", "--help"],
         vec!["bench", "--help"],
     ] {
-        let o = pamip(&cmd);
-        assert!(o.status.success());
+        let o = ok(pamip(&cmd));
         let text = String::from_utf8_lossy(&o.stdout);
         assert!(text.contains("Usage"), "{cmd:?}");
     }
@@ -447,8 +373,7 @@ fn every_command_has_help() {
 fn demo_runs_every_method() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("demo");
-    let o = pamip(&["demo", "--size", "32", "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = ok(pamip(&["demo", "--size", "32", "--out", s(&out)]));
     let names = files(&out);
     for m in pamip::Method::ALL {
         assert!(names.contains(&format!("demo_texture.{m}.ktx2")), "{m}");
@@ -462,7 +387,7 @@ fn demo_runs_every_method() {
 /// the least-squares methods' iterations.
 #[test]
 fn bench_json_has_one_row_per_size_and_method() {
-    let o = pamip(&[
+    let o = ok(pamip(&[
         "bench",
         "--sizes",
         "16,32",
@@ -473,8 +398,7 @@ fn bench_json_has_one_row_per_size_and_method() {
         "--repeat",
         "1",
         "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ]));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     let rows = r["results"].as_array().unwrap();
     assert_eq!(rows.len(), 6, "{r}");
@@ -569,25 +493,12 @@ fn parse_errors_are_one_line() {
 /// `-f png -f png` is one format: every file planned, written and listed once.
 #[test]
 fn a_format_given_twice_is_written_and_listed_once() {
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
-    let out = tmp.path().join("o");
-    let o = pamip(&[
-        "generate",
-        mesh.to_str().unwrap(),
-        "-m",
-        "box",
-        "-f",
-        "png",
-        "-f",
-        "ktx2",
-        "-f",
-        "png",
-        "-o",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (_tmp, mesh, out) = scene();
+    let to = s(&out);
+    let args = [
+        "-m", "box", "-f", "png", "-f", "ktx2", "-f", "png", "-o", to, "--json",
+    ];
+    let o = ok(generate(&mesh, &args));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let listed: Vec<&str> = r["methods"][0]["files"]
         .as_array()
@@ -614,23 +525,9 @@ fn a_huge_gutter_is_the_texture_wide_band() {
     let run = |gutter: &str| {
         let out = tmp.path().join(format!("g{gutter}"));
         let t = std::time::Instant::now();
-        let o = pamip(&[
-            "generate",
-            mesh.to_str().unwrap(),
-            "-m",
-            "box",
-            "-m",
-            "pam-box",
-            "-m",
-            "pam-tent",
-            "--gutter",
-            gutter,
-            "-f",
-            "ktx2",
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
+        let methods = ["-m", "box", "-m", "pam-box", "-m", "pam-tent"];
+        let args = ["--gutter", gutter, "-f", "ktx2", "-o", s(&out)];
+        ok(generate(&mesh, &[&methods[..], &args].concat()));
         let secs = t.elapsed().as_secs_f64();
         let bytes: Vec<Vec<u8>> = ["box", "pam-box", "pam-tent"]
             .iter()
@@ -656,25 +553,16 @@ fn a_huge_gutter_is_the_texture_wide_band() {
 /// `--uastc-rdo` with a codec it does not apply to is refused (it would change nothing).
 #[test]
 fn uastc_rdo_needs_uastc() {
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
-    let out = tmp.path().join("o");
+    let (_tmp, mesh, out) = scene();
     for (codec, tail) in [
         (Some("bc7"), ", not bc7"),
         (Some("etc1s"), ", not etc1s"),
         (None, " (no --codec was given)"),
     ] {
-        let mut args = vec![
-            "generate",
-            mesh.to_str().unwrap(),
-            "-m",
-            "box",
-            "-f",
-            "ktx2",
-        ];
+        let mut args = vec!["-m", "box", "-f", "ktx2"];
         args.extend(codec.map(|c| ["--codec", c]).iter().flatten());
-        args.extend(["--uastc-rdo", "2", "-o", out.to_str().unwrap()]);
-        let o = pamip(&args);
+        args.extend(["--uastc-rdo", "2", "-o", s(&out)]);
+        let o = generate(&mesh, &args);
         assert_eq!(o.status.code(), Some(2));
         assert_eq!(
             stderr(&o),
@@ -691,7 +579,7 @@ fn one_channel_exr_is_grey() {
     use exr::prelude::*;
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    scene(d);
+    scene_in(d);
     let (w, h) = (32usize, 32usize);
     let value = |k: usize, i: usize| {
         if k == 0 {
