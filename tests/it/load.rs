@@ -41,11 +41,25 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() < 1e-9
 }
 
-fn has_corner(m: &LoadedMesh, pos: DVec3, uv: DVec2) -> bool {
+/// Whether a corner of `m` is at `pos` with the UV `uv`.
+fn has_corner(m: &LoadedMesh, pos: [f64; 3], uv: [f64; 2]) -> bool {
+    let (pos, uv) = (DVec3::from(pos), DVec2::from(uv));
     m.mesh
         .triangles
         .iter()
         .any(|t| (0..3).any(|k| t.pos[k].distance(pos) < 1e-6 && t.uv[k].distance(uv) < 1e-6))
+}
+
+/// Writes `contents` as `dir/name` and loads it as a mesh: the message of the input error it
+/// must give.
+fn mesh_error(dir: &Path, name: &str, contents: impl AsRef<[u8]>) -> String {
+    let path = write(dir, name, contents);
+    input_error(load(&path), &path)
+}
+
+/// A texture's stored format.
+fn stored(depth: BitDepth, channels: usize) -> StoredFormat {
+    StoredFormat { depth, channels }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -88,17 +102,9 @@ f -5/-5 -4/-4 -3/-3 -2/-2 -1/-1
     assert!(m.texture.is_none());
     assert!(m.edges.is_none());
     // v is flipped: internal v = 1 - v_obj.
-    assert!(has_corner(&m, DVec3::ZERO, DVec2::new(0.25, 0.9)));
-    assert!(has_corner(
-        &m,
-        DVec3::new(1.0, 1.0, 0.0),
-        DVec2::new(0.75, 0.4)
-    ));
-    assert!(has_corner(
-        &m,
-        DVec3::new(1.0, 2.0, 1.0),
-        DVec2::new(0.5, 0.0)
-    ));
+    assert!(has_corner(&m, [0.0, 0.0, 0.0], [0.25, 0.9]));
+    assert!(has_corner(&m, [1.0, 1.0, 0.0], [0.75, 0.4]));
+    assert!(has_corner(&m, [1.0, 2.0, 1.0], [0.5, 0.0]));
     // Same orientation in 3-D and in UV space for this planar, unmirrored mapping.
     for t in &m.mesh.triangles {
         assert!(t.area() > 0.0);
@@ -179,38 +185,42 @@ fn obj_map_kd_falls_back_to_the_obj_directory() {
     assert_eq!(load(&path).unwrap().texture, Some(TextureRef::File(tex)));
 }
 
+/// OBJ files that are not meshes pamip can use, and what their error says: no texture
+/// coordinates, non-finite ones, no faces.
 #[test]
-fn obj_without_vt_errors() {
+fn obj_without_vt_finite_coordinates_or_faces_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let path = write(dir.path(), "a.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("has no texture coordinates (vt)"), "{msg}");
-    let path = write(
-        dir.path(),
-        "b.obj",
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n",
-    );
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("has no texture coordinates (vt)"), "{msg}");
-}
-
-#[test]
-fn obj_non_finite_coordinates_error() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = write(
-        dir.path(),
-        "a.obj",
-        "v 0 0 0\nv nan 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
-    );
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("non-finite coordinate at vertex 2"), "{msg}");
-    let path = write(
-        dir.path(),
-        "b.obj",
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt inf 0\nvt 0 1\nf 1/1 2/2 3/3\n",
-    );
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("non-finite coordinate"), "{msg}");
+    for (name, text, says) in [
+        (
+            "novt.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "has no texture coordinates (vt)",
+        ),
+        (
+            "normals.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n",
+            "has no texture coordinates (vt)",
+        ),
+        (
+            "nan.obj",
+            "v 0 0 0\nv nan 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+            "non-finite coordinate at vertex 2",
+        ),
+        (
+            "inf.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt inf 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+            "non-finite coordinate",
+        ),
+        (
+            "lines.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nl 1 2 3\n",
+            "no triangles",
+        ),
+        ("empty.obj", "", "no triangles"),
+    ] {
+        let msg = mesh_error(dir.path(), name, text);
+        assert!(msg.contains(says), "{name}: {msg}");
+    }
 }
 
 #[test]
@@ -230,12 +240,11 @@ fn obj_out_of_range_indices_error_without_panicking() {
     .iter()
     .enumerate()
     {
-        let path = write(
+        let msg = mesh_error(
             dir.path(),
             &format!("bad{i}.obj"),
             format!("{head}{face}\n"),
         );
-        let msg = input_error(load(&path), &path);
         assert!(
             msg.contains("out of range") || msg.contains("cannot read face index"),
             "{face}: {msg}"
@@ -244,29 +253,13 @@ fn obj_out_of_range_indices_error_without_panicking() {
 }
 
 #[test]
-fn obj_with_no_faces_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = write(
-        dir.path(),
-        "a.obj",
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nl 1 2 3\n",
-    );
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("no triangles"), "{msg}");
-    let path = write(dir.path(), "empty.obj", "");
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("no triangles"), "{msg}");
-}
-
-#[test]
 fn missing_mesh_file_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("nothing.obj");
-    let msg = input_error(load(&path), &path);
-    assert!(msg.starts_with("cannot read"), "{msg}");
-    let path = dir.path().join("nothing.glb");
-    let msg = input_error(load(&path), &path);
-    assert!(msg.starts_with("cannot read"), "{msg}");
+    for name in ["nothing.obj", "nothing.glb"] {
+        let path = dir.path().join(name);
+        let msg = input_error(load(&path), &path);
+        assert!(msg.starts_with("cannot read"), "{msg}");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -402,6 +395,18 @@ fn square_scene(bin: &mut Bin) -> Value {
     })
 }
 
+/// The square scene (not finished) with a 3 x 5 PNG in its buffer, the one image (`image`
+/// with the PNG's buffer view and type): the document, its buffer and the PNG.
+fn square_with_png(mut image: Value) -> (Value, Bin, Vec<u8>) {
+    let mut bin = Bin::default();
+    let mut doc = square_scene(&mut bin);
+    let png = png_bytes(3, 5);
+    image["bufferView"] = json!(bin.view(&png));
+    image["mimeType"] = json!("image/png");
+    doc["images"] = json!([image]);
+    (doc, bin, png)
+}
+
 /// Finishes a `.gltf` whose buffer is a base64 data URI.
 fn gltf_with_data_uri(mut doc: Value, bin: Bin) -> Value {
     doc["buffers"] = json!([{
@@ -452,14 +457,48 @@ fn write_json(dir: &Path, name: &str, doc: &Value) -> PathBuf {
     write(dir, name, serde_json::to_vec_pretty(doc).unwrap())
 }
 
+/// Sets the value at the JSON pointer `at` (`/a/0/b`) of `doc`, as `doc["a"][0]["b"] = value`
+/// would (keys missing on the way are made).
+fn set(doc: &mut Value, at: &str, value: Value) {
+    let mut v = doc;
+    for key in at.split('/').skip(1) {
+        v = match key.parse::<usize>() {
+            Ok(i) if v.is_array() => &mut v[i],
+            _ => &mut v[key],
+        };
+    }
+    *v = value;
+}
+
+/// [`mesh_error`] of the `.gltf` document `doc`.
+fn gltf_error(dir: &Path, name: &str, doc: &Value) -> String {
+    mesh_error(dir, name, serde_json::to_vec_pretty(doc).unwrap())
+}
+
+/// The finished [`square_scene`] document (its buffer a data URI) with `images`.
+fn square_doc(images: Value) -> Value {
+    let mut bin = Bin::default();
+    let mut doc = square_scene(&mut bin);
+    doc["images"] = images;
+    gltf_with_data_uri(doc, bin)
+}
+
+/// A finished document of one mesh of one primitive (`attributes`, `indices` and `mode` over
+/// the accessors of `bin`), under one node.
+fn one_primitive(primitive: Value, bin: Bin) -> Value {
+    let doc = json!({
+        "asset": {"version": "2.0"},
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [primitive]}],
+    });
+    gltf_with_data_uri(doc, bin)
+}
+
 #[test]
 fn gltf_data_uri_buffer_and_node_transforms() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
     let png = png_bytes(4, 2);
-    doc["images"] = json!([{"uri": format!("data:image/png;base64,{}", base64(&png))}]);
-    let doc = gltf_with_data_uri(doc, bin);
+    let doc = square_doc(json!([{"uri": format!("data:image/png;base64,{}", base64(&png))}]));
     let path = write_json(dir.path(), "square.gltf", &doc);
 
     let m = load(&path).unwrap();
@@ -470,16 +509,8 @@ fn gltf_data_uri_buffer_and_node_transforms() {
         m.mesh.surface_area()
     );
     // Translation after the scales; glTF UVs are not flipped.
-    assert!(has_corner(
-        &m,
-        DVec3::new(10.0, 0.0, 0.0),
-        DVec2::new(0.0, 0.0)
-    ));
-    assert!(has_corner(
-        &m,
-        DVec3::new(14.0, 3.0, 0.0),
-        DVec2::new(1.0, 1.0)
-    ));
+    assert!(has_corner(&m, [10.0, 0.0, 0.0], [0.0, 0.0]));
+    assert!(has_corner(&m, [14.0, 3.0, 0.0], [1.0, 1.0]));
     assert_eq!(
         m.edges,
         Some(Edges {
@@ -496,22 +527,13 @@ fn gltf_data_uri_buffer_and_node_transforms() {
     }
     let tex = load_texture(m.texture.as_ref().unwrap(), None).unwrap();
     assert_eq!((tex.image.width, tex.image.height), (4, 2));
-    assert_eq!(
-        tex.format,
-        StoredFormat {
-            depth: BitDepth::U8,
-            channels: 3
-        }
-    );
+    assert_eq!(tex.format, stored(BitDepth::U8, 3));
 }
 
 #[test]
 fn gltf_external_image_uri_is_percent_decoded() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    doc["images"] = json!([{"uri": "tex/base%20color.png"}]);
-    let doc = gltf_with_data_uri(doc, bin);
+    let doc = square_doc(json!([{"uri": "tex/base%20color.png"}]));
     let path = write_json(dir.path(), "square.gltf", &doc);
     let m = load(&path).unwrap();
     assert_eq!(
@@ -523,11 +545,7 @@ fn gltf_external_image_uri_is_percent_decoded() {
 #[test]
 fn glb_with_binary_chunk_and_buffer_view_image() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    let png = png_bytes(3, 5);
-    let view = bin.view(&png);
-    doc["images"] = json!([{"bufferView": view, "mimeType": "image/png", "name": "albedo"}]);
+    let (doc, bin, png) = square_with_png(json!({"name": "albedo"}));
     let path = write(dir.path(), "square.glb", glb(doc, bin));
 
     let m = load(&path).unwrap();
@@ -605,16 +623,8 @@ fn gltf_material_tex_coord_selects_the_uv_set() {
     assert_eq!(m.mesh.triangles.len(), 2 + 2);
     assert!(close(m.mesh.surface_area(), 2.0));
     let u_half = 32768.0 / 65535.0;
-    assert!(has_corner(
-        &m,
-        DVec3::new(1.0, 1.0, 0.0),
-        DVec2::new(u_half, 1.0)
-    ));
-    assert!(has_corner(
-        &m,
-        DVec3::new(1.0, 1.0, 5.0),
-        DVec2::new(1.0, 1.0)
-    ));
+    assert!(has_corner(&m, [1.0, 1.0, 0.0], [u_half, 1.0]));
+    assert!(has_corner(&m, [1.0, 1.0, 5.0], [1.0, 1.0]));
     assert!(m
         .mesh
         .triangles
@@ -648,19 +658,15 @@ fn gltf_sampler_wrap_modes_are_mapped() {
         (33648, 10497, EdgeMode::Mirror, EdgeMode::Repeat),
         (33071, 33071, EdgeMode::Clamp, EdgeMode::Clamp),
     ] {
-        let mut bin = Bin::default();
-        let mut doc = square_scene(&mut bin);
+        let mut doc = square_doc(json!([{"uri": "a.png"}]));
         doc["samplers"] = json!([{"wrapS": s, "wrapT": t}]);
-        doc["images"] = json!([{"uri": "a.png"}]);
-        let path = write_json(dir.path(), "s.gltf", &gltf_with_data_uri(doc, bin));
+        let path = write_json(dir.path(), "s.gltf", &doc);
         assert_eq!(load(&path).unwrap().edges, Some(Edges { u, v }));
     }
     // A sampler without wrap modes: the glTF default, repeat.
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
+    let mut doc = square_doc(json!([{"uri": "a.png"}]));
     doc["samplers"] = json!([{}]);
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let path = write_json(dir.path(), "s.gltf", &gltf_with_data_uri(doc, bin));
+    let path = write_json(dir.path(), "s.gltf", &doc);
     assert_eq!(
         load(&path).unwrap().edges,
         Some(Edges::both(EdgeMode::Repeat))
@@ -670,10 +676,8 @@ fn gltf_sampler_wrap_modes_are_mapped() {
 #[test]
 fn gltf_texture_index_out_of_range_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let path = write_json(dir.path(), "s.gltf", &gltf_with_data_uri(doc, bin));
+    let doc = square_doc(json!([{"uri": "a.png"}]));
+    let path = write_json(dir.path(), "s.gltf", &doc);
     let opts = LoadOptions {
         texture_index: Some(3),
     };
@@ -687,182 +691,130 @@ fn gltf_texture_index_out_of_range_errors() {
 #[test]
 fn gltf_broken_buffers_error() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let good = gltf_with_data_uri(doc, bin);
-
-    let mut bad = good.clone();
-    bad["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,@@@@not base64");
-    let path = write_json(dir.path(), "a.gltf", &bad);
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("buffer 0"), "{msg}");
-
-    let mut bad = good.clone();
-    let n = bad["buffers"][0]["byteLength"].as_u64().unwrap();
-    bad["buffers"][0]["byteLength"] = json!(n + 100);
-    let path = write_json(dir.path(), "b.gltf", &bad);
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("byteLength"), "{msg}");
-
-    // An external buffer that is missing.
-    let mut bad = good.clone();
-    bad["buffers"][0]["uri"] = json!("missing.bin");
-    let path = write_json(dir.path(), "c.gltf", &bad);
-    let msg = input_error(load(&path), &path);
-    assert!(
-        msg.contains("missing.bin") && msg.contains("cannot read"),
-        "{msg}"
-    );
-
-    // A URI that does not percent-decode to UTF-8 (the gltf crate would panic on it).
-    let mut bad = good.clone();
-    bad["buffers"][0]["uri"] = json!("%FF%FE.bin");
-    let path = write_json(dir.path(), "d.gltf", &bad);
-    input_error(load(&path), &path);
-
-    // An accessor reaching past its view, and a view past its buffer.
-    let mut bad = good.clone();
-    bad["accessors"][0]["count"] = json!(1000);
-    let path = write_json(dir.path(), "e.gltf", &bad);
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("past the end"), "{msg}");
-    let mut bad = good.clone();
-    bad["bufferViews"][0]["byteLength"] = json!(100000);
-    let path = write_json(dir.path(), "f.gltf", &bad);
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("past the end"), "{msg}");
-
-    // Wrong accessor types and a zero count.
-    let mut bad = good.clone();
-    bad["accessors"][0]["type"] = json!("VEC2");
-    let path = write_json(dir.path(), "g.gltf", &bad);
-    input_error(load(&path), &path);
-    let mut bad = good.clone();
-    bad["accessors"][2]["componentType"] = json!(5126);
-    let path = write_json(dir.path(), "h.gltf", &bad);
-    input_error(load(&path), &path);
-    let mut bad = good.clone();
-    bad["accessors"][1]["count"] = json!(0);
-    let path = write_json(dir.path(), "i.gltf", &bad);
-    input_error(load(&path), &path);
+    let good = square_doc(json!([{"uri": "a.png"}]));
+    let n = good["buffers"][0]["byteLength"].as_u64().unwrap();
+    // Each edit of the good document (a JSON pointer and its new value) with what its error
+    // must say (nothing: only that it is one).
+    let edits: [(&str, Value, &[&str]); 9] = [
+        (
+            "/buffers/0/uri",
+            json!("data:application/octet-stream;base64,@@@@not base64"),
+            &["buffer 0"],
+        ),
+        ("/buffers/0/byteLength", json!(n + 100), &["byteLength"]),
+        // An external buffer that is missing.
+        (
+            "/buffers/0/uri",
+            json!("missing.bin"),
+            &["missing.bin", "cannot read"],
+        ),
+        // A URI that does not percent-decode to UTF-8 (the gltf crate would panic on it).
+        ("/buffers/0/uri", json!("%FF%FE.bin"), &[]),
+        // An accessor reaching past its view, and a view past its buffer.
+        ("/accessors/0/count", json!(1000), &["past the end"]),
+        (
+            "/bufferViews/0/byteLength",
+            json!(100000),
+            &["past the end"],
+        ),
+        // Wrong accessor types and a zero count.
+        ("/accessors/0/type", json!("VEC2"), &[]),
+        ("/accessors/2/componentType", json!(5126), &[]),
+        ("/accessors/1/count", json!(0), &[]),
+    ];
+    for (i, (at, value, says)) in edits.into_iter().enumerate() {
+        let mut bad = good.clone();
+        set(&mut bad, at, value);
+        let msg = gltf_error(dir.path(), &format!("{i}.gltf"), &bad);
+        assert!(says.iter().all(|s| msg.contains(s)), "{at}: {msg}");
+    }
 
     // Not JSON at all.
-    let path = write(dir.path(), "j.gltf", "{ this is not json");
-    let msg = input_error(load(&path), &path);
+    let msg = mesh_error(dir.path(), "j.gltf", "{ this is not json");
     assert!(msg.contains("not a valid glTF"), "{msg}");
 }
 
+/// Primitives of one mesh that pamip cannot use, and what their error says: an index past the
+/// vertices, no TEXCOORD_0, lines only, a NaN position.
 #[test]
-fn gltf_index_out_of_range_errors() {
+fn gltf_primitives_without_triangles_uvs_or_finite_positions_error() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let pos = bin.vec3(&SQUARE);
-    let uv = bin.vec2(&SQUARE_UV);
-    let idx = bin.indices(&[0, 1, 7]);
-    let doc = json!({
-        "asset": {"version": "2.0"},
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": idx}]}],
-    });
-    let path = write_json(dir.path(), "a.gltf", &gltf_with_data_uri(doc, bin));
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("index 7 out of range"), "{msg}");
-}
-
-#[test]
-fn gltf_without_texcoords_or_triangles_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let pos = bin.vec3(&SQUARE);
-    let doc = json!({
-        "asset": {"version": "2.0"},
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": pos}}]}],
-    });
-    let path = write_json(dir.path(), "a.gltf", &gltf_with_data_uri(doc, bin));
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("no primitive has TEXCOORD_0"), "{msg}");
-
-    // Lines only.
-    let mut bin = Bin::default();
-    let pos = bin.vec3(&SQUARE);
-    let uv = bin.vec2(&SQUARE_UV);
-    let doc = json!({
-        "asset": {"version": "2.0"},
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "mode": 1}]}],
-    });
-    let path = write_json(dir.path(), "b.gltf", &gltf_with_data_uri(doc, bin));
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("no triangles"), "{msg}");
-
-    // The material reads TEXCOORD_2, which the primitive lacks.
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(2);
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let path = write_json(dir.path(), "c.gltf", &gltf_with_data_uri(doc, bin));
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("TEXCOORD_2"), "{msg}");
-}
-
-#[test]
-fn gltf_non_finite_positions_error() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let pos = bin.vec3(&[[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]]);
-    let uv = bin.vec2(&SQUARE_UV[..3]);
-    let doc = json!({
-        "asset": {"version": "2.0"},
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}}]}],
-    });
-    let path = write_json(dir.path(), "a.gltf", &gltf_with_data_uri(doc, bin));
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("non-finite coordinate at vertex 1"), "{msg}");
-
-    // Finite data, placed at infinity by a node transform.
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    doc["nodes"][0]["translation"] = json!([1e300, 0.0, 0.0]);
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let path = write_json(dir.path(), "b.gltf", &gltf_with_data_uri(doc, bin));
-    let msg = input_error(load(&path), &path);
-    assert!(msg.contains("non-finite coordinate"), "{msg}");
-}
-
-#[test]
-fn gltf_cyclic_node_hierarchy_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    for (name, nodes) in [
+    type Primitive = fn(&mut Bin) -> Value;
+    let cases: [(Primitive, &str); 4] = [
         (
-            "two.gltf",
-            json!([{"children": [1], "mesh": 0}, {"children": [0]}]),
+            |bin| {
+                let (pos, uv) = (bin.vec3(&SQUARE), bin.vec2(&SQUARE_UV));
+                let idx = bin.indices(&[0, 1, 7]);
+                json!({"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": idx})
+            },
+            "index 7 out of range",
         ),
-        ("self.gltf", json!([{"children": [0], "mesh": 0}])),
         (
-            "deep.gltf",
-            json!([{"children": [1]}, {"children": [2]}, {"children": [1], "mesh": 0}]),
+            |bin| json!({"attributes": {"POSITION": bin.vec3(&SQUARE)}}),
+            "no primitive has TEXCOORD_0",
         ),
-    ] {
+        (
+            |bin| {
+                let (pos, uv) = (bin.vec3(&SQUARE), bin.vec2(&SQUARE_UV));
+                json!({"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "mode": 1})
+            },
+            "no triangles",
+        ),
+        (
+            |bin| {
+                let pos = bin.vec3(&[[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+                let uv = bin.vec2(&SQUARE_UV[..3]);
+                json!({"attributes": {"POSITION": pos, "TEXCOORD_0": uv}})
+            },
+            "non-finite coordinate at vertex 1",
+        ),
+    ];
+    for (i, (primitive, says)) in cases.into_iter().enumerate() {
         let mut bin = Bin::default();
-        let mut doc = square_scene(&mut bin);
-        doc["nodes"] = nodes;
-        doc["images"] = json!([{"uri": "a.png"}]);
-        let path = write_json(dir.path(), name, &gltf_with_data_uri(doc, bin));
-        let msg = input_error(load(&path), &path);
-        assert!(msg.contains("node hierarchy is cyclic"), "{name}: {msg}");
+        let doc = one_primitive(primitive(&mut bin), bin);
+        let msg = gltf_error(dir.path(), &format!("{i}.gltf"), &doc);
+        assert!(msg.contains(says), "{says}: {msg}");
+    }
+}
+
+/// The square scene with one edit, and what its error says: the material reads TEXCOORD_2,
+/// which the primitive lacks; finite data placed at infinity by a node transform; cyclic node
+/// hierarchies.
+#[test]
+fn gltf_scene_edits_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let two = json!([{"children": [1], "mesh": 0}, {"children": [0]}]);
+    let deep = json!([{"children": [1]}, {"children": [2]}, {"children": [1], "mesh": 0}]);
+    for (at, value, says) in [
+        (
+            "/materials/0/pbrMetallicRoughness/baseColorTexture/texCoord",
+            json!(2),
+            "TEXCOORD_2",
+        ),
+        (
+            "/nodes/0/translation",
+            json!([1e300, 0.0, 0.0]),
+            "non-finite coordinate",
+        ),
+        ("/nodes", two, "node hierarchy is cyclic"),
+        (
+            "/nodes",
+            json!([{"children": [0], "mesh": 0}]),
+            "node hierarchy is cyclic",
+        ),
+        ("/nodes", deep, "node hierarchy is cyclic"),
+    ] {
+        let mut doc = square_doc(json!([{"uri": "a.png"}]));
+        set(&mut doc, at, value);
+        let msg = gltf_error(dir.path(), "edited.gltf", &doc);
+        assert!(msg.contains(says), "{at}: {msg}");
     }
 }
 
 #[test]
 fn gltf_position_bounds_may_be_missing() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let mut doc = gltf_with_data_uri(doc, bin);
+    let mut doc = square_doc(json!([{"uri": "a.png"}]));
     for a in doc["accessors"].as_array_mut().unwrap() {
         a.as_object_mut().unwrap().remove("min");
         a.as_object_mut().unwrap().remove("max");
@@ -871,20 +823,17 @@ fn gltf_position_bounds_may_be_missing() {
     assert!(close(load(&path).unwrap().mesh.surface_area(), 12.0));
     // Other validation errors still count.
     doc["meshes"][0]["primitives"][0]["material"] = json!(9);
-    let path = write_json(dir.path(), "b.gltf", &doc);
-    let msg = input_error(load(&path), &path);
+    let msg = gltf_error(dir.path(), "b.gltf", &doc);
     assert!(msg.contains("material"), "{msg}");
 }
 
 #[test]
 fn gltf_without_scenes_uses_root_nodes() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
+    let mut doc = square_doc(json!([{"uri": "a.png"}]));
     doc.as_object_mut().unwrap().remove("scene");
     doc.as_object_mut().unwrap().remove("scenes");
-    doc["images"] = json!([{"uri": "a.png"}]);
-    let path = write_json(dir.path(), "a.gltf", &gltf_with_data_uri(doc, bin));
+    let path = write_json(dir.path(), "a.gltf", &doc);
     let m = load(&path).unwrap();
     assert!(close(m.mesh.surface_area(), 12.0));
 }
@@ -892,31 +841,32 @@ fn gltf_without_scenes_uses_root_nodes() {
 // ---------------------------------------------------------------------------------------------
 // Textures
 
-fn save(dir: &Path, name: &str, img: image::DynamicImage, format: image::ImageFormat) -> PathBuf {
+/// Saves `img` as `dir/name` in `format`.
+fn save_as(
+    dir: &Path,
+    name: &str,
+    img: image::DynamicImage,
+    format: image::ImageFormat,
+) -> PathBuf {
     let path = dir.join(name);
     img.save_with_format(&path, format).unwrap();
     path
+}
+
+/// Saves `img` as `dir/name` in the format its extension names.
+fn save(dir: &Path, name: &str, img: impl Into<image::DynamicImage>) -> PathBuf {
+    let format = image::ImageFormat::from_path(name).unwrap();
+    save_as(dir, name, img.into(), format)
 }
 
 #[test]
 fn png_8bit_rgb_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let img = image::RgbImage::from_fn(5, 3, |x, y| image::Rgb([x as u8 * 50, y as u8 * 100, 200]));
-    let path = save(
-        dir.path(),
-        "rgb.png",
-        img.clone().into(),
-        image::ImageFormat::Png,
-    );
+    let path = save(dir.path(), "rgb.png", img.clone());
 
     let t = load_texture_file(&path, Some(ColorSpace::Linear)).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::U8,
-            channels: 3
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::U8, 3));
     assert_eq!(t.color, ColorSpace::Linear);
     assert_eq!((t.image.width, t.image.height, t.image.channels), (5, 3, 3));
     for (x, y, p) in img.enumerate_pixels() {
@@ -937,20 +887,9 @@ fn png_16bit_grey_alpha_round_trip() {
     let img = image::ImageBuffer::<image::LumaA<u16>, Vec<u16>>::from_fn(4, 4, |x, y| {
         image::LumaA([(x * 16000 + y) as u16, 65535 - (y * 1000) as u16])
     });
-    let path = save(
-        dir.path(),
-        "la16.png",
-        img.clone().into(),
-        image::ImageFormat::Png,
-    );
+    let path = save(dir.path(), "la16.png", img.clone());
     let t = load_texture_file(&path, None).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::U16,
-            channels: 2
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::U16, 2));
     assert_eq!(t.color, ColorSpace::Linear);
     for (x, y, p) in img.enumerate_pixels() {
         let expect: Vec<f32> = p.0.iter().map(|&c| c as f32 / 65535.0).collect();
@@ -962,27 +901,15 @@ fn png_16bit_grey_alpha_round_trip() {
 fn png_8bit_grey_and_rgba() {
     let dir = tempfile::tempdir().unwrap();
     let grey = image::GrayImage::from_fn(2, 2, |x, y| image::Luma([(x + 2 * y) as u8 * 60]));
-    let path = save(dir.path(), "g.png", grey.into(), image::ImageFormat::Png);
+    let path = save(dir.path(), "g.png", grey);
     let t = load_texture_file(&path, Some(ColorSpace::Linear)).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::U8,
-            channels: 1
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::U8, 1));
     assert_eq!(t.image.texel(1, 1), &[180.0 / 255.0]);
 
     let rgba = image::RgbaImage::from_fn(2, 2, |_, _| image::Rgba([10, 20, 30, 40]));
-    let path = save(dir.path(), "a.png", rgba.into(), image::ImageFormat::Png);
+    let path = save(dir.path(), "a.png", rgba);
     let t = load_texture_file(&path, None).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::U8,
-            channels: 4
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::U8, 4));
     // Alpha is not sRGB-decoded.
     assert_eq!(t.image.texel(0, 0)[3], 40.0 / 255.0);
 }
@@ -992,20 +919,14 @@ fn jpeg_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let img = image::RgbImage::from_fn(16, 16, |_, _| image::Rgb([200, 100, 50]));
     // Saved under a misleading name: the content decides.
-    let path = save(
+    let path = save_as(
         dir.path(),
         "photo.png",
         img.into(),
         image::ImageFormat::Jpeg,
     );
     let t = load_texture_file(&path, Some(ColorSpace::Linear)).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::U8,
-            channels: 3
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::U8, 3));
     let p = t.image.texel(7, 9);
     for (got, want) in p.iter().zip([200.0, 100.0, 50.0]) {
         assert!((got * 255.0 - want).abs() <= 3.0, "{p:?}");
@@ -1018,20 +939,9 @@ fn exr_round_trip() {
     let rgb = image::Rgb32FImage::from_fn(3, 2, |x, y| {
         image::Rgb([x as f32 * 2.5, -1.0, y as f32 + 0.125])
     });
-    let path = save(
-        dir.path(),
-        "hdr.exr",
-        rgb.clone().into(),
-        image::ImageFormat::OpenExr,
-    );
+    let path = save(dir.path(), "hdr.exr", rgb.clone());
     let t = load_texture_file(&path, None).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::F32,
-            channels: 3
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::F32, 3));
     assert_eq!(t.color, ColorSpace::Linear);
     for (x, y, p) in rgb.enumerate_pixels() {
         assert_eq!(t.image.texel(x as usize, y as usize), &p.0[..]);
@@ -1039,20 +949,9 @@ fn exr_round_trip() {
 
     let rgba =
         image::Rgba32FImage::from_fn(2, 2, |x, y| image::Rgba([x as f32, y as f32, 7.5, 0.25]));
-    let path = save(
-        dir.path(),
-        "hdra.exr",
-        rgba.clone().into(),
-        image::ImageFormat::OpenExr,
-    );
+    let path = save(dir.path(), "hdra.exr", rgba.clone());
     let t = load_texture_file(&path, None).unwrap();
-    assert_eq!(
-        t.format,
-        StoredFormat {
-            depth: BitDepth::F32,
-            channels: 4
-        }
-    );
+    assert_eq!(t.format, stored(BitDepth::F32, 4));
     for (x, y, p) in rgba.enumerate_pixels() {
         assert_eq!(t.image.texel(x as usize, y as usize), &p.0[..]);
     }
@@ -1106,7 +1005,7 @@ fn embedded_texture_errors_name_the_mesh_file() {
 fn oversized_texture_errors() {
     let dir = tempfile::tempdir().unwrap();
     let img = image::GrayImage::new(16385, 1);
-    let path = save(dir.path(), "wide.png", img.into(), image::ImageFormat::Png);
+    let path = save(dir.path(), "wide.png", img);
     let msg = input_error(load_texture_file(&path, None), &path);
     assert_eq!(
         msg,
@@ -1152,11 +1051,7 @@ fn json_at<'a>(mut v: &'a mut Value, path: &[Value]) -> &'a mut Value {
 #[test]
 fn malformed_gltf_fields_never_panic() {
     let dir = tempfile::tempdir().unwrap();
-    let mut bin = Bin::default();
-    let mut doc = square_scene(&mut bin);
-    let png = png_bytes(3, 5);
-    let view = bin.view(&png);
-    doc["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    let (doc, mut bin, _) = square_with_png(json!({}));
     // A sparse part on the UVs: vertex 2 gets (0, 0).
     let sparse_idx = bin.view(&2u16.to_le_bytes());
     let sparse_val = bin.view(&[0u8; 8]);
@@ -1172,10 +1067,7 @@ fn malformed_gltf_fields_never_panic() {
 
     let ok = write(dir.path(), "ok.glb", to_glb(&doc));
     let m = load(&ok).unwrap();
-    assert!(
-        has_corner(&m, DVec3::new(14.0, 3.0, 0.0), DVec2::new(0.0, 0.0)),
-        "sparse UVs"
-    );
+    assert!(has_corner(&m, [14.0, 3.0, 0.0], [0.0, 0.0]), "sparse UVs");
 
     let mut leaves = Vec::new();
     json_leaves(&doc, &mut Vec::new(), &mut leaves);
