@@ -10,7 +10,7 @@ use pamip::asset::sample;
 use serde_json::Value;
 
 use crate::common;
-use common::inputs::{interrupt_after, statuses};
+use common::inputs::{interrupt_after, seconds_to_finish, statuses};
 
 /// A library of three assets: `a/sample.gltf` and `b/sample.gltf` (each with its own PNGs and
 /// buffer) and `c/sample.glb`.
@@ -202,14 +202,7 @@ fn an_interrupted_batch_leaves_each_asset_whole_or_absent() {
         a.push(out.to_string_lossy().into_owned());
         a
     };
-    let t = std::time::Instant::now();
-    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
-        .args(args("full"))
-        .current_dir(d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let full_secs = t.elapsed().as_secs_f64();
+    let full_secs = seconds_to_finish(&args("full"), d);
     let full = tree(&d.join("full"));
     let of_asset = |t: &BTreeMap<PathBuf, Vec<u8>>, k: usize| -> BTreeMap<PathBuf, Vec<u8>> {
         t.iter()

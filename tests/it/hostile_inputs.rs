@@ -7,6 +7,7 @@
 //! Every input is generated here. `{d}` in arguments and expected lines stands for the case's
 //! temporary directory. `PAMIP_CORPUS_PRINT=1` prints what each case gives instead of checking.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -14,17 +15,9 @@ use serde_json::{json, Value};
 
 use crate::common;
 use common::inputs::{
-    base64, data_uri_square, encode, interrupt_after, make_special, png, square_bin, Entry,
-    SQUARE_UV,
+    base64, data_uri_square, encode, interrupt_after, make_special, png, seconds_to_finish,
+    square_bin, Entry, SQUARE_UV,
 };
-
-fn pamip(args: &[String], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pamip"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run pamip")
-}
 
 // ---------------------------------------------------------------------------------------------
 // Inputs
@@ -656,19 +649,12 @@ fn broken_inputs_fail_with_their_exact_error() {
         for (name, bytes) in &c.files {
             std::fs::write(d.join(name), bytes).unwrap();
         }
-        let before: Vec<(PathBuf, Vec<u8>)> = list(d)
-            .into_iter()
-            .filter(|p| p.is_file())
-            .map(|p| {
-                let b = std::fs::read(&p).unwrap();
-                (p, b)
-            })
-            .collect();
+        let before = snapshot(d);
         let ds = d.to_str().unwrap();
         let mut args: Vec<String> = vec!["generate".into()];
         args.extend(c.args.iter().map(|a| a.replace("{d}", ds)));
         args.extend(["-o".to_string(), format!("{ds}/out")]);
-        let o = pamip(&args, d);
+        let o = run(&args, d, &[]);
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
         if print {
             println!(
@@ -717,7 +703,7 @@ fn broken_inputs_fail_with_their_exact_error() {
 // ---------------------------------------------------------------------------------------------
 // Nothing lost
 
-fn run(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
+fn run(args: &[impl AsRef<OsStr>], dir: &Path, env: &[(&str, &str)]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pamip"))
         .args(args)
         .envs(env.iter().copied())
@@ -731,6 +717,22 @@ fn one_line_error(o: &Output) -> String {
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(err.lines().count(), 1, "{err}");
     err.trim_end().to_string()
+}
+
+/// Runs `pamip args` in `d`, which must refuse with the one line `line` and leave every file
+/// of `d` as it was.
+fn refused(d: &Path, args: &[&str], line: &str) {
+    let before = snapshot(d);
+    assert_eq!(one_line_error(&run(args, d, &[])), line, "{args:?}");
+    assert_eq!(snapshot(d), before, "{args:?}");
+}
+
+/// A temporary directory with the quad (`quad.obj`) and an `8 x 8` PNG `t.png`.
+fn quad_dir() -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("t.png"), png(8, 8)).unwrap();
+    std::fs::write(tmp.path().join("quad.obj"), OBJ).unwrap();
+    tmp
 }
 
 fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
@@ -811,10 +813,8 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
     ];
     let mut ran = 0;
     for (file, kind, link, what) in cases {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = quad_dir();
         let d = tmp.path();
-        std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
-        std::fs::write(d.join("quad.obj"), OBJ).unwrap();
         std::fs::create_dir(d.join("out")).unwrap();
         let target = if link {
             d.join("special")
@@ -852,10 +852,8 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
     }
     println!("{ran} of {} cases ran", cases.len());
     // A character device is written through; the other outputs are written as usual.
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = quad_dir();
     let d = tmp.path();
-    std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
-    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
     std::fs::create_dir(d.join("out")).unwrap();
     if let Err(why) = make_special(&d.join("out/t.box.ktx2"), "null") {
         println!("skipped the character device: {why}");
@@ -886,66 +884,45 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
 
 #[test]
 fn inputs_are_never_overwritten() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = quad_dir();
     let d = tmp.path();
-    std::fs::write(d.join("t.png"), png(8, 8)).unwrap();
-    std::fs::write(d.join("quad.obj"), OBJ).unwrap();
-    // --out is an input file.
-    let before = snapshot(d);
-    let o = run(
-        &["generate", "quad.obj", "-t", "t.png", "-o", "t.png"],
+    refused(
         d,
-        &[],
+        &["generate", "quad.obj", "-t", "t.png", "-o", "t.png"],
+        "error: t.png: --out is an input file, not a directory; choose a directory for the outputs",
     );
-    assert_eq!(
-        one_line_error(&o),
-        "error: t.png: --out is an input file, not a directory; choose a directory for the outputs"
-    );
-    assert_eq!(snapshot(d), before);
     // The material library has the name of an output (t.box.ktx2) in --out.
     std::fs::write(d.join("m.obj"), format!("mtllib t.box.ktx2\n{OBJ}")).unwrap();
     std::fs::write(d.join("t.box.ktx2"), "newmtl a\nmap_Kd t.png\n").unwrap();
-    let before = snapshot(d);
-    let o = run(&["generate", "m.obj", "-m", "box", "-o", "."], d, &[]);
-    assert_eq!(
-        one_line_error(&o),
-        "error: ./t.box.ktx2: output would overwrite an input (t.box.ktx2); choose another --out"
+    refused(
+        d,
+        &["generate", "m.obj", "-m", "box", "-o", "."],
+        "error: ./t.box.ktx2: output would overwrite an input (t.box.ktx2); choose another --out",
     );
-    assert_eq!(snapshot(d), before);
     // A glTF's external buffer has the name of an output (the embedded image's stem is the
     // mesh's).
     let bin = gltf_bin();
     std::fs::write(d.join("g.box.mip0.png"), &bin).unwrap();
     let doc = gltf_with(|v| v["buffers"][0]["uri"] = json!("g.box.mip0.png"));
     std::fs::write(d.join("g.gltf"), doc).unwrap();
-    let before = snapshot(d);
-    let o = run(&["generate", "g.gltf", "-m", "box", "-o", "."], d, &[]);
-    assert_eq!(
-        one_line_error(&o),
-        "error: ./g.box.mip0.png: output would overwrite an input (g.box.mip0.png); choose another --out"
+    refused(
+        d,
+        &["generate", "g.gltf", "-m", "box", "-o", "."],
+        "error: ./g.box.mip0.png: output would overwrite an input (g.box.mip0.png); choose another --out",
     );
-    assert_eq!(snapshot(d), before);
     // An output name that is a symbolic link to an input, or a hard link to it.
     std::fs::create_dir(d.join("sym")).unwrap();
     std::os::unix::fs::symlink(d.join("t.png"), d.join("sym/t.box.mip0.png")).unwrap();
     std::fs::create_dir(d.join("hard")).unwrap();
     std::fs::hard_link(d.join("t.png"), d.join("hard/t.box.mip0.png")).unwrap();
     for out in ["sym", "hard", "sym/../hard"] {
-        let before = snapshot(d);
-        let o = run(
-            &[
-                "generate", "quad.obj", "-t", "t.png", "-m", "box", "-o", out,
-            ],
+        refused(
             d,
-            &[],
-        );
-        assert_eq!(
-            one_line_error(&o),
-            format!(
+            &["generate", "quad.obj", "-t", "t.png", "-m", "box", "-o", out],
+            &format!(
                 "error: {out}/t.box.mip0.png: output would overwrite an input (t.png); choose another --out"
-            )
+            ),
         );
-        assert_eq!(snapshot(d), before, "{out}");
     }
 }
 
@@ -1001,17 +978,9 @@ fn the_memory_budget_is_checked_before_the_work() {
     let d = tmp.path();
     std::fs::write(d.join("quad.obj"), OBJ).unwrap();
     std::fs::write(d.join("t.png"), png(64, 64)).unwrap();
+    let quad = ["generate", "quad.obj", "-t", "t.png"];
     let o = run(
-        &[
-            "generate",
-            "quad.obj",
-            "-t",
-            "t.png",
-            "--max-memory",
-            "1MiB",
-            "-o",
-            "out",
-        ],
+        &[&quad[..], &["--max-memory", "1MiB", "-o", "out"]].concat(),
         d,
         &[],
     );
@@ -1026,22 +995,8 @@ fn the_memory_budget_is_checked_before_the_work() {
         "{err}"
     );
     assert!(!d.join("out").exists());
-    let o = run(
-        &[
-            "generate",
-            "quad.obj",
-            "-t",
-            "t.png",
-            "--max-memory",
-            "1 GiB",
-            "-m",
-            "box",
-            "-o",
-            "out",
-        ],
-        d,
-        &[],
-    );
+    let within = ["--max-memory", "1 GiB", "-m", "box", "-o", "out"];
+    let o = run(&[&quad[..], &within].concat(), d, &[]);
     assert!(o.status.success(), "{o:?}");
     let o = run(&["generate", "quad.obj", "--max-memory", "lots"], d, &[]);
     assert_eq!(o.status.code(), Some(2));
@@ -1066,14 +1021,7 @@ fn interrupts_leave_all_or_nothing() {
         .collect()
     };
     // How long an uninterrupted run takes, and what it writes.
-    let t = std::time::Instant::now();
-    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
-        .args(args("full"))
-        .current_dir(d)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
-    let full = t.elapsed().as_secs_f64();
+    let full = seconds_to_finish(&args("full"), d);
     let expected: Vec<String> = list(&d.join("full"))
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())

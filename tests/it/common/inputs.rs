@@ -154,6 +154,19 @@ pub fn run_with_deadline(
     }
 }
 
+/// Runs `pamip args` in `dir` to its end, which must be a success: the seconds it took (what
+/// [`interrupt_after`]'s delays are fractions of).
+pub fn seconds_to_finish(args: &[String], dir: &Path) -> f64 {
+    let t = Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run pamip");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    t.elapsed().as_secs_f64()
+}
+
 /// Starts `pamip args` in `dir` (stdout dropped, stderr kept), sends it `signal` (`-INT`,
 /// `-TERM`) after `seconds` and waits for it.
 pub fn interrupt_after(args: &[String], dir: &Path, seconds: f64, signal: &str) -> Output {
