@@ -19,8 +19,8 @@ use serde_json::{json, Value};
 
 use crate::common;
 use common::inputs::{
-    encode, make_special, run_with_deadline, snapshot, square_bin, square_gltf, statuses, Entry,
-    Run, SQUARE_UV,
+    assert_no_failures, encode, make_special, refusal_problems, run_with_deadline, snapshot,
+    square_bin, square_gltf, statuses, Entry, Run, SQUARE_UV,
 };
 
 /// A child still running after this is killed (a hang).
@@ -166,12 +166,7 @@ fn check(cases: Vec<Case>) -> Vec<String> {
         let args: Vec<String> = c.args.iter().map(|a| a.replace("{d}", ds)).collect();
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let r = pamip(d, &args);
-        let mut problems = Vec::new();
-        match r.code {
-            None => problems.push("hung (killed after 10 s)".to_string()),
-            Some(2) => {}
-            Some(c) => problems.push(format!("exit status {c}")),
-        }
+        let mut problems = refusal_problems(&r, d, &before, Some(QUICK));
         let lines: Vec<&str> = r.stderr.lines().collect();
         if lines.len() != 1 || !lines[0].starts_with("error: ") {
             problems.push(format!("stderr is not one error line: {:?}", r.stderr));
@@ -186,34 +181,11 @@ fn check(cases: Vec<Case>) -> Vec<String> {
         if all.contains("panicked") || all.contains("internal error") || all.contains("a bug") {
             problems.push(format!("panicked: {all:?}"));
         }
-        if r.elapsed > QUICK {
-            problems.push(format!("took {:.1} s", r.elapsed.as_secs_f64()));
-        }
-        let after = snapshot(d);
-        for (p, e) in &after {
-            match before.get(p) {
-                None => problems.push(format!("wrote {}", p.display())),
-                Some(b) if b != e => problems.push(format!("changed {}", p.display())),
-                _ => {}
-            }
-        }
-        for p in before.keys().filter(|p| !after.contains_key(*p)) {
-            problems.push(format!("removed {}", p.display()));
-        }
         if !problems.is_empty() {
             failures.push(format!("{}: {}", c.name, problems.join("; ")));
         }
     }
     failures
-}
-
-fn report(failures: Vec<String>, n: usize) {
-    assert!(
-        failures.is_empty(),
-        "{} of {n} cases:\n{}",
-        failures.len(),
-        failures.join("\n")
-    );
 }
 
 fn gltf_cases() -> Vec<Case> {
@@ -603,7 +575,7 @@ fn gltf_cases() -> Vec<Case> {
 fn gltf_refuses_hostile_inputs_cleanly() {
     let cases = gltf_cases();
     let n = cases.len();
-    report(check(cases), n);
+    assert_no_failures(&check(cases), n);
 }
 
 /// The manifest `m.json` with `v`, and the asset `lib/a.gltf`.
@@ -720,7 +692,7 @@ fn batch_cases() -> Vec<Case> {
 fn batch_refuses_hostile_inputs_cleanly() {
     let cases = batch_cases();
     let n = cases.len();
-    report(check(cases), n);
+    assert_no_failures(&check(cases), n);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -9,15 +9,14 @@
 //! Every input is generated here. Each child runs with a deadline: a hang fails the case
 //! instead of blocking the suite.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common;
 use common::inputs::{
-    data_uri_square, make_special, png, run_with_deadline, snapshot, square_bin, Entry, Run,
-    SQUARE_UV,
+    assert_no_failures, data_uri_square, make_special, png, refusal_problems, run_with_deadline,
+    snapshot, square_bin, Entry, Run, SQUARE_UV,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -599,12 +598,7 @@ fn check(cases: &[Case]) {
         let before = snapshot(d);
         let r = run_in(d, c.args, &[]);
         ran += 1;
-        let mut problems = Vec::new();
-        match r.code {
-            Some(2) => {}
-            None => problems.push("still running after 10 s (killed)".to_string()),
-            other => problems.push(format!("exit status {other:?}")),
-        }
+        let mut problems = refusal_problems(&r, d, &before, Some(Duration::from_secs(5)));
         let ok = match c.expected {
             Expect::Line(line) => r.stderr == format!("{line}\n"),
             Expect::Starts(start) => r.stderr.starts_with(start) && r.stderr.lines().count() == 1,
@@ -618,30 +612,11 @@ fn check(cases: &[Case]) {
         if !ok {
             problems.push(format!("stderr {:?}", r.stderr));
         }
-        if r.elapsed.as_secs_f64() > 5.0 {
-            problems.push(format!("took {:.1} s", r.elapsed.as_secs_f64()));
-        }
-        let after = snapshot(d);
-        if after != before {
-            let names = |s: &BTreeMap<PathBuf, Entry>| -> Vec<PathBuf> {
-                s.keys().map(|p| d.join(p)).collect()
-            };
-            problems.push(format!(
-                "wrote or changed something: {:?} -> {:?}",
-                names(&before),
-                names(&after)
-            ));
-        }
         if !problems.is_empty() {
             failures.push(format!("{}: {}", c.name, problems.join("; ")));
         }
     }
-    assert!(
-        failures.is_empty(),
-        "{} of {ran} cases:\n{}",
-        failures.len(),
-        failures.join("\n")
-    );
+    assert_no_failures(&failures, ran);
 }
 
 #[test]

@@ -7,16 +7,16 @@
 //! Every input is generated here. `{d}` in arguments and expected lines stands for the case's
 //! temporary directory. `PAMIP_CORPUS_PRINT=1` prints what each case gives instead of checking.
 
-use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::Duration;
 
 use serde_json::{json, Value};
 
 use crate::common;
 use common::inputs::{
-    base64, data_uri_square, encode, interrupt_after, make_special, png, seconds_to_finish,
-    square_bin, Entry, SQUARE_UV,
+    assert_no_failures, base64, data_uri_square, encode, interrupt_after, make_special, png,
+    refusal_problems, run_with_deadline, seconds_to_finish, snapshot, square_bin, Entry, SQUARE_UV,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -654,56 +654,41 @@ fn broken_inputs_fail_with_their_exact_error() {
         let mut args: Vec<String> = vec!["generate".into()];
         args.extend(c.args.iter().map(|a| a.replace("{d}", ds)));
         args.extend(["-o".to_string(), format!("{ds}/out")]);
-        let o = run(&args, d, &[]);
-        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let r = run_with_deadline(d, &args, &[], DEADLINE);
+        let err = &r.stderr;
         if print {
             println!(
                 "{:<45} {:?} {}",
                 c.name,
-                o.status.code(),
+                r.code,
                 err.trim_end().replace(ds, "{d}")
             );
             continue;
         }
         let expected = format!("{}\n", c.expected.replace("{d}", ds));
-        let mut problems = Vec::new();
-        if o.status.code() != Some(2) {
-            problems.push(format!("exit status {:?}", o.status.code()));
-        }
-        if err != expected {
+        let mut problems = refusal_problems(&r, d, &before, None);
+        if *err != expected {
             problems.push(format!("stderr {err:?}, expected {expected:?}"));
         }
         if err.contains("panicked") || err.contains("internal error") {
             problems.push("panicked".into());
         }
-        let after: Vec<PathBuf> = list(d);
-        let before_paths: Vec<&PathBuf> = before.iter().map(|b| &b.0).collect();
-        if after.iter().any(|p| !before_paths.contains(&p)) {
-            problems.push(format!("wrote something: {after:?}"));
-        }
-        for (p, b) in &before {
-            if std::fs::read(p).ok().as_ref() != Some(b) {
-                problems.push(format!("changed {}", p.display()));
-            }
-        }
         if !problems.is_empty() {
             failures.push(format!("{}: {}", c.name, problems.join("; ")));
         }
     }
-    assert!(
-        failures.is_empty(),
-        "{} of {} cases:\n{}",
-        failures.len(),
-        cases.len(),
-        failures.join("\n")
-    );
+    assert_no_failures(&failures, cases.len());
     assert!(cases.len() >= 70, "{}", cases.len());
 }
 
 // ---------------------------------------------------------------------------------------------
 // Nothing lost
 
-fn run(args: &[impl AsRef<OsStr>], dir: &Path, env: &[(&str, &str)]) -> Output {
+/// A child still running after this is killed (a hang fails its case).
+const DEADLINE: Duration = Duration::from_secs(60);
+
+fn run(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pamip"))
         .args(args)
         .envs(env.iter().copied())
@@ -733,17 +718,6 @@ fn quad_dir() -> tempfile::TempDir {
     std::fs::write(tmp.path().join("t.png"), png(8, 8)).unwrap();
     std::fs::write(tmp.path().join("quad.obj"), OBJ).unwrap();
     tmp
-}
-
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    list(dir)
-        .into_iter()
-        .filter(|p| p.is_file())
-        .map(|p| {
-            let b = std::fs::read(&p).unwrap();
-            (p, b)
-        })
-        .collect()
 }
 
 /// 1 x N and N x 1 textures are valid: every method makes a full chain for them.
@@ -828,7 +802,7 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
         if link {
             std::os::unix::fs::symlink("../special", d.join("out").join(file)).unwrap();
         }
-        let before = common::inputs::snapshot(d);
+        let before = snapshot(d);
         let t = std::time::Instant::now();
         let o = run(
             &[
@@ -843,11 +817,7 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
         assert!(err.starts_with(&start), "{file} ({kind}): {err}");
         assert!(err.ends_with(tail), "{file} ({kind}): {err}");
         assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
-        assert_eq!(
-            common::inputs::snapshot(d),
-            before,
-            "{file} ({kind}): something changed"
-        );
+        assert_eq!(snapshot(d), before, "{file} ({kind}): something changed");
         ran += 1;
     }
     println!("{ran} of {} cases ran", cases.len());
@@ -867,7 +837,7 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
         &[],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let after = common::inputs::snapshot(d);
+    let after = snapshot(d);
     assert_eq!(
         after[Path::new("out/t.box.ktx2")],
         Entry::Other("char 1:3".into())

@@ -184,6 +184,52 @@ pub fn interrupt_after(args: &[String], dir: &Path, seconds: f64, signal: &str) 
     child.wait_with_output().unwrap()
 }
 
+/// What is wrong with `r`, a run in `dir` that must have refused its input: status 2 (not
+/// killed at its deadline), within `quick` when given, and `dir` left as it was (`before`, its
+/// [`snapshot`]): nothing written, changed or removed. What stderr must say is the caller's.
+pub fn refusal_problems(
+    r: &Run,
+    dir: &Path,
+    before: &BTreeMap<PathBuf, Entry>,
+    quick: Option<Duration>,
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    match r.code {
+        Some(2) => {}
+        None => problems.push(format!(
+            "still running after {:.0} s (killed)",
+            r.elapsed.as_secs_f64()
+        )),
+        Some(c) => problems.push(format!("exit status {c}")),
+    }
+    if quick.is_some_and(|q| r.elapsed > q) {
+        problems.push(format!("took {:.1} s", r.elapsed.as_secs_f64()));
+    }
+    let after = snapshot(dir);
+    for (p, e) in &after {
+        match before.get(p) {
+            None => problems.push(format!("wrote {}", p.display())),
+            Some(b) if b != e => problems.push(format!("changed {}", p.display())),
+            _ => {}
+        }
+    }
+    for p in before.keys().filter(|p| !after.contains_key(*p)) {
+        problems.push(format!("removed {}", p.display()));
+    }
+    problems
+}
+
+/// Fails, listing them one a line, when any of the `ran` cases of a suite failed (`failures`:
+/// `<case>: <its problems>`).
+pub fn assert_no_failures(failures: &[String], ran: usize) {
+    assert!(
+        failures.is_empty(),
+        "{} of {ran} cases:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
 /// Each asset's status in `batch --json` output, by name.
 pub fn statuses(v: &Value) -> BTreeMap<String, String> {
     v["outcomes"]
