@@ -1,29 +1,20 @@
 //! Channels done right around every method: premultiplied alpha leaves no fringe, alpha
 //! coverage is held at every level, normal maps come out unit length (Z rebuilt from X, Y).
 
-use glam::{DVec2, DVec3};
+use crate::common;
+
+use glam::DVec2;
 use pamip::channels::{coverage, quantizer, AlphaMode, Channels};
 use pamip::method::MipBuilder;
 use pamip::texture::{BitDepth, StoredFormat, Texture};
-use pamip::{ColorSpace, Edges, Image, Mesh, Method, SurfaceMeasure, Triangle};
+use pamip::{ColorSpace, Edges, Image, Mesh, Method, SurfaceMeasure};
 
 const N: usize = 64;
 
-/// One square covering the whole texture (every texel carries surface).
+/// One square covering the whole texture (every texel carries surface), two triangles.
 fn square() -> Mesh {
-    let p = |x: f64, y: f64| DVec3::new(x, y, 0.0);
-    let t = |x: f64, y: f64| DVec2::new(x, y);
     Mesh {
-        triangles: vec![
-            Triangle {
-                pos: [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)],
-                uv: [t(0.0, 0.0), t(1.0, 0.0), t(1.0, 1.0)],
-            },
-            Triangle {
-                pos: [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)],
-                uv: [t(0.0, 0.0), t(1.0, 1.0), t(0.0, 1.0)],
-            },
-        ],
+        triangles: common::chart(DVec2::ZERO, DVec2::ONE, 1.0, 1.0, 1, 0.0, 0.0),
     }
 }
 

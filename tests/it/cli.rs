@@ -2,6 +2,7 @@
 //! naming the file, nothing written).
 
 use crate::common;
+use common::inputs::ok;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -16,12 +17,6 @@ fn pamip(args: &[&str]) -> Output {
 /// `pamip generate <mesh> <args>`.
 fn generate(mesh: &Path, args: &[&str]) -> Output {
     pamip(&[&["generate", s(mesh)], args].concat())
-}
-
-/// `o`, checked to be a success (its stderr shown when it is not).
-fn ok(o: Output) -> Output {
-    assert!(o.status.success(), "{}", stderr(&o));
-    o
 }
 
 /// A path as an argument.

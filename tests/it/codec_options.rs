@@ -5,22 +5,19 @@
 use std::path::Path;
 use std::process::Command;
 
+use crate::common::inputs::ok;
+
 /// The KTX2 file `pamip generate` writes for `pam-box` on the demo atlas with `args`.
 fn ktx2(dir: &Path, name: &str, args: &[&str]) -> Vec<u8> {
     let out = dir.join(name);
-    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
+    ok(Command::new(env!("CARGO_BIN_EXE_pamip"))
         .arg("generate")
         .arg(dir.join("demo/demo.obj"))
         .args(["-m", "pam-box", "-f", "ktx2", "--out"])
         .arg(&out)
         .args(args)
         .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+        .unwrap());
     std::fs::read(out.join("demo_texture.pam-box.ktx2")).unwrap()
 }
 

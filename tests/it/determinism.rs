@@ -211,11 +211,7 @@ fn summation_order_shows_and_threads_do_not_change_it() {
     let (w, h) = (48, 40);
     let edges = pamip::Edges::both(pamip::EdgeMode::Repeat);
     let areas = |tris: &[Tri], threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        crate::common::on_threads(threads, || {
             let m = pamip::SurfaceMeasure::new(&mesh(tris), w, h, edges);
             let bits: Vec<u64> = m.texel_areas().iter().map(|a| a.to_bits()).collect();
             let img = image_of(w, h);

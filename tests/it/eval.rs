@@ -2,7 +2,9 @@
 //! method ranking on a scene with background between charts, and the CLI end to end.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
+
+use crate::common::inputs::ok;
 
 use pamip::eval::{self, Options, Renderer, Scene};
 use pamip::method::Method;
@@ -270,15 +272,24 @@ fn default_methods_follow_method_all() {
     assert_eq!(m.len(), Method::ALL.len() - 2);
 }
 
+/// `pamip <command> --scene plane <args> --out <out>`, which must succeed.
+fn on_the_plane(command: &str, args: &[&str], out: &Path) -> Output {
+    ok(Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args([command, "--scene", "plane"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap())
+}
+
 #[test]
 fn cli_eval_and_render_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let exe = env!("CARGO_BIN_EXE_pamip");
-    let out = Command::new(exe)
-        .args([
-            "eval",
-            "--scene",
-            "plane",
+    let out = on_the_plane(
+        "eval",
+        &[
             "--plane-texture-size",
             "64",
             "--size",
@@ -294,15 +305,8 @@ fn cli_eval_and_render_end_to_end() {
             "-m",
             "pam-box",
             "--json",
-            "--out",
-        ])
-        .arg(dir.path().join("ev"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        &dir.path().join("ev"),
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["summary"].as_array().unwrap().len(), 2);
@@ -311,11 +315,9 @@ fn cli_eval_and_render_end_to_end() {
     assert!(!dir.path().join("ev/images/grazing_d1.png").exists());
 
     let png = dir.path().join("r.png");
-    let out = Command::new(exe)
-        .args([
-            "render",
-            "--scene",
-            "plane",
+    on_the_plane(
+        "render",
+        &[
             "--plane-texture-size",
             "32",
             "--size",
@@ -325,15 +327,8 @@ fn cli_eval_and_render_end_to_end() {
             "--truth",
             "--samples",
             "2",
-            "--out",
-        ])
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        &png,
     );
     let img = image::open(&png).unwrap().to_rgba8();
     assert_eq!(img.dimensions(), (32, 32));
@@ -384,11 +379,9 @@ fn eval_tolerance_reaches_the_solver() {
     let dir = tempfile::tempdir().unwrap();
     let rmse = |tolerance: &str| -> Vec<(String, f64)> {
         let out = dir.path().join(format!("t{tolerance}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
-            .args([
-                "eval",
-                "--scene",
-                "plane",
+        let o = on_the_plane(
+            "eval",
+            &[
                 "--plane-texture-size",
                 "64",
                 "--size",
@@ -406,12 +399,9 @@ fn eval_tolerance_reaches_the_solver() {
                 "--tolerance",
                 tolerance,
                 "--json",
-                "--out",
-            ])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            ],
+            &out,
+        );
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let mut s: Vec<(String, f64)> = v["summary"]
             .as_array()

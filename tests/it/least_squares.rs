@@ -237,15 +237,6 @@ fn constrained_forms_satisfy_kkt() {
     }
 }
 
-fn all_chains(mesh: &Mesh, img: &Image, edges: Edges) -> Vec<(Method, MipChain)> {
-    let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
-    let b = MipBuilder::new(img, edges).with_measure(&measure);
-    Method::ALL
-        .iter()
-        .map(|&m| (m, b.build(m).unwrap()))
-        .collect()
-}
-
 #[test]
 fn pam_trilinear_has_the_least_objective() {
     for (mesh, img, mode) in [
@@ -264,7 +255,7 @@ fn pam_trilinear_has_the_least_objective() {
         let edges = Edges::both(mode);
         let measure = SurfaceMeasure::new(&mesh, img.width, img.height, edges);
         let obj = Objective::new(&measure, &img);
-        let chains = all_chains(&mesh, &img, edges);
+        let chains = common::all_chains(&mesh, &img, edges);
         let e: Vec<(Method, f64)> = chains.iter().map(|(m, c)| (*m, obj.trilinear(c))).collect();
         let best = e.iter().find(|x| x.0 == Method::PamTrilinear).unwrap().1;
         let best_c = e

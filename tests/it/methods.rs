@@ -8,14 +8,7 @@ use pamip::{EdgeMode, Edges, Image, Mesh, SurfaceMeasure};
 
 const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
 
-fn chains(mesh: &Mesh, img: &Image, edges: Edges) -> Vec<(Method, pamip::MipChain)> {
-    let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
-    let b = MipBuilder::new(img, edges).with_measure(&measure);
-    Method::ALL
-        .iter()
-        .map(|&m| (m, b.build(m).unwrap()))
-        .collect()
-}
+use common::all_chains as chains;
 
 #[test]
 fn constant_texture_stays_constant_everywhere() {
@@ -159,11 +152,7 @@ fn output_is_identical_for_any_thread_count() {
     let mesh = common::atlas();
     let img = common::noise(96, 80, 3, 2);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        common::on_threads(threads, || {
             let all = chains(&mesh, &img, Edges::both(EdgeMode::Repeat));
             let measure = SurfaceMeasure::new(&mesh, 96, 80, Edges::both(EdgeMode::Repeat));
             let e = pamip::method::objective::Objective::new(&measure, &img).trilinear(&all[0].1);

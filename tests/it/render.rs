@@ -303,17 +303,13 @@ fn renders_do_not_depend_on_the_thread_count() {
     let chain = box_chain(&tex);
     let view = &scene::plane_views(16)[3];
     let run = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let frame = Frame::new(&mesh, &orbit.camera(view, 1.5, 64));
-                (
-                    render::render(&frame, &chain, Edges::default(), 16),
-                    render::truth(&frame, &tex, Edges::default(), 4),
-                )
-            })
+        common::on_threads(threads, || {
+            let frame = Frame::new(&mesh, &orbit.camera(view, 1.5, 64));
+            (
+                render::render(&frame, &chain, Edges::default(), 16),
+                render::truth(&frame, &tex, Edges::default(), 4),
+            )
+        })
     };
     let same = |a: &Render, b: &Render| {
         a.mask == b.mask

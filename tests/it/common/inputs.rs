@@ -104,6 +104,12 @@ pub fn data_uri_square(png: &[u8], bin: &[u8]) -> Value {
 // ---------------------------------------------------------------------------------------------
 // Running pamip
 
+/// `o`, checked to be a success (its stderr shown when it is not).
+pub fn ok(o: Output) -> Output {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
 /// What the child did.
 pub struct Run {
     /// `None`: killed at the deadline.

@@ -76,6 +76,28 @@ pub fn square(stretch: f64) -> Mesh {
     Mesh { triangles: t }
 }
 
+/// Every method's chain of `img` on `mesh` (one measurement shared), in [`Method::ALL`]'s order.
+///
+/// [`Method::ALL`]: pamip::Method::ALL
+pub fn all_chains(
+    mesh: &Mesh,
+    img: &pamip::Image,
+    edges: pamip::Edges,
+) -> Vec<(pamip::Method, pamip::MipChain)> {
+    let measure = pamip::SurfaceMeasure::new(mesh, img.width, img.height, edges);
+    let b = pamip::method::MipBuilder::new(img, edges).with_measure(&measure);
+    pamip::Method::ALL
+        .iter()
+        .map(|&m| (m, b.build(m).unwrap()))
+        .collect()
+}
+
+/// `f` run on a pool of `threads` threads (results must not depend on how many).
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads);
+    pool.build().unwrap().install(f)
+}
+
 /// A deterministic pseudo-random image with values in [0, 1].
 pub fn noise(w: usize, h: usize, ch: usize, seed: u64) -> pamip::Image {
     let mut s = seed;
