@@ -364,24 +364,18 @@ fn an_output_on_an_input_is_refused_before_any_work() {
     std::os::unix::fs::symlink("../sample.bin", dir.path().join("s/sample.bin")).unwrap();
     // The normal map is gone: the work would fail on it, but the refusal comes before any.
     std::fs::remove_file(dir.path().join("sample_normal.png")).unwrap();
-    let err = run_gltf(
-        &input,
-        &dir.path().join("s/o.gltf"),
-        &GltfOptions::default(),
-    )
-    .unwrap_err()
-    .to_string();
+    let refusal = |out: &str| {
+        let out = dir.path().join(out);
+        run_gltf(&input, &out, &GltfOptions::default())
+            .unwrap_err()
+            .to_string()
+    };
+    let err = refusal("s/o.gltf");
     assert!(
         err.contains("s/sample.bin: output would overwrite an input"),
         "{err}"
     );
-    let err = run_gltf(
-        &input,
-        &dir.path().join("sample_orm.png"),
-        &GltfOptions::default(),
-    )
-    .unwrap_err()
-    .to_string();
+    let err = refusal("sample_orm.png");
     assert!(err.contains("output would overwrite an input"), "{err}");
     assert_eq!(
         std::fs::read(dir.path().join("sample_orm.png")).unwrap(),

@@ -21,6 +21,12 @@ fn ktx2(dir: &Path, name: &str, args: &[&str]) -> Vec<u8> {
     std::fs::read(out.join("demo_texture.pam-box.ktx2")).unwrap()
 }
 
+/// `small` is smaller than `large` (`what` names them, in this order).
+fn assert_smaller(small: &[u8], large: &[u8], what: &str) {
+    let (a, b) = (small.len(), large.len());
+    assert!(a < b, "{what}: {a} and {b} bytes");
+}
+
 #[test]
 fn encoder_options_change_the_file_as_documented() {
     let tmp = tempfile::tempdir().unwrap();
@@ -30,12 +36,7 @@ fn encoder_options_change_the_file_as_documented() {
 
     let uastc = ktx2(d, "u", &["--codec", "uastc"]);
     let rdo = ktx2(d, "r", &["--codec", "uastc", "--uastc-rdo", "2"]);
-    assert!(
-        rdo.len() < uastc.len(),
-        "RDO {} bytes, without {}",
-        rdo.len(),
-        uastc.len()
-    );
+    assert_smaller(&rdo, &uastc, "RDO, without");
     let dict = ktx2(
         d,
         "rd",
@@ -52,12 +53,7 @@ fn encoder_options_change_the_file_as_documented() {
 
     let q255 = ktx2(d, "e1", &["--codec", "etc1s", "--etc1s-quality", "255"]);
     let q16 = ktx2(d, "e2", &["--codec", "etc1s", "--etc1s-quality", "16"]);
-    assert!(
-        q16.len() < q255.len(),
-        "quality 16: {} bytes, 255: {}",
-        q16.len(),
-        q255.len()
-    );
+    assert_smaller(&q16, &q255, "quality 16, 255");
     let level0 = ktx2(d, "e3", &["--codec", "etc1s", "--etc1s-level", "0"]);
     let level4 = ktx2(d, "e4", &["--codec", "etc1s", "--etc1s-level", "4"]);
     assert_ne!(level0, level4, "--etc1s-level changed nothing");

@@ -158,14 +158,19 @@ fn normal_equations_hold() {
     }
 }
 
+/// The atlas over an `n x n` texture of `smooth` values in `channels`, clamped at its edges:
+/// the mesh, the edge modes, the texture and its measure.
+fn clamped_atlas(n: usize, channels: usize) -> (Mesh, Edges, Image, SurfaceMeasure) {
+    let (mesh, edges) = (common::atlas(), Edges::both(EdgeMode::Clamp));
+    let img = smooth(n, n, channels);
+    let measure = SurfaceMeasure::new(&mesh, n, n, edges);
+    (mesh, edges, img, measure)
+}
+
 #[test]
 fn normal_equations_hold_on_an_atlas_up_to_the_regularisation() {
     // With slivers: the default (regularised) solve; the Tikhonov term is the only residual.
-    let mesh = common::atlas();
-    let (w, h) = (32, 32);
-    let edges = Edges::both(EdgeMode::Clamp);
-    let img = smooth(w, h, 1);
-    let measure = SurfaceMeasure::new(&mesh, w, h, edges);
+    let (mesh, edges, img, measure) = clamped_atlas(32, 1);
     let obj = Objective::new(&measure, &img);
     let opts = SolveOptions::default();
     let chain = build(&mesh, &img, edges, Method::PamTrilinear, opts);
@@ -360,20 +365,17 @@ fn isometric_repeat_is_the_dual_basis_prefilter() {
     let k = 4 * n0;
     for l in 1..pamip::image::level_count(n0, n0) {
         let n = n0 >> l;
-        let kk: Vec<Vec<f64>> = (0..n)
-            .map(|i| {
-                (0..n)
-                    .map(|j| integrate(|u| periodic_hat(n, i, u) * periodic_hat(n, j, u), k))
-                    .collect()
-            })
-            .collect();
-        let cc: Vec<Vec<f64>> = (0..n)
-            .map(|i| {
-                (0..n0)
-                    .map(|j| integrate(|u| periodic_hat(n, i, u) * periodic_hat(n0, j, u), k))
-                    .collect()
-            })
-            .collect();
+        // The 1-D integrals of level l's hats times those of a level of `m` texels.
+        let gram = |m: usize| -> Vec<Vec<f64>> {
+            (0..n)
+                .map(|i| {
+                    (0..m)
+                        .map(|j| integrate(|u| periodic_hat(n, i, u) * periodic_hat(m, j, u), k))
+                        .collect()
+                })
+                .collect()
+        };
+        let (kk, cc) = (gram(n), gram(n0));
         for c in 0..2 {
             let mut a = vec![vec![0.0; n * n]; n * n];
             let mut b = vec![0.0; n * n];
@@ -644,11 +646,9 @@ fn objective_matches_quadrature() {
 
 #[test]
 fn regularisation_leaves_well_covered_texels_alone() {
-    let mesh = common::atlas();
+    let (mesh, edges, img, measure) = clamped_atlas(64, 3);
     let (w, h) = (64, 64);
-    let edges = Edges::both(EdgeMode::Clamp);
-    let img = smooth(w, h, 3);
-    let areas = SurfaceMeasure::new(&mesh, w, h, edges).texel_areas();
+    let areas = measure.texel_areas();
     let tight = SolveOptions {
         tolerance: 1e-9,
         max_iterations: 20000,

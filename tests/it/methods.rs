@@ -57,12 +57,7 @@ fn pam_box_follows_the_stretch() {
     // Texels near u = 0 carry more surface; a horizontal ramp texture 0 -> 1 in u: pam-box
     // weights low-u texels more, so each level-1 texel is below box's mean.
     let (w, h) = (16, 4);
-    let mut img = Image::new(w, h, 1);
-    for y in 0..h {
-        for x in 0..w {
-            img.texel_mut(x, y)[0] = x as f32 / (w - 1) as f32;
-        }
-    }
+    let img = Image::from_fn(w, h, 1, |x, _, t| t[0] = x as f32 / (w - 1) as f32);
     let edges = Edges::both(EdgeMode::Clamp);
     let all = chains(&common::square(2.0), &img, edges);
     let get = |m: Method| &all.iter().find(|c| c.0 == m).unwrap().1;

@@ -330,12 +330,7 @@ fn renders_do_not_depend_on_the_thread_count() {
 #[test]
 fn truth_and_test_render_agree_where_texels_are_larger_than_pixels() {
     // A smooth 8 x 8 texture on 32 x 32 pixels (lambda = -2): both show level 0, bilinear.
-    let mut img = Image::new(8, 8, 1);
-    for y in 0..8 {
-        for x in 0..8 {
-            img.texel_mut(x, y)[0] = ((x + y) as f32 / 14.0).powi(2);
-        }
-    }
+    let img = Image::from_fn(8, 8, 1, |x, y, t| t[0] = ((x + y) as f32 / 14.0).powi(2));
     let frame = Frame::new(&frontal_quad(), &frontal_camera());
     let chain = box_chain(&img);
     let a = render::render(&frame, &chain, Edges::both(EdgeMode::Clamp), 1);

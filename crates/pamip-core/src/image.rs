@@ -32,6 +32,23 @@ impl Image {
         }
     }
 
+    /// A `width x height` image of `channels`, texel `(x, y)` set by `f(x, y, texel)` (row by
+    /// row).
+    pub fn from_fn(
+        width: usize,
+        height: usize,
+        channels: usize,
+        mut f: impl FnMut(usize, usize, &mut [f32]),
+    ) -> Self {
+        let mut img = Image::new(width, height, channels);
+        for y in 0..height {
+            for x in 0..width {
+                f(x, y, img.texel_mut(x, y));
+            }
+        }
+        img
+    }
+
     pub fn texels(&self) -> usize {
         self.width * self.height
     }

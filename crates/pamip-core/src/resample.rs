@@ -413,15 +413,11 @@ mod tests {
     }
 
     fn noise(w: usize, h: usize, ch: usize) -> Image {
-        let mut im = Image::new(w, h, ch);
-        for y in 0..h {
-            for x in 0..w {
-                for c in 0..ch {
-                    im.texel_mut(x, y)[c] = hash(x, y, c);
-                }
+        Image::from_fn(w, h, ch, |x, y, t| {
+            for (c, v) in t.iter_mut().enumerate() {
+                *v = hash(x, y, c);
             }
-        }
-        im
+        })
     }
 
     fn assert_const(im: &Image, value: &[f32], tol: f32) {
@@ -544,12 +540,9 @@ mod tests {
         // f(x, y) = 0.01 (x + 1/2) + 0.02 (y + 1/2); interior destination texels (taps inside the
         // image) reproduce f at their centre.
         let (w, h) = (64, 48);
-        let mut im = Image::new(w, h, 1);
-        for y in 0..h {
-            for x in 0..w {
-                im.texel_mut(x, y)[0] = 0.01 * (x as f32 + 0.5) + 0.02 * (y as f32 + 0.5);
-            }
-        }
+        let im = Image::from_fn(w, h, 1, |x, y, t| {
+            t[0] = 0.01 * (x as f32 + 0.5) + 0.02 * (y as f32 + 0.5)
+        });
         for l in 1..3 {
             let (dw, dh) = level_size(w, h, l);
             let s = (w / dw) as f64;
@@ -698,12 +691,7 @@ mod tests {
         // A 1-D ramp along x: repeat wraps the far end into the first texel, clamp does not,
         // and mirror reflects the first texels back.
         let (w, h) = (16, 2);
-        let mut im = Image::new(w, h, 1);
-        for y in 0..h {
-            for x in 0..w {
-                im.texel_mut(x, y)[0] = x as f32;
-            }
-        }
+        let im = Image::from_fn(w, h, 1, |x, _, t| t[0] = x as f32);
         // Texel 0 of the next level from the definition: taps at source centres j + 1/2 for
         // j in -6..=6 around 1, each index mapped by the mode, weights normalised.
         for mode in EdgeMode::ALL {

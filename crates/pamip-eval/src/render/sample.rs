@@ -190,13 +190,7 @@ mod tests {
     use crate::edge::EdgeMode;
 
     fn ramp(w: usize, h: usize) -> Image {
-        let mut img = Image::new(w, h, 1);
-        for y in 0..h {
-            for x in 0..w {
-                img.texel_mut(x, y)[0] = (x + 10 * y) as f32;
-            }
-        }
-        img
+        Image::from_fn(w, h, 1, |x, y, t| t[0] = (x + 10 * y) as f32)
     }
 
     #[test]

@@ -353,15 +353,10 @@ mod tests {
     use super::*;
 
     fn ramp(w: usize, h: usize) -> Image {
-        let mut img = Image::new(w, h, 2);
-        for y in 0..h {
-            for x in 0..w {
-                let t = img.texel_mut(x, y);
-                t[0] = (x * 3 + y) as f32;
-                t[1] = ((x * 7 + y * 5) % 11) as f32;
-            }
-        }
-        img
+        Image::from_fn(w, h, 2, |x, y, t| {
+            t[0] = (x * 3 + y) as f32;
+            t[1] = ((x * 7 + y * 5) % 11) as f32;
+        })
     }
 
     /// The box sum of a table equals the brute-force sum over the (edge-extended) texels, for
