@@ -180,14 +180,8 @@ pub fn mesh(
     indices: Option<Array<i64>>,
     v_up: bool,
 ) -> Result<Mesh> {
-    let v = rows(positions, "positions", 3, "(V, 3): x, y, z per vertex")?;
-    let n = rows(uvs, "uvs", 2, "(V, 2): u, v per vertex")?;
-    if n != v {
-        return Err(Error::input(
-            "uvs",
-            format!("has {n} rows but positions has {v}; give one UV per position"),
-        ));
-    }
+    let v = rows(positions, "positions", 3, POSITIONS)?;
+    one_uv_per_position(rows(uvs, "uvs", 2, UVS)?, v)?;
     finite(positions.data, 3, "positions")?;
     finite(uvs.data, 2, "uvs")?;
     let corner = |i: usize| {
@@ -243,6 +237,21 @@ pub fn mesh(
         }
     };
     Ok(Mesh { triangles })
+}
+
+/// The shapes [`mesh`] expects of `positions` and `uvs`.
+const POSITIONS: &str = "(V, 3): x, y, z per vertex";
+const UVS: &str = "(V, 2): u, v per vertex";
+
+/// Refuses `n` rows of `uvs` for `v` positions.
+fn one_uv_per_position(n: usize, v: usize) -> Result<()> {
+    if n != v {
+        return Err(Error::input(
+            "uvs",
+            format!("has {n} rows but positions has {v}; give one UV per position"),
+        ));
+    }
+    Ok(())
 }
 
 /// The rows of a `(N, cols)` array with `N >= 1`.
@@ -303,14 +312,8 @@ pub fn check_shapes(
     texture_sample_bytes: usize,
     limits: &Limits,
 ) -> Result<()> {
-    let v = rows_of(positions, "positions", 3, "(V, 3): x, y, z per vertex")?;
-    let n = rows_of(uvs, "uvs", 2, "(V, 2): u, v per vertex")?;
-    if n != v {
-        return Err(Error::input(
-            "uvs",
-            format!("has {n} rows but positions has {v}; give one UV per position"),
-        ));
-    }
+    let v = rows_of(positions, "positions", 3, POSITIONS)?;
+    one_uv_per_position(rows_of(uvs, "uvs", 2, UVS)?, v)?;
     let t = match indices {
         Some(ix) => rows_of(
             ix,

@@ -135,6 +135,15 @@ pub struct Outcome {
     pub seconds: f64,
 }
 
+/// `unknown key 'k' (expected a, b, c)` for the first key of `object` not in `allowed`.
+fn unknown_key(object: &serde_json::Map<String, Value>, allowed: &[&str]) -> Option<String> {
+    let k = object.keys().find(|k| !allowed.contains(&k.as_str()))?;
+    Some(format!(
+        "unknown key '{k}' (expected {})",
+        allowed.join(", ")
+    ))
+}
+
 /// The jobs of a manifest file (see the module documentation).
 pub fn plan_manifest(path: &Path) -> Result<Vec<BatchJob>> {
     plan_manifest_with(path, &GltfOptions::default())
@@ -156,12 +165,8 @@ pub fn plan_manifest_with(path: &Path, defaults: &GltfOptions) -> Result<Vec<Bat
             json_kind(&m)
         )));
     };
-    let allowed = ["out", "options", "assets"];
-    if let Some(k) = top.keys().find(|k| !allowed.contains(&k.as_str())) {
-        return Err(fail(format!(
-            "unknown key '{k}' (expected {})",
-            allowed.join(", ")
-        )));
+    if let Some(e) = unknown_key(top, &["out", "options", "assets"]) {
+        return Err(fail(e));
     }
     let out_name = match top.get("out") {
         None => "pamip-out",
@@ -191,12 +196,8 @@ pub fn plan_manifest_with(path: &Path, defaults: &GltfOptions) -> Result<Vec<Bat
         let (input, output, own) = match a {
             Value::String(s) => (s.clone(), None, Value::Null),
             Value::Object(o) => {
-                let entry = ["input", "output", "options"];
-                if let Some(k) = o.keys().find(|k| !entry.contains(&k.as_str())) {
-                    return Err(fail(format!(
-                        "assets[{i}]: unknown key '{k}' (expected {})",
-                        entry.join(", ")
-                    )));
+                if let Some(e) = unknown_key(o, &["input", "output", "options"]) {
+                    return Err(fail(format!("assets[{i}]: {e}")));
                 }
                 let output = match o.get("output") {
                     None => None,

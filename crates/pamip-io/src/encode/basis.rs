@@ -210,6 +210,18 @@ pub(crate) const FLAG_ETC1S: usize = 1;
 pub(crate) const FLAG_HAS_ALPHA_SLICES: usize = 4;
 pub(crate) const FLAG_SRGB: usize = 16;
 
+/// Refuses an encoder's output of `wrote` levels for a chain of `levels` (`codec`: `UASTC`,
+/// `ETC1S`).
+pub(crate) fn check_level_count(codec: &str, wrote: usize, levels: usize) -> Result<()> {
+    if wrote != levels {
+        return Err(Error::encode(
+            codec,
+            format!("the encoder wrote {wrote} levels for a chain of {levels}"),
+        ));
+    }
+    Ok(())
+}
+
 pub(crate) fn parse(file: &[u8]) -> std::result::Result<BasisFile, String> {
     parse_with(file, false)
 }

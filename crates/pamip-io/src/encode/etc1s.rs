@@ -280,16 +280,7 @@ pub fn encode(levels: &[Image], color: ColorSpace, opts: &Etc1sOptions) -> Resul
             ));
         }
     }
-    if chain.levels() != levels.len() {
-        return Err(Error::encode(
-            "ETC1S",
-            format!(
-                "the encoder wrote {} levels for a chain of {}",
-                chain.levels(),
-                levels.len()
-            ),
-        ));
-    }
+    basis::check_level_count("ETC1S", chain.levels(), levels.len())?;
     Ok(chain)
 }
 

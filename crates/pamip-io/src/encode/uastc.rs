@@ -100,16 +100,7 @@ pub fn encode(levels: &[Image], color: ColorSpace, opts: &UastcOptions) -> Resul
     let file = super::basis::compress(levels, color, mode)?;
     let out = slices(&file)
         .map_err(|m| Error::encode("UASTC", format!("unexpected .basis output: {m}")))?;
-    if out.len() != levels.len() {
-        return Err(Error::encode(
-            "UASTC",
-            format!(
-                "the encoder wrote {} levels for a chain of {}",
-                out.len(),
-                levels.len()
-            ),
-        ));
-    }
+    super::basis::check_level_count("UASTC", out.len(), levels.len())?;
     for (l, (o, i)) in out.iter().zip(levels).enumerate() {
         if (o.width, o.height) != (i.width, i.height) {
             return Err(Error::encode(

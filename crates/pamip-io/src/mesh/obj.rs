@@ -188,17 +188,10 @@ fn prepare(path: &Path, text: &str) -> Result<Prepared> {
         match key {
             "v" => {
                 let vals: Vec<&str> = words.collect();
-                let xyz = parse_floats(&vals, 3).ok_or_else(|| {
-                    line_error(path, line_no, "cannot read the vertex position (v x y z)")
-                })?;
                 nv += 1;
-                if xyz.iter().any(|x| !x.is_finite()) {
-                    return Err(line_error(
-                        path,
-                        line_no,
-                        format!("non-finite coordinate at vertex {nv}"),
-                    ));
-                }
+                let unreadable = "cannot read the vertex position (v x y z)";
+                finite_coordinates(&vals, 3, unreadable, || format!("vertex {nv}"))
+                    .map_err(|m| line_error(path, line_no, m))?;
                 // Keep a homogeneous w (tobj divides by it); drop vertex colours.
                 if vals.len() == 4 {
                     let w: f64 = vals[3].parse().map_err(|_| {
@@ -221,17 +214,12 @@ fn prepare(path: &Path, text: &str) -> Result<Prepared> {
             }
             "vt" => {
                 let vals: Vec<&str> = words.collect();
-                let uv = parse_floats(&vals, 2).ok_or_else(|| {
-                    line_error(path, line_no, "cannot read the texture coordinate (vt u v)")
-                })?;
                 nvt += 1;
-                if uv.iter().any(|x| !x.is_finite()) {
-                    return Err(line_error(
-                        path,
-                        line_no,
-                        format!("non-finite coordinate at texture vertex {nvt} (vt)"),
-                    ));
-                }
+                let unreadable = "cannot read the texture coordinate (vt u v)";
+                finite_coordinates(&vals, 2, unreadable, || {
+                    format!("texture vertex {nvt} (vt)")
+                })
+                .map_err(|m| line_error(path, line_no, m))?;
                 out.push_str(&format!("vt {} {}", vals[0], vals[1]));
             }
             "f" => {
@@ -271,30 +259,40 @@ fn prepare(path: &Path, text: &str) -> Result<Prepared> {
         out.push('\n');
     }
 
-    if let Some(m) = max_v.filter(|m| m.index > nv) {
-        return Err(line_error(
-            path,
-            m.line,
-            format!(
-                "face refers to vertex {} but the file has {nv} vertices (v); index out of range",
-                m.index
-            ),
-        ));
-    }
-    if let Some(m) = max_vt.filter(|m| m.index > nvt) {
-        return Err(line_error(
-            path,
-            m.line,
-            format!(
-                "face refers to texture vertex {} but the file has {nvt} (vt); index out of range",
-                m.index
-            ),
-        ));
+    for (max, n, what, has) in [
+        (max_v, nv, "vertex", format!("{nv} vertices (v)")),
+        (max_vt, nvt, "texture vertex", format!("{nvt} (vt)")),
+    ] {
+        if let Some(m) = max.filter(|m| m.index > n) {
+            return Err(line_error(
+                path,
+                m.line,
+                format!(
+                    "face refers to {what} {} but the file has {has}; index out of range",
+                    m.index
+                ),
+            ));
+        }
     }
     Ok(Prepared {
         text: out,
         faces_without_uv,
     })
+}
+
+/// Refuses `vals` unless its first `n` values are finite numbers: `unreadable` when one is
+/// missing or not a number, `non-finite coordinate at <at()>` when one is infinite or NaN.
+fn finite_coordinates(
+    vals: &[&str],
+    n: usize,
+    unreadable: &str,
+    at: impl FnOnce() -> String,
+) -> std::result::Result<(), String> {
+    let values = parse_floats(vals, n).ok_or_else(|| unreadable.to_string())?;
+    if values.iter().any(|x| !x.is_finite()) {
+        return Err(format!("non-finite coordinate at {}", at()));
+    }
+    Ok(())
 }
 
 fn parse_floats(vals: &[&str], n: usize) -> Option<Vec<f64>> {
