@@ -164,15 +164,18 @@ mod tests {
     use super::*;
     use glam::{DVec2, DVec3};
 
+    /// The triangle's two footprint factors are `want`, to rounding.
+    fn assert_factors(pos: [DVec3; 3], uv: [DVec2; 3], want: [f64; 2]) {
+        let f = triangle_factors(pos, uv).unwrap();
+        let close = (0..2).all(|k| (f[k] - want[k]).abs() < 1e-12);
+        assert!(close, "{f:?}, not {want:?}");
+    }
+
     #[test]
     fn isotropic_triangle_has_unit_factors() {
         let pos = [DVec3::ZERO, DVec3::X, DVec3::Y];
         let uv = [DVec2::ZERO, DVec2::new(4.0, 0.0), DVec2::new(0.0, 4.0)];
-        let f = triangle_factors(pos, uv).unwrap();
-        assert!(
-            (f[0] - 1.0).abs() < 1e-12 && (f[1] - 1.0).abs() < 1e-12,
-            "{f:?}"
-        );
+        assert_factors(pos, uv, [1.0, 1.0]);
     }
 
     #[test]
@@ -181,19 +184,11 @@ mod tests {
         // along v than along u.
         let pos = [DVec3::ZERO, DVec3::X, DVec3::Z];
         let uv = [DVec2::ZERO, DVec2::new(4.0, 0.0), DVec2::new(0.0, 1.0)];
-        let f = triangle_factors(pos, uv).unwrap();
-        assert!(
-            (f[0] - 1.0).abs() < 1e-12 && (f[1] - 0.25).abs() < 1e-12,
-            "{f:?}"
-        );
+        assert_factors(pos, uv, [1.0, 0.25]);
         // Rotating the chart by 45 degrees in UV spreads the stretch over both axes alike.
         let r = |p: DVec2| DVec2::new(p.x - p.y, p.x + p.y) / 2f64.sqrt();
-        let f = triangle_factors(pos, uv.map(r)).unwrap();
         let e = (0.5f64 * (1.0 + 1.0 / 16.0)).sqrt();
-        assert!(
-            (f[0] - e).abs() < 1e-12 && (f[1] - e).abs() < 1e-12,
-            "{f:?}"
-        );
+        assert_factors(pos, uv.map(r), [e, e]);
     }
 
     #[test]

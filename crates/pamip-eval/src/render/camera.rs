@@ -94,6 +94,19 @@ impl Camera {
     pub fn distance(&self) -> f64 {
         (self.eye - self.target).length()
     }
+
+    /// For the tests: a camera on the z axis at `z` looking at the origin, y up.
+    #[cfg(test)]
+    pub(crate) fn on_z_axis(z: f64, fov_y_deg: f64, width: usize, height: usize) -> Camera {
+        Camera::look_at(
+            DVec3::new(0.0, 0.0, z),
+            DVec3::ZERO,
+            DVec3::Y,
+            fov_y_deg,
+            width,
+            height,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -102,14 +115,7 @@ mod tests {
 
     #[test]
     fn target_projects_to_the_centre_and_axes_are_right_handed() {
-        let c = Camera::look_at(
-            DVec3::new(0.0, 0.0, 5.0),
-            DVec3::ZERO,
-            DVec3::Y,
-            60.0,
-            200,
-            100,
-        );
+        let c = Camera::on_z_axis(5.0, 60.0, 200, 100);
         let p = c.to_camera(DVec3::ZERO);
         assert!((p - DVec3::new(0.0, 0.0, -5.0)).length() < 1e-12);
         assert_eq!(c.project(p), (100.0, 50.0));

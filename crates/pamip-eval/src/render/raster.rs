@@ -406,14 +406,7 @@ mod tests {
 
     #[test]
     fn shared_edges_cover_each_sample_once_and_uv_is_affine_frontally() {
-        let cam = Camera::look_at(
-            DVec3::new(0.0, 0.0, 4.0),
-            DVec3::ZERO,
-            DVec3::Y,
-            50.0,
-            33,
-            33,
-        );
+        let cam = Camera::on_z_axis(4.0, 50.0, 33, 33);
         let frame = Frame::new(&quad(0.0, 1.0), &cam);
         let f = cam.focal();
         // The quad spans 2 f / 4 pixels; every covered pixel belongs to one triangle.
@@ -471,27 +464,13 @@ mod tests {
             t.uv = t.uv.map(|u| u * 0.0 + DVec2::splat(0.75));
         }
         mesh.triangles.extend(front.triangles.clone());
-        let cam = Camera::look_at(
-            DVec3::new(0.0, 0.0, 4.0),
-            DVec3::ZERO,
-            DVec3::Y,
-            50.0,
-            32,
-            32,
-        );
+        let cam = Camera::on_z_axis(4.0, 50.0, 32, 32);
         let frame = Frame::new(&mesh, &cam);
         let centre = frame.hits.iter().find(|h| h.pixel == 16 * 32 + 16).unwrap();
         assert!(centre.triangle >= 2);
         assert!((centre.uv - DVec2::splat(0.75)).length() < 1e-12);
         // A camera between the quads: the front quad is behind it (clipped away entirely).
-        let cam = Camera::look_at(
-            DVec3::new(0.0, 0.0, 0.5),
-            DVec3::ZERO,
-            DVec3::Y,
-            120.0,
-            32,
-            32,
-        );
+        let cam = Camera::on_z_axis(0.5, 120.0, 32, 32);
         let frame = Frame::new(&mesh, &cam);
         assert!(frame.hits.iter().all(|h| h.triangle < 2));
         // A triangle straddling the near plane is clipped, not dropped.

@@ -178,7 +178,8 @@ mod tests {
     /// Two charts of different density and stretch in a 32 x 24 texture, with empty space.
     fn atlas() -> Mesh {
         let mut triangles = Vec::new();
-        let quad = |t: &mut Vec<Triangle>, uv0: DVec2, uv1: DVec2, sx: f64, sy: f64, z: f64| {
+        let quad = |t: &mut Vec<Triangle>, [u0, v0, u1, v1]: [f64; 4], [sx, sy, z]: [f64; 3]| {
+            let (uv0, uv1) = (DVec2::new(u0, v0), DVec2::new(u1, v1));
             let p = |u: f64, v: f64| DVec3::new(u * sx, v * sy, z + 0.3 * u * v);
             let c = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
             let at = |k: usize| {
@@ -193,22 +194,9 @@ mod tests {
                 });
             }
         };
-        quad(
-            &mut triangles,
-            DVec2::new(0.05, 0.1),
-            DVec2::new(0.45, 0.8),
-            1.0,
-            4.0,
-            0.0,
-        );
-        quad(
-            &mut triangles,
-            DVec2::new(0.55, 0.2),
-            DVec2::new(0.93, 0.55),
-            0.3,
-            0.3,
-            2.0,
-        );
+        // UV rectangles (u0, v0, u1, v1) and surface sizes and heights (sx, sy, z).
+        quad(&mut triangles, [0.05, 0.1, 0.45, 0.8], [1.0, 4.0, 0.0]);
+        quad(&mut triangles, [0.55, 0.2, 0.93, 0.55], [0.3, 0.3, 2.0]);
         Mesh { triangles }
     }
 

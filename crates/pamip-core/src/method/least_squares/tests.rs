@@ -117,24 +117,13 @@ fn check(asm: &Assembly, m: &SurfaceMeasure, img: &Image, what: &str) {
                 }
             }
         }
-        for j in 0..mll.len() {
-            for k in 0..mll.len() {
-                let d = (got[j][k] - mll[j][k]).abs();
-                assert!(
-                    d <= 1e-11 * scale,
-                    "{what} l{l} M[{j},{k}] {} vs {}",
-                    got[j][k],
-                    mll[j][k]
-                );
-            }
-            for k in 0..mlu[j].len() {
-                let d = (got_u[j][k] - mlu[j][k]).abs();
-                assert!(
-                    d <= 1e-11 * scale,
-                    "{what} l{l} C[{j},{k}] {} vs {}",
-                    got_u[j][k],
-                    mlu[j][k]
-                );
+        // The assembled matrix M (and coupling C) against the dense one, entry by entry.
+        for (name, got, want) in [("M", &got, &mll), ("C", &got_u, &mlu)] {
+            for (j, (g, w)) in got.iter().zip(want.iter()).enumerate() {
+                for (k, (g, w)) in g.iter().zip(w).enumerate() {
+                    let d = (g - w).abs();
+                    assert!(d <= 1e-11 * scale, "{what} l{l} {name}[{j},{k}] {g} vs {w}");
+                }
             }
         }
     }
