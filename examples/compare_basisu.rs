@@ -23,73 +23,62 @@ use std::time::Instant;
 
 use pamip::asset::verify::{decode_basis_ktx2, decode_uastc_ktx2};
 
+/// One setting in both tools' words, each as parts to be joined.
 struct Setting {
     name: &'static str,
-    pamip: &'static [&'static str],
-    basisu: &'static [&'static str],
+    pamip: &'static [&'static [&'static str]],
+    basisu: &'static [&'static [&'static str]],
     etc1s: bool,
 }
+
+/// UASTC level 2 with zstd level 18: pamip's options, basisu's.
+const UASTC_2_PAMIP: &[&str] = &[
+    "--codec",
+    "uastc",
+    "--uastc-quality",
+    "2",
+    "--zstd-level",
+    "18",
+];
+const UASTC_2_BASISU: &[&str] = &[
+    "-uastc",
+    "-uastc_level",
+    "2",
+    "-ktx2",
+    "-ktx2_zstandard_level",
+    "18",
+];
 
 const SETTINGS: [Setting; 3] = [
     Setting {
         name: "UASTC 2",
-        pamip: &[
-            "--codec",
-            "uastc",
-            "--uastc-quality",
-            "2",
-            "--zstd-level",
-            "18",
-        ],
-        basisu: &[
-            "-uastc",
-            "-uastc_level",
-            "2",
-            "-ktx2",
-            "-ktx2_zstandard_level",
-            "18",
-        ],
+        pamip: &[UASTC_2_PAMIP],
+        basisu: &[UASTC_2_BASISU],
         etc1s: false,
     },
     Setting {
         name: "UASTC 2 RDO 1.0/4096",
         pamip: &[
-            "--codec",
-            "uastc",
-            "--uastc-quality",
-            "2",
-            "--zstd-level",
-            "18",
-            "--uastc-rdo",
-            "1",
-            "--uastc-rdo-dict",
-            "4096",
+            UASTC_2_PAMIP,
+            &["--uastc-rdo", "1", "--uastc-rdo-dict", "4096"],
         ],
         basisu: &[
-            "-uastc",
-            "-uastc_level",
-            "2",
-            "-ktx2",
-            "-ktx2_zstandard_level",
-            "18",
-            "-uastc_rdo_l",
-            "1",
-            "-uastc_rdo_d",
-            "4096",
+            UASTC_2_BASISU,
+            &["-uastc_rdo_l", "1", "-uastc_rdo_d", "4096"],
         ],
         etc1s: false,
     },
     Setting {
         name: "ETC1S q128 c1",
-        pamip: &[
+        pamip: &[&[
             "--codec",
             "etc1s",
             "--etc1s-quality",
             "128",
             "--etc1s-level",
             "1",
-        ],
-        basisu: &["-q", "128", "-comp_level", "1", "-tex_array"],
+        ]],
+        basisu: &[&["-q", "128", "-comp_level", "1", "-tex_array"]],
         etc1s: true,
     },
 ];
@@ -160,17 +149,21 @@ fn main() {
         let mesh = Path::new(mesh);
         let asset = mesh.file_stem().unwrap().to_string_lossy().into_owned();
         let levels_dir = tmp.path().join(format!("{asset}-levels"));
-        run(Command::new(&pamip)
-            .args([
+        // `pamip generate MESH -m METHOD -f FORMAT -o OUT`.
+        let generate = |format: &str, out: &Path| {
+            let mut cmd = Command::new(&pamip);
+            let args = [
                 "generate",
                 mesh.to_str().unwrap(),
                 "-m",
                 &method,
                 "-f",
-                "png",
-                "-o",
-            ])
-            .arg(&levels_dir));
+                format,
+            ];
+            cmd.args(args).arg("-o").arg(out);
+            cmd
+        };
+        run(&mut generate("png", &levels_dir));
         let mut pngs: Vec<PathBuf> = std::fs::read_dir(&levels_dir)
             .unwrap()
             .map(|e| e.unwrap().path())
@@ -190,18 +183,7 @@ fn main() {
             let mut secs = f64::INFINITY;
             for _ in 0..repeat {
                 std::fs::remove_dir_all(&out).ok();
-                secs = secs.min(run(Command::new(&pamip)
-                    .args([
-                        "generate",
-                        mesh.to_str().unwrap(),
-                        "-m",
-                        &method,
-                        "-f",
-                        "ktx2",
-                        "-o",
-                    ])
-                    .arg(&out)
-                    .args(s.pamip)));
+                secs = secs.min(run(generate("ktx2", &out).args(s.pamip.concat())));
             }
             let file = std::fs::read(
                 std::fs::read_dir(&out)
@@ -238,7 +220,7 @@ fn main() {
                 "0",
                 "--json",
             ]);
-            ea.extend_from_slice(s.pamip);
+            ea.extend_from_slice(&s.pamip.concat());
             let o = Command::new(&pamip)
                 .args(&ea)
                 .arg("-o")
@@ -258,7 +240,7 @@ fn main() {
                 std::fs::remove_dir_all(&bdir).ok();
                 std::fs::create_dir_all(&bdir).unwrap();
                 let mut cmd = Command::new(&basisu);
-                cmd.current_dir(&bdir).args(s.basisu).args(&pngs);
+                cmd.current_dir(&bdir).args(s.basisu.concat()).args(&pngs);
                 if s.etc1s {
                     cmd.args(["-output_file", "levels.basis"]);
                 }

@@ -34,8 +34,24 @@ fn level(w: usize, h: usize, c: usize, l: usize, lo: f32, hi: f32) -> Image {
     img
 }
 
-/// One sample file: name, level-0 size, input channels, format, colour space, value range.
-type Sample = (&'static str, [usize; 3], BitDepth, ColorSpace, [f32; 2]);
+/// One sample file: level-0 size and input channels, format, colour space, value range.
+type Sample = ([usize; 3], BitDepth, ColorSpace, [f32; 2]);
+
+/// A sample's file name: `[npot_]<depth>_<colour space>_<channels>_<w>x<h>`.
+fn name(&([w, h, channels], depth, color, _): &Sample) -> String {
+    let depth = match depth {
+        BitDepth::U8 => "u8",
+        BitDepth::U16 => "u16",
+        BitDepth::F32 => "f32",
+    };
+    let channels = ["grey", "grey_alpha", "rgb", "rgba"][channels - 1];
+    let npot = if w.is_power_of_two() && h.is_power_of_two() {
+        ""
+    } else {
+        "npot_"
+    };
+    format!("{npot}{depth}_{color}_{channels}_{w}x{h}")
+}
 
 fn main() -> ExitCode {
     let Some(dir) = std::env::args_os().nth(1).map(PathBuf::from) else {
@@ -45,52 +61,29 @@ fn main() -> ExitCode {
     use BitDepth::*;
     use ColorSpace::*;
     let samples: &[Sample] = &[
-        ("u8_srgb_rgba_16x16", [16, 16, 4], U8, Srgb, [0.0, 1.0]),
-        ("u8_linear_rgb_8x4", [8, 4, 3], U8, Linear, [0.0, 1.0]),
-        ("u8_srgb_grey_alpha_4x8", [4, 8, 2], U8, Srgb, [0.0, 1.0]),
-        ("u8_linear_grey_64x2", [64, 2, 1], U8, Linear, [0.0, 1.0]),
-        ("u8_srgb_rgba_1x1", [1, 1, 4], U8, Srgb, [0.0, 1.0]),
-        ("u16_linear_rgba_32x8", [32, 8, 4], U16, Linear, [0.0, 1.0]),
-        ("u16_srgb_rgb_8x8", [8, 8, 3], U16, Srgb, [0.0, 1.0]),
-        (
-            "f32_linear_rgb_16x16",
-            [16, 16, 3],
-            F32,
-            Linear,
-            [-0.5, 8.0],
-        ),
-        ("f32_linear_rgba_8x4", [8, 4, 4], F32, Linear, [0.0, 1.0]),
-        ("npot_u8_srgb_rgba_5x3", [5, 3, 4], U8, Srgb, [0.0, 1.0]),
-        (
-            "npot_u16_linear_grey_7x5",
-            [7, 5, 1],
-            U16,
-            Linear,
-            [0.0, 1.0],
-        ),
-        (
-            "npot_f32_linear_rgba_5x3",
-            [5, 3, 4],
-            F32,
-            Linear,
-            [0.0, 2.0],
-        ),
-        (
-            "npot_u8_linear_rgb_3x17",
-            [3, 17, 3],
-            U8,
-            Linear,
-            [0.0, 1.0],
-        ),
+        ([16, 16, 4], U8, Srgb, [0.0, 1.0]),
+        ([8, 4, 3], U8, Linear, [0.0, 1.0]),
+        ([4, 8, 2], U8, Srgb, [0.0, 1.0]),
+        ([64, 2, 1], U8, Linear, [0.0, 1.0]),
+        ([1, 1, 4], U8, Srgb, [0.0, 1.0]),
+        ([32, 8, 4], U16, Linear, [0.0, 1.0]),
+        ([8, 8, 3], U16, Srgb, [0.0, 1.0]),
+        ([16, 16, 3], F32, Linear, [-0.5, 8.0]),
+        ([8, 4, 4], F32, Linear, [0.0, 1.0]),
+        ([5, 3, 4], U8, Srgb, [0.0, 1.0]),
+        ([7, 5, 1], U16, Linear, [0.0, 1.0]),
+        ([5, 3, 4], F32, Linear, [0.0, 2.0]),
+        ([3, 17, 3], U8, Linear, [0.0, 1.0]),
     ];
-    for &(name, [w, h, channels], depth, color, [lo, hi]) in samples {
+    for sample in samples {
+        let &([w, h, channels], depth, color, [lo, hi]) = sample;
         let levels: Vec<Image> = (0..level_count(w, h))
             .map(|l| {
                 let (wl, hl) = level_size(w, h, l);
                 level(wl, hl, channels, l, lo, hi)
             })
             .collect();
-        let path = dir.join(format!("{name}.ktx2"));
+        let path = dir.join(format!("{}.ktx2", name(sample)));
         let format = StoredFormat { depth, channels };
         if let Err(e) = write_ktx2(&path, &levels, format, color) {
             eprintln!("write_ktx2_samples: {e}");
