@@ -1,14 +1,13 @@
 //! `pamip batch`: many glTF assets, one progress bar, a summary table, a non-zero exit status
 //! when any asset failed (the others still finish).
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use pamip::batch::{self, BatchOptions, Outcome, Status};
 
 use super::gltf::GltfSettings;
+use super::progress;
 
 #[derive(Args, Debug)]
 pub struct BatchArgs {
@@ -67,16 +66,7 @@ pub fn run(a: BatchArgs) -> anyhow::Result<()> {
         opts.memory_budget = m;
         opts.limits.max_memory = Some(m);
     }
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = ProgressBar::new(jobs.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.enable_steady_tick(std::time::Duration::from_millis(100));
-        b
-    });
+    let bar = progress::bar(jobs.len() as u64, progress::TEMPLATE);
     let outcomes = batch::run(&jobs, &opts, &|o: &Outcome| {
         if let Some(b) = &bar {
             b.inc(1);

@@ -3,12 +3,11 @@
 
 mod corpus;
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 
+use super::progress;
 use pamip::eval::load::SceneOptions;
 use pamip::eval::{self, Options, Progress, Renderer, Scene};
 use pamip::limits::Limits;
@@ -205,29 +204,10 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     let scene = scene_opts.load(a.scene.views, &opts.methods, &plan)?;
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
     eval::check_memory(&scene, &opts, &scene_opts.limits, 0)?;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = ProgressBar::new(0);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.enable_steady_tick(std::time::Duration::from_millis(100));
-        b
-    });
+    let bar = progress::bar(0, progress::TEMPLATE);
     let mut progress = |p: Progress| {
         if let Some(b) = &bar {
-            match p {
-                Progress::Chain(m) => b.set_message(format!("building {m}")),
-                Progress::Renders(n) => {
-                    b.set_length(n as u64);
-                    b.set_position(0);
-                }
-                Progress::Render(s) => {
-                    b.inc(1);
-                    b.set_message(s);
-                }
-            }
+            progress::eval_step(b, p);
         }
     };
     let report = eval::evaluate(&scene, &opts, &a.out, &plan, &mut progress)?;

@@ -1,11 +1,10 @@
 //! `pamip gltf`: a glTF asset in, the same asset out with every texture's chain in KTX2
 //! (Basis Universal UASTC, `KHR_texture_basisu`) or DDS (BC7, `MSFT_texture_dds`).
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
+use super::progress;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use pamip::asset::{self, GltfOptions, GltfReport};
 use pamip::channels::AlphaMode;
 use pamip::encode::Codec;
@@ -104,16 +103,7 @@ pub fn default_output(input: &Path) -> PathBuf {
 pub fn run(a: GltfArgs) -> anyhow::Result<()> {
     let out = a.out.clone().unwrap_or_else(|| default_output(&a.input));
     let opts = a.settings.options();
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = ProgressBar::new(1);
-        b.set_style(
-            ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.enable_steady_tick(std::time::Duration::from_millis(100));
-        b
-    });
+    let bar = progress::bar(1, progress::TEMPLATE);
     let limits = pamip::limits::Limits {
         max_memory: a.max_memory,
     };

@@ -1,16 +1,12 @@
 //! `pamip eval --corpus`: every scene of the frozen content corpus (`pamip::eval::corpus`),
 //! one summary table over all of them.
 
-use std::io::IsTerminal;
-
-use indicatif::{ProgressBar, ProgressStyle};
-
 use pamip::eval::corpus::{self, CorpusOptions, CorpusProgress, MethodLine};
-use pamip::eval::Progress;
 use pamip::limits::Limits;
 use pamip::write::OutputPlan;
 
 use super::EvalArgs;
+use crate::cli::progress;
 
 pub(super) fn run(a: &EvalArgs) -> anyhow::Result<()> {
     let specs = if a.scenes.is_empty() {
@@ -62,33 +58,15 @@ pub(super) fn run(a: &EvalArgs) -> anyhow::Result<()> {
         }
     }
     corpus::plan_outputs(&loaded, &opts, &a.out, &plan)?;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = ProgressBar::new(0);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{spinner} {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b.enable_steady_tick(std::time::Duration::from_millis(100));
-        b
-    });
+    let template = "{spinner} {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})";
+    let bar = progress::bar(0, template);
     let mut progress = |p: CorpusProgress| {
         if let Some(b) = &bar {
             match p {
                 CorpusProgress::Scene { index, total, name } => {
                     b.set_prefix(format!("{}/{total} {name}", index + 1));
                 }
-                CorpusProgress::Eval(Progress::Chain(m)) => b.set_message(format!("building {m}")),
-                CorpusProgress::Eval(Progress::Renders(n)) => {
-                    b.set_length(n as u64);
-                    b.set_position(0);
-                }
-                CorpusProgress::Eval(Progress::Render(s)) => {
-                    b.inc(1);
-                    b.set_message(s);
-                }
+                CorpusProgress::Eval(p) => progress::eval_step(b, p),
             }
         }
     };
