@@ -15,11 +15,12 @@
 // Prints one line per asset and a final "N passed, M failed"; exits 1 on any failure, 2 when no
 // asset was found.
 
-import { readFileSync, readdirSync, statSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { basename, dirname, join } from 'node:path';
 import validator from 'gltf-validator';
 import { read } from 'ktx-parse';
 import { ZSTDDecoder } from 'zstddec';
+import { collect, finish, pathArgs } from '../files.mjs';
 
 const zstd = new ZSTDDecoder();
 await zstd.init();
@@ -196,26 +197,7 @@ async function checkAsset(file) {
 	return { problems, summary, lines };
 }
 
-function collect(paths) {
-	const files = [];
-	for (const p of paths) {
-		if (statSync(p).isDirectory()) {
-			for (const name of readdirSync(p).sort()) {
-				if (/\.(gltf|glb)$/i.test(name)) files.push(join(p, name));
-			}
-		} else {
-			files.push(p);
-		}
-	}
-	return files;
-}
-
-const args = process.argv.slice(2);
-if (args.length === 0) {
-	console.error('usage: node check.mjs PATH...');
-	process.exit(2);
-}
-const files = collect(args);
+const files = collect(pathArgs(), (name) => /\.(gltf|glb)$/i.test(name));
 let passed = 0;
 let failed = 0;
 for (const file of files) {
@@ -235,9 +217,4 @@ for (const file of files) {
 	}
 	for (const l of r.lines) console.log(`     ${l}`);
 }
-console.log(`${passed} passed, ${failed} failed`);
-if (files.length === 0) {
-	console.error('no .gltf or .glb files found');
-	process.exit(2);
-}
-process.exit(failed === 0 ? 0 : 1);
+finish(passed, failed, files.length, 'no .gltf or .glb files found');

@@ -8,9 +8,10 @@
 // Prints one line per file and a final "N passed, M failed"; exits 1 on any failure, 2 when no
 // file was found (an empty directory means the step that writes the files is broken).
 
-import { readFileSync, readdirSync, statSync } from 'node:fs';
-import { basename, join } from 'node:path';
+import { readFileSync } from 'node:fs';
+import { basename } from 'node:path';
 import { read, write } from 'ktx-parse';
+import { collect, finish, pathArgs } from '../files.mjs';
 
 const TRANSFER_LINEAR = 1;
 const TRANSFER_SRGB = 2;
@@ -141,28 +142,10 @@ function checkFile(path) {
 	return { problems, c, f };
 }
 
-function collect(paths) {
-	const files = [];
-	for (const p of paths) {
-		if (statSync(p).isDirectory()) {
-			for (const name of readdirSync(p).sort()) {
-				if (name.endsWith('.ktx2')) files.push(join(p, name));
-			}
-		} else {
-			files.push(p);
-		}
-	}
-	return files;
-}
-
-const args = process.argv.slice(2);
-if (args.length === 0) {
-	console.error('usage: node check.mjs PATH...');
-	process.exit(2);
-}
+const args = pathArgs();
 let files;
 try {
-	files = collect(args);
+	files = collect(args, (name) => name.endsWith('.ktx2'));
 } catch (e) {
 	console.error(`check.mjs: ${e.message}`);
 	process.exit(2);
@@ -186,9 +169,4 @@ for (const file of files) {
 		console.log(`FAIL ${basename(file)}: ${problems.join('; ')}`);
 	}
 }
-console.log(`${passed} passed, ${failed} failed`);
-if (files.length === 0) {
-	console.error('no .ktx2 files found');
-	process.exit(2);
-}
-process.exit(failed === 0 ? 0 : 1);
+finish(passed, failed, files.length, 'no .ktx2 files found');
