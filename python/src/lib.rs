@@ -30,7 +30,7 @@ use pamip_io::method::{Method, SolveOptions, DEFAULT_METHOD};
 use pamip_io::pipeline::{self, InputOptions, Job, OutputOptions, ProcessOptions};
 use pamip_io::texture::BitDepth;
 use pamip_io::write::FileFormat;
-use pamip_io::{ColorSpace, EdgeMode, Edges, Error};
+use pamip_io::{EdgeMode, Edges, Error};
 
 // ---------------------------------------------------------------------------------------------
 // Errors and the worker thread
@@ -421,13 +421,26 @@ fn text(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> 
     }
 }
 
-/// An optional string argument (`None` is missing).
-fn opt_text(
-    py: Python<'_>,
-    obj: Option<&Bound<'_, PyAny>>,
+/// An optional argument (`None` is missing), read by `read` (`text`, `path`, ...) when given.
+fn optional<'py, T>(
+    py: Python<'py>,
+    obj: Option<&Bound<'py, PyAny>>,
     name: &str,
-) -> PyResult<Option<String>> {
-    given(obj).map(|o| text(py, o, name)).transpose()
+    read: impl FnOnce(Python<'py>, &Bound<'py, PyAny>, &str) -> PyResult<T>,
+) -> PyResult<Option<T>> {
+    given(obj).map(|o| read(py, o, name)).transpose()
+}
+
+/// An optional string argument naming a value of `T` (`method`, `color`, `codec`, ...), read
+/// by its `FromStr`.
+fn named<'py, T: std::str::FromStr<Err = String>>(
+    py: Python<'py>,
+    obj: Option<&Bound<'py, PyAny>>,
+    name: &str,
+) -> PyResult<Option<T>> {
+    optional(py, obj, name, |py, o, name| {
+        parse(py, name, &text(py, o, name)?)
+    })
 }
 
 /// A boolean argument (`True`/`False`, or numpy's booleans).
@@ -529,14 +542,6 @@ fn path(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<PathBuf>
         .map_err(|_| wrong_type(py, name, "a path (str or os.PathLike)", obj))
 }
 
-fn opt_path(
-    py: Python<'_>,
-    obj: Option<&Bound<'_, PyAny>>,
-    name: &str,
-) -> PyResult<Option<PathBuf>> {
-    given(obj).map(|o| path(py, o, name)).transpose()
-}
-
 /// The most items of a list argument (`methods`, `formats`): many more than there are
 /// methods, so that only a runaway iterator is refused.
 const MAX_LIST: usize = 256;
@@ -572,10 +577,7 @@ fn parse<T: std::str::FromStr<Err = String>>(py: Python<'_>, what: &str, s: &str
 }
 
 fn method(py: Python<'_>, m: Option<&Bound<'_, PyAny>>) -> PyResult<Method> {
-    match opt_text(py, m, "method")? {
-        None => Ok(DEFAULT_METHOD),
-        Some(m) => parse(py, "method", &m),
-    }
+    Ok(named(py, m, "method")?.unwrap_or(DEFAULT_METHOD))
 }
 
 /// `gutter`: texels of each level (an int) or `"full"`; `None` is the library's default.
@@ -588,18 +590,6 @@ fn gutter(py: Python<'_>, g: Option<&Bound<'_, PyAny>>) -> PyResult<Gutter> {
     }
     let n = integer(py, Some(g), "gutter", 0, (0, i64::from(u32::MAX)), false)?;
     parse(py, "gutter", &n.to_string())
-}
-
-fn color(py: Python<'_>, c: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ColorSpace>> {
-    opt_text(py, c, "color")?
-        .map(|c| parse(py, "color", &c))
-        .transpose()
-}
-
-fn codec(py: Python<'_>, c: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Codec>> {
-    opt_text(py, c, "codec")?
-        .map(|c| parse(py, "codec", &c))
-        .transpose()
 }
 
 /// One edge mode, or a pair `(u, v)`.
@@ -626,12 +616,6 @@ fn edges(py: Python<'_>, e: &Bound<'_, PyAny>) -> PyResult<Edges> {
         }
     }
     Err(bad())
-}
-
-fn edge_option(py: Python<'_>, e: Option<&Bound<'_, PyAny>>) -> PyResult<Option<EdgeMode>> {
-    opt_text(py, e, "edge")?
-        .map(|e| parse(py, "edge", &e))
-        .transpose()
 }
 
 /// `None`, a number of bytes or a size such as `"4GiB"`.
@@ -666,10 +650,10 @@ fn channels(
     alpha: Option<&Bound<'_, PyAny>>,
     alpha_coverage: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Channels> {
-    let alpha = opt_text(py, alpha, "alpha")?.unwrap_or_else(|| "straight".into());
+    let alpha = named::<AlphaMode>(py, alpha, "alpha")?.unwrap_or_default();
     Ok(Channels {
         normal_map: flag(py, normal_map, "normal_map", false)?,
-        alpha: parse::<AlphaMode>(py, "alpha", &alpha)?,
+        alpha,
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
     })
 }
@@ -749,7 +733,7 @@ fn mip_chain<'py>(
             Some(e) => edges(py, e)?,
             None => Edges::default(),
         },
-        color: self::color(py, color)?,
+        color: named(py, color, "color")?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
         process: process(py, tolerance, gutter)?,
         limits: limits(py, max_memory)?,
@@ -859,10 +843,10 @@ fn write_chain(
     let opts = arrays::WriteOptions {
         file,
         codec: CodecOptions {
-            codec: self::codec(py, codec)?,
+            codec: named(py, codec, "codec")?,
             settings,
         },
-        color: self::color(py, color)?,
+        color: named(py, color, "color")?,
         normal_map: flag(py, normal_map, "normal_map", false)?,
     };
     if levels.cast::<PyString>().is_ok() {
@@ -1027,23 +1011,23 @@ fn generate<'py>(
     let mut job = Job {
         input: InputOptions {
             mesh: path(py, mesh, "mesh")?,
-            texture: opt_path(py, texture, "texture")?,
+            texture: optional(py, texture, "texture", path)?,
             texture_index: given(texture_index)
                 .map(|i| count(py, Some(i), "texture_index", 0))
                 .transpose()?,
-            edge: edge_option(py, edge)?,
-            color: self::color(py, color)?,
+            edge: named(py, edge, "edge")?,
+            color: named(py, color, "color")?,
         },
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
         process: process(py, tolerance, gutter)?,
         objective: flag(py, objective, "objective", false)?,
         output: OutputOptions {
-            out: opt_path(py, out, "out")?.unwrap_or_else(|| OutputOptions::default().out),
+            out: optional(py, out, "out", path)?.unwrap_or_else(|| OutputOptions::default().out),
             formats,
         },
         codec: CodecOptions {
-            codec: self::codec(py, codec)?,
+            codec: named(py, codec, "codec")?,
             settings: codec_settings(py, uastc_quality, zstd_level)?,
         },
         limits: limits(py, max_memory)?,
@@ -1087,13 +1071,13 @@ fn process_gltf<'py>(
     let input = path(py, input, "input")?;
     let output = path(py, output, "output")?;
     let settings = codec_settings(py, uastc_quality, zstd_level)?;
-    let codec = opt_text(py, codec, "codec")?.unwrap_or_else(|| "uastc".into());
-    let alpha = opt_text(py, alpha, "alpha")?.unwrap_or_else(|| "straight".into());
+    let codec = named(py, codec, "codec")?.unwrap_or(Codec::Uastc);
+    let alpha = named(py, alpha, "alpha")?.unwrap_or_default();
     let mut opts = pamip_io::asset::GltfOptions {
         method: self::method(py, method)?,
-        codec: parse(py, "codec", &codec)?,
+        codec,
         settings,
-        alpha: parse(py, "alpha", &alpha)?,
+        alpha,
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
         mask_coverage: flag(py, mask_coverage, "mask_coverage", true)?,
         process: process(py, tolerance, gutter)?,
@@ -1150,18 +1134,17 @@ fn eval<'py>(
     let size = count(py, size, "size", eval_defaults.size)?;
     let samples = count(py, samples, "samples", eval_defaults.samples)?;
     let aniso = integer(py, aniso, "aniso", 1, (0, i64::from(u32::MAX)), false)? as u32;
-    let scene = opt_text(py, scene, "scene")?.unwrap_or_else(|| "orbit".into());
     let scene_opts = SceneOptions {
-        kind: parse(py, "scene", &scene)?,
-        mesh: opt_path(py, mesh, "mesh")?,
-        texture: opt_path(py, texture, "texture")?,
+        kind: named(py, scene, "scene")?.unwrap_or_default(),
+        mesh: optional(py, mesh, "mesh", path)?,
+        texture: optional(py, texture, "texture", path)?,
         texture_index: given(texture_index)
             .map(|i| count(py, Some(i), "texture_index", 0))
             .transpose()?,
         views,
         aniso,
-        edge: edge_option(py, edge)?,
-        color: self::color(py, color)?,
+        edge: named(py, edge, "edge")?,
+        color: named(py, color, "color")?,
         fov: real(py, fov, "fov", defaults.fov)?,
         plane_texture_size: count(
             py,
@@ -1181,7 +1164,7 @@ fn eval<'py>(
         process: process(py, tolerance, gutter)?,
         ..Default::default()
     };
-    let out = opt_path(py, out, "out")?.unwrap_or_else(|| PathBuf::from("pamip-eval"));
+    let out = optional(py, out, "out", path)?.unwrap_or_else(|| PathBuf::from("pamip-eval"));
     let report = run(py, |cancel| {
         let mut opts = opts;
         opts.process.solve.cancel = cancel;
