@@ -265,7 +265,7 @@ pub fn measure(data: &[u8]) {
     let m = if moments {
         SurfaceMeasure::try_new(&case.mesh, w, h, case.edges)
     } else {
-        SurfaceMeasure::try_areas(&case.mesh, w, h, case.edges)
+        SurfaceMeasure::measure(&case.mesh, w, h, case.edges, Needs::AREAS)
     }
     .expect("the plan accepted it");
     let stats = m.stats();

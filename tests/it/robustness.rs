@@ -211,7 +211,7 @@ fn limits_of_the_measurement() {
         let e = SurfaceMeasure::plan(&huge, 16, 16, edges, needs).unwrap_err();
         assert!(e.to_string().contains("would visit more than"), "{e}");
     }
-    let e = SurfaceMeasure::try_areas(&huge, 16, 16, edges).unwrap_err();
+    let e = SurfaceMeasure::measure(&huge, 16, 16, edges, Needs::AREAS).unwrap_err();
     assert!(e.to_string().contains("too many times over"), "{e}");
     assert!(t.elapsed().as_secs_f64() < 2.0, "refused quickly");
     // A long diagonal sliver across many tiles is counted by rows, not by its bounding box.

@@ -30,7 +30,10 @@ pub mod image;
 pub mod measure;
 pub mod mesh;
 pub mod method;
+pub mod names;
 pub mod resample;
+#[cfg(test)]
+mod test_util;
 pub mod texture;
 
 pub use chain::MipChain;

@@ -20,7 +20,7 @@ use crate::channels::Channels;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
+use crate::limits::{estimate_memory, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, Needs, SurfaceMeasure};
 use crate::mesh::Mesh;
 use crate::method::objective::Objective;
@@ -57,6 +57,10 @@ pub struct ChainRequest<'a> {
     /// `false`, the input error; `true`, `box` chains instead of the surface methods', with a
     /// warning (a glTF asset may map a texture that way, and box needs no surface).
     pub box_fallback: bool,
+    /// Bytes the caller holds through the run beside what the estimate counts (the bindings'
+    /// copies of their arrays), added to [`ChainRequest::estimate_memory`] so that one budget
+    /// covers both.
+    pub held_bytes: u64,
 }
 
 impl<'a> ChainRequest<'a> {
@@ -74,6 +78,7 @@ impl<'a> ChainRequest<'a> {
             measure_always: true,
             keep_texel_areas: false,
             box_fallback: false,
+            held_bytes: 0,
         }
     }
 
@@ -120,6 +125,11 @@ impl<'a> ChainRequest<'a> {
             measure: Some(plan),
             threads: rayon::current_num_threads(),
         });
+        let estimate = MemoryEstimate {
+            bytes: estimate.bytes.saturating_add(self.held_bytes),
+            heap: estimate.heap.saturating_add(self.held_bytes),
+            ..estimate
+        };
         Ok((estimate, plan))
     }
 
@@ -132,25 +142,18 @@ impl<'a> ChainRequest<'a> {
         limits: &Limits,
     ) -> Result<MemoryReport> {
         let (estimate, plan) = self.estimate_memory(info, formats)?;
-        let budget = limits.memory_budget();
-        if estimate.bytes > budget {
-            let from = match limits.max_memory {
-                Some(_) => "--max-memory",
-                None => "the default: this machine's physical memory; raise it with --max-memory",
-            };
-            return Err(Error::Limit(format!(
-                "this run would need about {} of memory ({} x {} texture, {} channels, {} method(s), \
-                 {} triangles), more than the budget of {} ({from}); choose fewer methods or a \
-                 smaller texture",
-                format_bytes(estimate.bytes),
+        let what = || {
+            format!(
+                "{} x {} texture, {} channels, {} method(s), {} triangles",
                 info.width,
                 info.height,
                 info.format.channels,
                 self.methods.len(),
                 self.mesh.triangles.len(),
-                format_bytes(budget),
-            )));
-        }
+            )
+        };
+        let advice = "choose fewer methods or a smaller texture";
+        let budget = limits.check_run(estimate.bytes, what, advice)?;
         Ok(MemoryReport {
             estimate,
             budget,

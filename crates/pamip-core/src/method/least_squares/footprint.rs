@@ -394,15 +394,10 @@ mod tests {
     use super::*;
 
     fn ramp(w: usize, h: usize) -> Image {
-        let mut img = Image::new(w, h, 2);
-        for y in 0..h {
-            for x in 0..w {
-                let t = img.texel_mut(x, y);
-                t[0] = (x * 3 + y) as f32;
-                t[1] = ((x * 7 + y * 5) % 11) as f32;
-            }
-        }
-        img
+        Image::from_fn(w, h, 2, |x, y, t| {
+            t[0] = (x * 3 + y) as f32;
+            t[1] = ((x * 7 + y * 5) % 11) as f32;
+        })
     }
 
     /// The box sum of a table equals the brute-force sum over the (edge-extended) texels, for
@@ -449,14 +444,7 @@ mod tests {
     #[test]
     fn gauss_nodes_suffice() {
         let (w, h) = (64, 48);
-        let mut img = Image::new(w, h, 1);
-        let mut s = 7u64;
-        for v in img.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) as f32;
-        }
+        let img = crate::test_util::noise(w, h, 1, 7);
         let areas = vec![1.0; w * h];
         let mut fp = Footprint::new(&img, &areas, Edges::both(EdgeMode::Repeat), None);
         let levels = crate::image::level_count(w, h);
