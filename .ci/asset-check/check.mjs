@@ -21,7 +21,7 @@ import { basename, dirname, join } from 'node:path';
 import validator from 'gltf-validator';
 import { read } from 'ktx-parse';
 import { ZSTDDecoder } from 'zstddec';
-import { collect, imageBytes, parseAsset } from '../lib/files.mjs';
+import { collect, finish, imageBytes, parseAsset, pathArgs } from '../files.mjs';
 
 const zstd = new ZSTDDecoder();
 await zstd.init();
@@ -178,12 +178,7 @@ async function checkAsset(file) {
 	return { problems, summary, lines };
 }
 
-const args = process.argv.slice(2);
-if (args.length === 0) {
-	console.error('usage: node check.mjs PATH...');
-	process.exit(2);
-}
-const files = collect(args, /\.(gltf|glb)$/i);
+const files = collect(pathArgs(), (name) => /\.(gltf|glb)$/i.test(name));
 let passed = 0;
 let failed = 0;
 for (const file of files) {
@@ -203,9 +198,4 @@ for (const file of files) {
 	}
 	for (const l of r.lines) console.log(`     ${l}`);
 }
-console.log(`${passed} passed, ${failed} failed`);
-if (files.length === 0) {
-	console.error('no .gltf or .glb files found');
-	process.exit(2);
-}
-process.exit(failed === 0 ? 0 : 1);
+finish(passed, failed, files.length, 'no .gltf or .glb files found');

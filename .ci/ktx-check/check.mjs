@@ -11,7 +11,7 @@
 import { readFileSync } from 'node:fs';
 import { basename } from 'node:path';
 import { read, write } from 'ktx-parse';
-import { collect } from '../lib/files.mjs';
+import { collect, finish, pathArgs } from '../files.mjs';
 
 const TRANSFER_LINEAR = 1;
 const TRANSFER_SRGB = 2;
@@ -142,14 +142,10 @@ function checkFile(path) {
 	return { problems, c, f };
 }
 
-const args = process.argv.slice(2);
-if (args.length === 0) {
-	console.error('usage: node check.mjs PATH...');
-	process.exit(2);
-}
+const args = pathArgs();
 let files;
 try {
-	files = collect(args, /\.ktx2$/);
+	files = collect(args, (name) => name.endsWith('.ktx2'));
 } catch (e) {
 	console.error(`check.mjs: ${e.message}`);
 	process.exit(2);
@@ -173,9 +169,4 @@ for (const file of files) {
 		console.log(`FAIL ${basename(file)}: ${problems.join('; ')}`);
 	}
 }
-console.log(`${passed} passed, ${failed} failed`);
-if (files.length === 0) {
-	console.error('no .ktx2 files found');
-	process.exit(2);
-}
-process.exit(failed === 0 ? 0 : 1);
+finish(passed, failed, files.length, 'no .ktx2 files found');

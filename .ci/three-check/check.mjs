@@ -21,7 +21,7 @@ import { readFileSync, statSync, existsSync } from 'node:fs';
 import { basename, dirname, extname, join, normalize, resolve, sep } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { launch } from '../../tests/chromium/cdp.mjs';
-import { collect, imageBytes, parseAsset } from '../lib/files.mjs';
+import { collect, imageBytes, parseAsset, pathArgs } from '../files.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const three = join(here, 'node_modules', 'three');
@@ -53,13 +53,8 @@ function textureInfos(json) {
 	return out;
 }
 
-const args = process.argv.slice(2);
-if (args.length === 0) {
-	console.error('usage: node check.mjs PATH...');
-	process.exit(2);
-}
 const assets = [];
-for (const file of collect(args, /\.(gltf|glb)$/i)) {
+for (const file of collect(pathArgs(), (name) => /\.(gltf|glb)$/i.test(name))) {
 	const asset = parseAsset(new Uint8Array(readFileSync(file)));
 	const levels = new Map();
 	(asset.json.textures ?? []).forEach((t, i) => {

@@ -3,19 +3,13 @@
 use crate::common;
 
 use pamip::gutter::Gutter;
+use pamip::measure::Needs;
 use pamip::method::{Method, MipBuilder};
 use pamip::{EdgeMode, Edges, Image, Mesh, SurfaceMeasure};
 
 const MODES: [EdgeMode; 3] = [EdgeMode::Repeat, EdgeMode::Clamp, EdgeMode::Mirror];
 
-fn chains(mesh: &Mesh, img: &Image, edges: Edges) -> Vec<(Method, pamip::MipChain)> {
-    let measure = SurfaceMeasure::new(mesh, img.width, img.height, edges);
-    let b = MipBuilder::new(img, edges).with_measure(&measure);
-    Method::ALL
-        .iter()
-        .map(|&m| (m, b.build(m).unwrap()))
-        .collect()
-}
+use common::all_chains as chains;
 
 #[test]
 fn constant_texture_stays_constant_everywhere() {
@@ -64,12 +58,7 @@ fn pam_box_follows_the_stretch() {
     // Texels near u = 0 carry more surface; a horizontal ramp texture 0 -> 1 in u: pam-box
     // weights low-u texels more, so each level-1 texel is below box's mean.
     let (w, h) = (16, 4);
-    let mut img = Image::new(w, h, 1);
-    for y in 0..h {
-        for x in 0..w {
-            img.texel_mut(x, y)[0] = x as f32 / (w - 1) as f32;
-        }
-    }
+    let img = Image::from_fn(w, h, 1, |x, _, t| t[0] = x as f32 / (w - 1) as f32);
     let edges = Edges::both(EdgeMode::Clamp);
     let all = chains(&common::square(2.0), &img, edges);
     let get = |m: Method| &all.iter().find(|c| c.0 == m).unwrap().1;
@@ -107,7 +96,7 @@ fn no_empty_space_colour_reaches_the_surface() {
         for (w, h) in [(64, 64), (45, 30)] {
             let mesh = common::atlas();
             let img = magenta_atlas(&mesh, w, h, edges);
-            let areas = SurfaceMeasure::areas(&mesh, w, h, edges);
+            let areas = SurfaceMeasure::measure(&mesh, w, h, edges, Needs::AREAS).unwrap();
             for (m, chain) in chains(&mesh, &img, edges) {
                 if !m.uses_surface() {
                     continue;
@@ -159,11 +148,7 @@ fn output_is_identical_for_any_thread_count() {
     let mesh = common::atlas();
     let img = common::noise(96, 80, 3, 2);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        common::on_threads(threads, || {
             let all = chains(&mesh, &img, Edges::both(EdgeMode::Repeat));
             let measure = SurfaceMeasure::new(&mesh, 96, 80, Edges::both(EdgeMode::Repeat));
             let e = pamip::method::objective::Objective::new(&measure, &img).trilinear(&all[0].1);
@@ -179,7 +164,6 @@ fn output_is_identical_for_any_thread_count() {
 #[test]
 fn the_method_table_answers_every_question_about_a_method() {
     use pamip::method::table::TABLE;
-    use pamip::method::Needs;
     assert_eq!(Method::ALL.len(), TABLE.len());
     let mut names = std::collections::HashSet::new();
     for (i, (&m, row)) in Method::ALL.iter().zip(&TABLE).enumerate() {
@@ -225,7 +209,7 @@ fn the_method_table_answers_every_question_about_a_method() {
 fn a_method_without_the_measure_it_needs_is_an_internal_error() {
     let img = common::noise(16, 8, 3, 4);
     let edges = Edges::both(EdgeMode::Repeat);
-    let areas = SurfaceMeasure::areas(&common::atlas(), 16, 8, edges);
+    let areas = SurfaceMeasure::measure(&common::atlas(), 16, 8, edges, Needs::AREAS).unwrap();
     let other = SurfaceMeasure::new(&common::atlas(), 8, 8, edges);
     for m in Method::ALL {
         let plain = MipBuilder::new(&img, edges).build(m);

@@ -34,7 +34,7 @@ pub fn max_cell_visits(grid_cells: u64) -> u64 {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct MeasurePlan {
     /// Whether all nine moments are kept (`SurfaceMeasure::new`) or only areas
-    /// (`SurfaceMeasure::areas`).
+    /// (`Needs::AREAS`).
     pub moments: bool,
     /// Cells of the grid measured on (`columns x rows`).
     pub columns: u64,

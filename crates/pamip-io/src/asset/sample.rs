@@ -31,8 +31,12 @@ use crate::write::{atomic_write, encode_png};
 
 /// Every texel `(x, y)` of a `size x size` image with its centre `(u, v)`, row by row.
 fn texel_centres(size: usize) -> impl Iterator<Item = (usize, usize, f32, f32)> {
-    let c = move |i: usize| (i as f32 + 0.5) / size as f32;
-    (0..size).flat_map(move |y| (0..size).map(move |x| (x, y, c(x), c(y))))
+    (0..size).flat_map(move |y| {
+        (0..size).map(move |x| {
+            let (u, v) = crate::image::texel_centre(x, y, size, size);
+            (x, y, u as f32, v as f32)
+        })
+    })
 }
 
 /// The sample's three images (stored values): base colour RGBA, normal map RGB, ORM RGB.

@@ -357,35 +357,27 @@ pub struct Loaded {
 pub fn load(specs: &[SceneSpec], opts: &CorpusOptions, plan: &OutputPlan) -> Result<Loaded> {
     let methods = opts.methods_run();
     let edges = Edges::both(EdgeMode::Repeat);
-    let spot_path = opts.assets.join(SPOT_MESH);
-    let needs_spot = specs.iter().any(|s| s.mesh == CorpusMesh::Spot);
-    let spot = if needs_spot && exists(&spot_path) {
-        let m = crate::mesh::load(&spot_path, &Default::default())?;
-        plan.input(&spot_path);
+    // A mesh some scene needs, loaded once, its files recorded (None: not needed, or missing).
+    let load_needed = |mesh: CorpusMesh, path: &Path| -> Result<Option<crate::mesh::LoadedMesh>> {
+        if !specs.iter().any(|s| s.mesh == mesh) || !exists(path) {
+            return Ok(None);
+        }
+        let m = crate::mesh::load(path, &Default::default())?;
+        plan.input(path);
         plan.inputs(&m.files);
-        Some(m)
-    } else {
-        None
+        Ok(Some(m))
     };
+    let spot_path = opts.assets.join(SPOT_MESH);
+    let spot = load_needed(CorpusMesh::Spot, &spot_path)?;
     let plane = scene::nonuniform_plane();
     let mut out = Loaded {
         scenes: Vec::new(),
         skipped: Vec::new(),
     };
-    // The real assets' meshes, each loaded once (None: its file is missing).
-    let mut real: Vec<Option<crate::mesh::LoadedMesh>> = Vec::new();
-    for (i, (_, file, _)) in REAL_ASSETS.iter().enumerate() {
-        let path = opts.assets.join(file);
-        let needed = specs.iter().any(|s| s.mesh == CorpusMesh::Real(i));
-        real.push(if needed && exists(&path) {
-            let m = crate::mesh::load(&path, &Default::default())?;
-            plan.input(&path);
-            plan.inputs(&m.files);
-            Some(m)
-        } else {
-            None
-        });
-    }
+    // The real assets' meshes.
+    let real = (REAL_ASSETS.iter().enumerate())
+        .map(|(i, (_, file, _))| load_needed(CorpusMesh::Real(i), &opts.assets.join(file)))
+        .collect::<Result<Vec<_>>>()?;
     for spec in specs {
         let mut edges = edges;
         let (mesh, mesh_name, views): (&Mesh, String, Vec<View>) = match spec.mesh {

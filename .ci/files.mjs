@@ -1,19 +1,44 @@
-// What the .ci checks share: the files a check is given, and a glTF asset's JSON, binary chunk
-// and image bytes.
+// What the checks under .ci share: the files named on their command line, a glTF asset's JSON,
+// binary chunk and image bytes, and how they end.
+
 import { readFileSync, readdirSync, statSync } from 'node:fs';
 import { join } from 'node:path';
 
-// Each path as it is, or (a directory) the files in it whose name matches `pattern`, sorted.
-export function collect(paths, pattern) {
+// The command line's paths; without any, prints the usage and exits with status 2.
+export function pathArgs() {
+	const args = process.argv.slice(2);
+	if (args.length === 0) {
+		console.error('usage: node check.mjs PATH...');
+		process.exit(2);
+	}
+	return args;
+}
+
+// The files of `paths`: each one a file, or a directory whose entries that `wanted(name)` are
+// taken, in name order.
+export function collect(paths, wanted) {
 	const files = [];
 	for (const p of paths) {
 		if (statSync(p).isDirectory()) {
-			for (const name of readdirSync(p).sort()) if (pattern.test(name)) files.push(join(p, name));
+			for (const name of readdirSync(p).sort()) {
+				if (wanted(name)) files.push(join(p, name));
+			}
 		} else {
 			files.push(p);
 		}
 	}
 	return files;
+}
+
+// Prints "N passed, M failed" and exits: 2 with `nothing` when no file was found, 1 on any
+// failure, 0 otherwise.
+export function finish(passed, failed, found, nothing) {
+	console.log(`${passed} passed, ${failed} failed`);
+	if (found === 0) {
+		console.error(nothing);
+		process.exit(2);
+	}
+	process.exit(failed === 0 ? 0 : 1);
 }
 
 // A .gltf (JSON) or .glb asset's JSON and binary chunk (null for .gltf).
