@@ -9,7 +9,8 @@
 // UASTC levels (VK_FORMAT_UNDEFINED, colour model UASTC, 4x4 blocks, zstd supercompression),
 // each level zstd-decoding (zstddec) to exactly its blocks, or of ETC1S levels (colour model
 // ETC1S, BasisLZ global data whose image descriptors locate every level's slices), the transfer function sRGB for
-// colour roles and linear for data, the PNG/JPEG fallback `source` kept. Every texture with
+// colour roles (core and material extensions) and linear for data, the PNG/JPEG fallback
+// `source` kept. Every texture with
 // MSFT_texture_dds must name a DDS image with a DX10 header and a full chain.
 //
 // Prints one line per asset and a final "N passed, M failed"; exits 1 on any failure, 2 when no
@@ -20,42 +21,16 @@ import { basename, dirname, join } from 'node:path';
 import validator from 'gltf-validator';
 import { read } from 'ktx-parse';
 import { ZSTDDecoder } from 'zstddec';
-import { collect, finish, pathArgs } from '../files.mjs';
+import { collect, finish, imageBytes, parseAsset, pathArgs } from '../files.mjs';
 
 const zstd = new ZSTDDecoder();
 await zstd.init();
 
+// The slots whose textures hold sRGB colour: the core's and the material extensions'
+// (KHR_materials_sheen, _specular, _diffuse_transmission, _pbrSpecularGlossiness; other
+// extensions' ...ColorTexture), as pamip's asset::roles classifies them.
 const COLOR_SLOTS = ['baseColorTexture', 'emissiveTexture'];
-
-function parseAsset(bytes) {
-	const magic = new TextDecoder().decode(bytes.subarray(0, 4));
-	if (magic !== 'glTF') return { json: JSON.parse(new TextDecoder().decode(bytes)), bin: null };
-	const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-	let at = 12;
-	let json = null;
-	let bin = null;
-	while (at + 8 <= bytes.byteLength) {
-		const len = view.getUint32(at, true);
-		const type = view.getUint32(at + 4, true);
-		const data = bytes.subarray(at + 8, at + 8 + len);
-		if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(data));
-		if (type === 0x004e4942) bin = data;
-		at += 8 + len;
-	}
-	return { json, bin };
-}
-
-function imageBytes(asset, dir, image) {
-	if (image.uri !== undefined) {
-		if (image.uri.startsWith('data:')) {
-			return new Uint8Array(Buffer.from(image.uri.split(',')[1], 'base64'));
-		}
-		return new Uint8Array(readFileSync(join(dir, decodeURIComponent(image.uri))));
-	}
-	const v = asset.json.bufferViews[image.bufferView];
-	if (v.buffer !== 0 || !asset.bin) throw new Error(`image in buffer ${v.buffer}, not the GLB chunk`);
-	return asset.bin.slice(v.byteOffset ?? 0, (v.byteOffset ?? 0) + v.byteLength);
-}
+const EXTENSION_COLOR_SLOTS = ['diffuseTexture', 'specularGlossinessTexture'];
 
 // The roles' colour classes of each texture: true if some use is a colour slot.
 function colorTextures(json) {
@@ -63,6 +38,12 @@ function colorTextures(json) {
 	for (const m of json.materials ?? []) {
 		const slots = { ...m, ...(m.pbrMetallicRoughness ?? {}) };
 		for (const s of COLOR_SLOTS) if (slots[s]) color.add(slots[s].index);
+		for (const ext of Object.values(m.extensions ?? {})) {
+			for (const [key, info] of Object.entries(ext ?? {})) {
+				const colour = key.endsWith('ColorTexture') || EXTENSION_COLOR_SLOTS.includes(key);
+				if (colour && typeof info?.index === 'number') color.add(info.index);
+			}
+		}
 	}
 	return color;
 }

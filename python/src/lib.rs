@@ -655,6 +655,7 @@ fn channels(
         normal_map: flag(py, normal_map, "normal_map", false)?,
         alpha,
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
+        ..Channels::default()
     })
 }
 
@@ -1050,14 +1051,15 @@ fn generate<'py>(
 
 /// `pamip gltf`: every texture of a glTF asset gets its chain, as KTX2 (UASTC,
 /// KHR_texture_basisu) or DDS (codec "bc7" or "none", MSFT_texture_dds); the new asset is
-/// written to `output`. Returns the report as a dict.
+/// written to `output`. `max_texel_density` (texels per metre) drops the top levels of
+/// textures denser than that. Returns the report as a dict.
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec=None, alpha=None,
     alpha_coverage=None, mask_coverage=None, tolerance=None, fit_for=None, max_memory=None,
-    uastc_quality=None, zstd_level=None, gutter=None),
+    uastc_quality=None, zstd_level=None, gutter=None, max_texel_density=None),
     text_signature = "(input, output, *, method=None, codec='uastc', alpha='straight', \
     alpha_coverage=None, mask_coverage=True, tolerance=1e-06, fit_for='both', max_memory=None, \
-    uastc_quality=2, zstd_level=18, gutter=None)")]
+    uastc_quality=2, zstd_level=18, gutter=None, max_texel_density=None)")]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
@@ -1074,6 +1076,7 @@ fn process_gltf<'py>(
     uastc_quality: Option<&Bound<'py, PyAny>>,
     zstd_level: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
+    max_texel_density: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let input = path(py, input, "input")?;
     let output = path(py, output, "output")?;
@@ -1088,6 +1091,7 @@ fn process_gltf<'py>(
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
         mask_coverage: flag(py, mask_coverage, "mask_coverage", true)?,
         process: process(py, tolerance, fit_for, gutter)?,
+        max_texel_density: opt_real(py, max_texel_density, "max_texel_density")?,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
@@ -1095,6 +1099,33 @@ fn process_gltf<'py>(
     let report = run(py, |cancel| {
         opts.process.solve.cancel = cancel;
         pamip_io::asset::process_gltf(&input, &output, &opts, &limits, &mut |_, _, _| {})
+    })?;
+    to_python(py, &report)
+}
+
+/// `pamip inspect`: every texture of an asset (OBJ, glTF, GLB) with its uses, size, texels
+/// touched, UV charts and texel density over the surface (texels per metre); with
+/// `texel_density`, the size at which each median would meet it. Returns the report as a
+/// dict.
+#[pyfunction]
+#[pyo3(signature = (asset, *, texel_density=None, texture=None, edge=None, max_memory=None))]
+fn inspect<'py>(
+    py: Python<'py>,
+    asset: &Bound<'py, PyAny>,
+    texel_density: Option<&Bound<'py, PyAny>>,
+    texture: Option<&Bound<'py, PyAny>>,
+    edge: Option<&Bound<'py, PyAny>>,
+    max_memory: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let asset = path(py, asset, "asset")?;
+    let opts = pamip_io::asset::inspect::InspectOptions {
+        texture: optional(py, texture, "texture", path)?,
+        edge: named(py, edge, "edge")?,
+        texel_density: opt_real(py, texel_density, "texel_density")?,
+    };
+    let limits = limits(py, max_memory)?;
+    let report = run(py, |_| {
+        pamip_io::asset::inspect::inspect(&asset, &opts, &limits)
     })?;
     to_python(py, &report)
 }
@@ -1201,6 +1232,7 @@ fn _pamip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(process_gltf, m)?)?;
+    m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(eval, m)?)?;
     Ok(())
 }

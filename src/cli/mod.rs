@@ -4,6 +4,7 @@ mod batch;
 mod bench;
 mod eval;
 mod gltf;
+mod inspect;
 mod progress;
 
 use std::path::PathBuf;
@@ -47,6 +48,10 @@ enum Command {
     /// Process many glTF assets (a manifest or a directory) in parallel, skipping up-to-date
     /// outputs; --shard I/N splits the list for job schedulers.
     Batch(batch::BatchArgs),
+    /// What the surface says about each texture of an asset (OBJ, glTF, GLB): its uses, size,
+    /// texels touched, UV charts and texel density (texels per metre: median, 5th and 95th
+    /// percentiles, weighted by area), and the size that meets --texel-density T.
+    Inspect(inspect::InspectArgs),
 }
 
 #[derive(Args, Debug)]
@@ -271,6 +276,15 @@ fn parse_tolerance(s: &str) -> Result<f64, String> {
     pamip::method::SolveOptions::check_tolerance(t).map_err(|e| e.to_string())?;
     Ok(t)
 }
+/// `--texel-density` and `--max-texel-density`: a positive number of texels per metre, with
+/// the message the library gives wherever a target is given.
+pub fn parse_texel_density(s: &str) -> Result<f64, String> {
+    let t: f64 = s.parse().map_err(|_| {
+        format!("'{s}' is not a number; give a positive number of texels per metre (such as 1024)")
+    })?;
+    pamip::measure::density::check_texel_density(t).map_err(|e| e.to_string())?;
+    Ok(t)
+}
 fn parse_size(s: &str) -> Result<u64, String> {
     pamip::limits::parse_size(s)
 }
@@ -294,6 +308,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => eval::run_render(a),
         Command::Gltf(a) => gltf::run(a),
         Command::Batch(a) => batch::run(a),
+        Command::Inspect(a) => inspect::run(a),
     }
 }
 
@@ -310,6 +325,7 @@ fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -
             normal_map: c.normal_map,
             alpha: c.alpha,
             alpha_coverage: c.alpha_coverage,
+            ..Default::default()
         },
         process: c.process.options(),
         objective: c.json,
