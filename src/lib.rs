@@ -14,8 +14,8 @@
 //!
 //! | crate | modules | depends on |
 //! | --- | --- | --- |
-//! | `pamip-core` | [`measure`], [`method`], [`resample`] -> [`fill`] -> [`gutter`], [`cancel`], [`chain`], [`channels`], [`image`], [`mesh`] and [`texture`] types, [`color`], [`edge`], [`error`] | rayon, glam, serde, thiserror |
-//! | `pamip-io` | [`input`], [`uri`], [`limits`], [`mesh`] and [`texture`] loaders, [`encode`] -> [`write`](mod@write), [`pipeline`] (the one chain stage), [`asset`], [`batch`], [`arrays`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
+//! | `pamip-core` | [`measure`], [`method`], [`resample`] -> [`fill`] -> [`gutter`], [`cancel`], [`chain`], [`channels`], [`specular`], [`image`], [`mesh`] and [`texture`] types, [`color`], [`edge`], [`error`] | rayon, glam, serde, thiserror |
+//! | `pamip-io` | [`input`], [`uri`], [`limits`], [`mesh`] and [`texture`] loaders, [`encode`] -> [`write`](mod@write), [`pipeline`] (the one chain stage), [`roughness`] (normal maps paired with roughness textures), [`asset`], [`batch`], [`arrays`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
 //! | `pamip-eval` | [`render`], [`eval`] | pamip-io, plotters, wgpu |
 //!
 //! The `pamip` binary (`src/main.rs`, `src/cli/`) only parses, reports progress and calls
@@ -26,7 +26,8 @@ pub mod alloc;
 pub use pamip_eval::{eval, render};
 pub use pamip_io::{
     arrays, asset, batch, cancel, chain, channels, color, demo, edge, encode, error, fill, gutter,
-    image, input, limits, measure, mesh, method, pipeline, resample, texture, uri, write,
+    image, input, limits, measure, mesh, method, pipeline, resample, roughness, specular, texture,
+    uri, write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

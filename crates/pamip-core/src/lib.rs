@@ -31,6 +31,7 @@ pub mod measure;
 pub mod mesh;
 pub mod method;
 pub mod resample;
+pub mod specular;
 pub mod texture;
 
 pub use chain::MipChain;

@@ -12,6 +12,7 @@
 
 pub use pamip_core::{
     cancel, chain, channels, color, edge, error, fill, gutter, image, measure, method, resample,
+    specular,
 };
 pub use pamip_core::{
     ColorSpace, EdgeMode, Edges, Error, Image, Method, MipChain, Result, SurfaceMeasure, Texture,
@@ -27,6 +28,7 @@ pub mod input;
 pub mod limits;
 pub mod mesh;
 pub mod pipeline;
+pub mod roughness;
 pub mod texture;
 pub mod uri;
 pub mod write;

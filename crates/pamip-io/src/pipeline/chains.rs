@@ -8,7 +8,8 @@
 //! 2. the surface measured once, for what the methods (and the objective) need ([`Needs`]);
 //! 3. each method built, guarded (a failure or a panic loses that method only);
 //! 4. the objectives evaluated, on the chains as the methods made them;
-//! 5. the chains finished ([`Channels::after`]: un-premultiplied, renormalised, coverage);
+//! 5. the chains finished ([`Channels::after`]: un-premultiplied, renormalised, coverage; a
+//!    roughness texture's levels widened by its normal map's variance, [`ChainRequest::specular`]);
 //! 6. the surface methods' gutters compacted ([`crate::gutter`]);
 //! 7. the stored values of every level ([`Texture::to_stored`]).
 
@@ -57,6 +58,11 @@ pub struct ChainRequest<'a> {
     /// `false`, the input error; `true`, `box` chains instead of the surface methods', with a
     /// warning (a glTF asset may map a texture that way, and box needs no surface).
     pub box_fallback: bool,
+    /// Specular anti-aliasing of a roughness texture (docs/design.md section 11): after the
+    /// channels are finished, the roughness channel of every chain's levels `1..L` absorbs the
+    /// normal variance of each texel's footprint ([`crate::specular::Absorb::apply`]; level 0
+    /// and the other channels unchanged).
+    pub specular: Option<&'a crate::specular::Absorb>,
 }
 
 impl<'a> ChainRequest<'a> {
@@ -74,6 +80,7 @@ impl<'a> ChainRequest<'a> {
             measure_always: true,
             keep_texel_areas: false,
             box_fallback: false,
+            specular: None,
         }
     }
 
@@ -300,6 +307,9 @@ pub fn make_chains(
     for ((m, mut chain, seconds), objective) in built.into_iter().zip(objectives) {
         req.channels
             .after(&mut chain, level0.as_ref(), tex, req.edges);
+        if let Some(s) = req.specular {
+            s.apply(&mut chain.levels)?;
+        }
         if let (Some(r), true) = (&reach, m.uses_surface()) {
             r.compact(&mut chain.levels);
         }
@@ -358,7 +368,7 @@ pub fn measure_surface(
 
 /// `e`, about the mesh read from `file`, as an error that names the file (a limit stays a
 /// limit).
-fn in_file(file: &Path, e: Error) -> Error {
+pub(crate) fn in_file(file: &Path, e: Error) -> Error {
     match e {
         Error::Limit(m) => Error::Limit(format!("{}: {m}", file.display())),
         e @ (Error::Input { .. } | Error::Output { .. }) => e,

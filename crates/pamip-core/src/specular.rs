@@ -1,0 +1,507 @@
+//! Specular anti-aliasing (docs/design.md section 11): roughness levels that absorb the normal
+//! variance a normal map's mip levels average away.
+//!
+//! When a normal map is mip-mapped, the unit normals under a texel's footprint are averaged into
+//! one direction and the bumps they described vanish: a rough, bumpy surface turns glossy at a
+//! distance and sparkles. The roughness texture's levels can carry what was lost: each texel of
+//! level `l >= 1` of the roughness chain gets the GGX roughness that also spreads the normals of
+//! its footprint.
+//!
+//! Everything here is over the **surface**, as the surface methods weigh colour (docs/design.md
+//! section 3, `pam-box`): the statistics of a texel's footprint are the surface-weighted means of
+//! the normals of the level-0 normal texels under it (`sum a_k n_k / sum a_k`, `a_k` the surface
+//! area the texel carries); empty space never contributes. The normal map and the roughness
+//! texture may differ in size: both are paired through the surface on the finer of their grids
+//! ([`pairing_grid`], [`NormalField::paired`]).
+//!
+//! ```text
+//! normal map (decoded, unit)  --NormalField::paired-->  per roughness texel: mean n, mean slope, surface
+//!   --FootprintStats::new-->  per texel of every level 1..L: |mean n|, slope variance (gutters filled)
+//!   --FootprintStats::absorb-->  roughness channel of levels 1..L widened by the variance model
+//! ```
+//!
+//! glTF's roughness is perceptual: `alpha = r^2` (glTF 2.0 appendix B). The variance models
+//! ([`VarianceModel`]) all widen `alpha^2`:
+//!
+//! * `vmf` (the default; Unity HDRP's `TextureNormalVariance` + `NormalFiltering`, Filament's
+//!   normal filtering): fit a von Mises-Fisher lobe to the mean normal of length `r`,
+//!   `kappa = (3 r - r^3) / (1 - r^2)` (Banerjee et al. 2005's approximation, used by Han et al.,
+//!   *Frequency Domain Normal Map Filtering*, 2007), variance `sigma^2 = 1 / (2 kappa)`, and
+//!   `alpha'^2 = alpha^2 + 2 sigma^2` (Beckmann's `alpha^2 = 2 sigma^2`, Olano and Baker, *LEAN
+//!   mapping*, 2010).
+//! * `vmf-half`: the same lobe with half the variance, `alpha'^2 = alpha^2 + sigma^2` (Neubelt
+//!   and Pettineo, *Crafting a Next-Gen Material Pipeline for The Order: 1886*, 2013).
+//! * `toksvig`: Toksvig's factor (*Mipmapping Normal Maps*, 2005) on the Blinn-Phong exponent
+//!   `s = 2 / alpha^2 - 2` equivalent to GGX's `alpha`: `s' = s r / (r + s (1 - r))`, and
+//!   `alpha'^2 = 2 / (s' + 2)`. For small variance it adds `2 (1 - r)`, twice `vmf`'s `1 - r`.
+//! * `slope`: the `2 sigma^2` form with the variance measured, not fitted: the surface-weighted
+//!   variance of the normals' slopes `(n_x / n_z, n_y / n_z)` over the footprint (LEAN mapping's
+//!   second moments, isotropic: `2 sigma^2 = var(s_x) + var(s_y)`).
+//!
+//! Every result is clamped to `alpha' <= 1`, and a footprint without variance leaves the texel
+//! bit for bit as it was (flat normal maps change nothing). Which model is the default was chosen
+//! by the shaded evaluation (`pamip eval --shaded`, docs/design.md section 11).
+
+use std::fmt;
+use std::str::FromStr;
+
+use rayon::prelude::*;
+
+use crate::edge::Edges;
+use crate::error::{Error, Result};
+use crate::image::{level_count, level_size, Image};
+
+/// The variance model of the roughness a footprint's normals add (see the module docs).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum VarianceModel {
+    /// `alpha'^2 = alpha^2 + 1 / kappa` (vMF fit, `2 sigma^2` with `sigma^2 = 1 / (2 kappa)`).
+    #[default]
+    Vmf,
+    /// `alpha'^2 = alpha^2 + 1 / (2 kappa)`.
+    VmfHalf,
+    /// Toksvig's factor on the equivalent Blinn-Phong exponent.
+    Toksvig,
+    /// `alpha'^2 = alpha^2 + var(s_x) + var(s_y)`, the slopes' measured variance.
+    Slope,
+}
+
+impl VarianceModel {
+    pub const ALL: [VarianceModel; 4] = [
+        VarianceModel::Vmf,
+        VarianceModel::VmfHalf,
+        VarianceModel::Toksvig,
+        VarianceModel::Slope,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            VarianceModel::Vmf => "vmf",
+            VarianceModel::VmfHalf => "vmf-half",
+            VarianceModel::Toksvig => "toksvig",
+            VarianceModel::Slope => "slope",
+        }
+    }
+
+    /// `alpha'^2` for a texel of GGX `alpha^2 = a2` whose footprint's mean unit normal has
+    /// length `r` and whose slopes have variance `v` (`var(s_x) + var(s_y)`), clamped to
+    /// `[a2, 1]`. Returns `a2` itself where the footprint has no variance.
+    pub fn widen(self, a2: f64, r: f64, v: f64) -> f64 {
+        let a2 = a2.clamp(0.0, 1.0);
+        let lost = 1.0 - r;
+        if !(lost > FLAT) {
+            return a2;
+        }
+        let r = r.clamp(0.0, 1.0);
+        let out = match self {
+            VarianceModel::Vmf | VarianceModel::VmfHalf => {
+                // kappa = (3r - r^3) / (1 - r^2); 1 / kappa, with r = 0 an infinite variance.
+                let inv_kappa = if r <= 0.0 {
+                    f64::INFINITY
+                } else {
+                    (1.0 - r * r) / (3.0 * r - r * r * r)
+                };
+                let k = if self == VarianceModel::Vmf { 1.0 } else { 0.5 };
+                a2 + k * inv_kappa
+            }
+            VarianceModel::Toksvig => {
+                if a2 >= 1.0 || r <= 0.0 {
+                    1.0
+                } else {
+                    // 1/s' = 1/s + (1 - r)/r with 1/s = a2 / (2 (1 - a2)); alpha'^2 = 2/(s'+2).
+                    let inv_s = a2 / (2.0 * (1.0 - a2)) + lost / r;
+                    2.0 * inv_s / (1.0 + 2.0 * inv_s)
+                }
+            }
+            VarianceModel::Slope => {
+                if !(v > FLAT) {
+                    return a2;
+                }
+                a2 + v
+            }
+        };
+        out.clamp(a2, 1.0)
+    }
+}
+
+/// A footprint whose mean normal is shorter than 1 by at most this has no variance: the mean of
+/// identical unit vectors in `f64` (flat normal maps, of any stored value) stays within it.
+const FLAT: f64 = 1e-9;
+
+impl fmt::Display for VarianceModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for VarianceModel {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        VarianceModel::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = VarianceModel::ALL.iter().map(|m| m.name()).collect();
+                format!(
+                    "unknown variance model '{s}' (expected one of: {})",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
+/// The smallest `n_z` a slope is taken at (84 degrees from the surface normal): normals at or
+/// below the tangent plane (broken data) would give unbounded slopes.
+const MIN_NZ: f64 = 0.1;
+
+/// Decodes a normal map's working values (`c = (n + 1) / 2` in R, G, B; two channels: X and Y,
+/// with Z rebuilt) to unit normals, with glTF's `normalTexture.scale` applied as the shader
+/// applies it (`normalize((2c - 1) * (scale, scale, 1))`). A vector that decodes to (almost)
+/// nothing becomes `+Z`. Returns a three-channel image of `n` itself (not `(n + 1) / 2`).
+pub fn decode_normals(map: &Image, scale: f32) -> Result<Image> {
+    let ch = map.channels;
+    if ch < 2 {
+        return Err(Error::Usage(
+            "a normal map needs two (X, Y) or more channels; this texture has one".into(),
+        ));
+    }
+    let mut out = Image::new(map.width, map.height, 3);
+    out.data
+        .par_chunks_mut(3)
+        .zip(map.data.par_chunks(ch))
+        .for_each(|(o, t)| {
+            let (x, y) = (2.0 * t[0] as f64 - 1.0, 2.0 * t[1] as f64 - 1.0);
+            let z = if ch >= 3 {
+                2.0 * t[2] as f64 - 1.0
+            } else {
+                (1.0 - x * x - y * y).max(0.0).sqrt()
+            };
+            let s = scale as f64;
+            let n = [x * s, y * s, z];
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let n = if len > 1e-6 && len.is_finite() {
+                n.map(|c| c / len)
+            } else {
+                [0.0, 0.0, 1.0]
+            };
+            for k in 0..3 {
+                o[k] = n[k] as f32;
+            }
+        });
+    Ok(out)
+}
+
+/// The grid both textures are paired on: per axis, the finer of the normal map's and the
+/// roughness texture's (docs/design.md section 11). When the normal map is at least as fine on
+/// both axes (the common case: a 2048 normal map, a 1024 roughness texture) it is the normal
+/// map's own grid, and for sizes that divide each other every cell of it lies in exactly one
+/// roughness texel.
+pub fn pairing_grid(normal: (usize, usize), roughness: (usize, usize)) -> (usize, usize) {
+    (normal.0.max(roughness.0), normal.1.max(roughness.1))
+}
+
+/// Channels of a [`NormalField`] texel: the mean normal (3), the mean slope (2) and the mean
+/// squared slope length (1).
+const FIELD: usize = 6;
+
+/// Per texel of a roughness texture's level 0: the surface-weighted means, over the surface the
+/// texel carries, of the unit normals, of their slopes `(n_x / n_z, n_y / n_z)` and of the
+/// squared slope length, with that surface's area. Its box reductions ([`FootprintStats::new`])
+/// give the same means over every footprint of every level.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NormalField {
+    /// `width x height` texels of six channels: `n_x, n_y, n_z, s_x, s_y, |s|^2` (means).
+    pub means: Image,
+    /// The surface area each texel carries (zero: no surface, no statistics).
+    pub areas: Vec<f64>,
+}
+
+impl NormalField {
+    /// Pairs unit `normals` (from [`decode_normals`], any size) with a `target` (`width,
+    /// height`) roughness texture through the surface: `grid_areas` is the surface area each
+    /// texel of the [`pairing_grid`] carries (a measurement of the same triangles, through the
+    /// same texture coordinates and edge modes as the roughness texture's).
+    ///
+    /// Each grid cell takes the normal texels that overlap it (weighted by the overlap; one
+    /// texel whenever the normal map is the finer, as the grid is then its own), and gives its
+    /// surface to the roughness texels it overlaps (one whenever the sizes divide each other;
+    /// else shared by the overlap, as if the surface were uniform within the cell).
+    pub fn paired(normals: &Image, grid_areas: &[f64], target: (usize, usize)) -> NormalField {
+        let (nw, nh) = (normals.width, normals.height);
+        let (gw, gh) = pairing_grid((nw, nh), target);
+        assert_eq!(grid_areas.len(), gw * gh, "one area per pairing-grid cell");
+        assert!(normals.channels == 3, "decoded unit normals");
+        // Moments of each normal texel.
+        let moments: Vec<[f64; FIELD]> = normals
+            .data
+            .par_chunks(3)
+            .map(|n| texel_moments([n[0] as f64, n[1] as f64, n[2] as f64]))
+            .collect();
+        let gx = overlaps(gw, nw);
+        let gy = overlaps(gh, nh);
+        let tx = overlaps(gw, target.0);
+        let ty = overlaps(gh, target.1);
+        let (tw, th) = target;
+        // Accumulate per target row (parallel over target rows: each grid row feeds the target
+        // rows its cells overlap).
+        let mut rows_of: Vec<Vec<(usize, f64)>> = vec![Vec::new(); th];
+        for (y, list) in ty.iter().enumerate() {
+            for &(t, f) in list {
+                rows_of[t].push((y, f));
+            }
+        }
+        let mut sums = vec![[0.0f64; FIELD + 1]; tw * th];
+        sums.par_chunks_mut(tw)
+            .zip(rows_of.par_iter())
+            .for_each(|(out, grid_rows)| {
+                for &(y, fy) in grid_rows {
+                    for x in 0..gw {
+                        let a = grid_areas[y * gw + x] * fy;
+                        if !(a > 0.0) {
+                            continue;
+                        }
+                        // The cell's moments: the overlap-weighted mean of its normal texels.
+                        let mut m = [0.0f64; FIELD];
+                        for &(j, wy) in &gy[y] {
+                            for &(i, wx) in &gx[x] {
+                                let w = wx * wy;
+                                let src = &moments[j * nw + i];
+                                for c in 0..FIELD {
+                                    m[c] += w * src[c];
+                                }
+                            }
+                        }
+                        for &(t, fx) in &tx[x] {
+                            let w = a * fx;
+                            let o = &mut out[t];
+                            for c in 0..FIELD {
+                                o[c] += w * m[c];
+                            }
+                            o[FIELD] += w;
+                        }
+                    }
+                }
+            });
+        let mut means = Image::new(tw, th, FIELD);
+        let mut areas = vec![0.0; tw * th];
+        for (k, s) in sums.iter().enumerate() {
+            let a = s[FIELD];
+            areas[k] = a;
+            if a > 0.0 {
+                for c in 0..FIELD {
+                    means.data[k * FIELD + c] = (s[c] / a) as f32;
+                }
+            }
+        }
+        NormalField { means, areas }
+    }
+
+    pub fn width(&self) -> usize {
+        self.means.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.means.height
+    }
+}
+
+/// The moments one unit normal adds: itself, its slope and the slope's squared length.
+fn texel_moments(n: [f64; 3]) -> [f64; FIELD] {
+    let z = n[2].max(MIN_NZ);
+    let (sx, sy) = (n[0] / z, n[1] / z);
+    [n[0], n[1], n[2], sx, sy, sx * sx + sy * sy]
+}
+
+/// For each of `from` equal cells of `[0, 1]`, the cells of a division into `to` equal cells
+/// that it overlaps, each with the fraction of the `from` cell inside it (exact rationals in
+/// `f64`; one entry of weight 1 whenever `to` divides `from` or equals it).
+fn overlaps(from: usize, to: usize) -> Vec<Vec<(usize, f64)>> {
+    (0..from)
+        .map(|i| {
+            // Cell i is [i / from, (i + 1) / from]; in `to` units [i to / from, (i + 1) to / from].
+            let (lo, hi) = (i * to, (i + 1) * to); // in units of 1 / (from * to)
+            let first = lo / from;
+            let last = (hi - 1) / from;
+            (first..=last.min(to - 1))
+                .map(|j| {
+                    let a = lo.max(j * from);
+                    let b = hi.min((j + 1) * from);
+                    (j, (b - a) as f64 / to as f64)
+                })
+                .filter(|&(_, f)| f > 0.0)
+                .collect()
+        })
+        .collect()
+}
+
+/// Per texel of every level `1..L` of a roughness chain: the length `r` of the surface-weighted
+/// mean unit normal over its footprint and the variance `v = var(s_x) + var(s_y)` of the slopes;
+/// texels whose footprint carries no surface take their neighbours' (push-pull, as the chain's
+/// own gutters), so that taps past a chart's border see the chart's roughness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FootprintStats {
+    /// Level 0's size.
+    pub width: usize,
+    pub height: usize,
+    /// `levels[l - 1]` is level `l`: two channels, `r` and `v`.
+    pub levels: Vec<Image>,
+    /// Whether each texel's footprint carries surface (`used[l - 1]` for level `l`).
+    pub used: Vec<Vec<bool>>,
+}
+
+impl FootprintStats {
+    /// The statistics of every level of a chain over `field`'s texture, by the weighted box
+    /// reductions of `pam-box` (2x2 means, exact area-overlap footprints for odd sizes): each
+    /// level's means are those of the level-0 surface under the texel.
+    pub fn new(field: &NormalField, edges: Edges) -> FootprintStats {
+        let (w, h) = (field.width(), field.height());
+        let mut levels = Vec::new();
+        let mut used = Vec::new();
+        let mut img = field.means.clone();
+        let mut wts = field.areas.clone();
+        for _ in 1..level_count(w, h) {
+            let (next, nw) = crate::resample::box_reduce(&img, &wts);
+            let mut stats = Image::new(next.width, next.height, 2);
+            let mask: Vec<bool> = nw.iter().map(|&a| a > 0.0).collect();
+            stats
+                .data
+                .par_chunks_mut(2)
+                .zip(next.data.par_chunks(FIELD))
+                .zip(mask.par_iter())
+                .for_each(|((o, m), &u)| {
+                    if !u {
+                        return;
+                    }
+                    let m: Vec<f64> = m.iter().map(|&x| x as f64).collect();
+                    let r = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+                    let v = m[5] - (m[3] * m[3] + m[4] * m[4]);
+                    o[0] = r.min(1.0) as f32;
+                    o[1] = v.max(0.0) as f32;
+                });
+            if mask.iter().any(|&u| u) {
+                crate::fill::push_pull(&mut stats, &mask, edges);
+            } else {
+                // No surface at all: no variance anywhere.
+                stats.data.chunks_exact_mut(2).for_each(|t| t[0] = 1.0);
+            }
+            levels.push(stats);
+            used.push(mask);
+            img = next;
+            wts = nw;
+        }
+        FootprintStats {
+            width: w,
+            height: h,
+            levels,
+            used,
+        }
+    }
+
+    /// Widens the roughness channel `channel` (perceptual roughness, working values in `[0,
+    /// 1]`) of levels `1..L` of `levels` by `model`; level 0 and every other channel are left
+    /// as they are, and so is every texel whose footprint has no variance.
+    pub fn absorb(&self, levels: &mut [Image], channel: usize, model: VarianceModel) -> Result<()> {
+        let w0 = levels.first().map(|l| (l.width, l.height));
+        if w0 != Some((self.width, self.height)) || levels.len() != self.levels.len() + 1 {
+            return Err(Error::Internal(format!(
+                "specular anti-aliasing: statistics for a {}x{} chain of {} levels, given {:?} with {} levels",
+                self.width,
+                self.height,
+                self.levels.len() + 1,
+                w0,
+                levels.len()
+            )));
+        }
+        for (l, (level, stats)) in levels.iter_mut().skip(1).zip(&self.levels).enumerate() {
+            let ch = level.channels;
+            if channel >= ch {
+                return Err(Error::Usage(format!(
+                    "the roughness channel {channel} is not in a {ch}-channel texture"
+                )));
+            }
+            debug_assert_eq!(
+                (level.width, level.height),
+                level_size(self.width, self.height, l + 1)
+            );
+            level
+                .data
+                .par_chunks_mut(ch)
+                .zip(stats.data.par_chunks(2))
+                .for_each(|(t, s)| {
+                    let rough = t[channel];
+                    let p = (rough as f64).clamp(0.0, 1.0);
+                    let a2 = p * p * p * p;
+                    let a2w = model.widen(a2, s[0] as f64, s[1] as f64);
+                    if a2w > a2 {
+                        t[channel] = a2w.sqrt().sqrt() as f32;
+                    }
+                });
+        }
+        Ok(())
+    }
+}
+
+/// What the chain stage applies to a roughness texture's chains: the statistics of its
+/// footprints, the channel that holds perceptual roughness and the variance model
+/// ([`FootprintStats::absorb`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Absorb {
+    pub stats: FootprintStats,
+    /// The roughness channel: 1 (G) for glTF's metallic-roughness textures.
+    pub channel: usize,
+    pub model: VarianceModel,
+}
+
+impl Absorb {
+    /// Widens the roughness of levels `1..L` of `levels` ([`FootprintStats::absorb`]).
+    pub fn apply(&self, levels: &mut [Image]) -> Result<()> {
+        self.stats.absorb(levels, self.channel, self.model)
+    }
+}
+
+/// Working set of [`NormalField::paired`] and [`FootprintStats::new`] for a normal map of
+/// `normal` texels paired with a roughness texture of `roughness` texels (bytes): the decoded
+/// normals and their moments, the grid's areas, the field and its reductions.
+pub fn working_bytes(normal: (usize, usize), roughness: (usize, usize)) -> u64 {
+    let n = (normal.0 * normal.1) as u64;
+    let (gw, gh) = pairing_grid(normal, roughness);
+    let g = (gw * gh) as u64;
+    let r = (roughness.0 * roughness.1) as u64;
+    n * (12 + 8 * FIELD as u64) + 8 * g + r * (8 * (FIELD as u64 + 1) + 4 * FIELD as u64 + 8) * 2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlaps_are_exact_and_sum_to_one() {
+        assert_eq!(overlaps(4, 2), vec![vec![(0, 1.0)], vec![(0, 1.0)], vec![(1, 1.0)], vec![(1, 1.0)]]);
+        assert_eq!(overlaps(2, 4), vec![vec![(0, 0.5), (1, 0.5)], vec![(2, 0.5), (3, 0.5)]]);
+        for (a, b) in [(3, 5), (5, 3), (7, 7), (1, 4), (6, 4)] {
+            for list in overlaps(a, b) {
+                let s: f64 = list.iter().map(|x| x.1).sum();
+                assert!((s - 1.0).abs() < 1e-12, "{a} {b} {list:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn models_agree_for_small_variance_up_to_their_constants() {
+        let a2 = 0.01;
+        let r = 1.0 - 1e-4;
+        let d = |m: VarianceModel| m.widen(a2, r, 2e-4) - a2;
+        assert!((d(VarianceModel::Vmf) / 1e-4 - 1.0).abs() < 1e-3);
+        assert!((d(VarianceModel::VmfHalf) / 0.5e-4 - 1.0).abs() < 1e-3);
+        // Toksvig adds about 2 (1 - r) (1 - a2)^2-ish for glossy texels.
+        assert!((d(VarianceModel::Toksvig) / 2e-4 - 1.0).abs() < 0.05);
+        assert!((d(VarianceModel::Slope) / 2e-4 - 1.0).abs() < 1e-9);
+        for m in VarianceModel::ALL {
+            assert_eq!(m.widen(a2, 1.0, 0.0), a2);
+            assert_eq!(m.widen(0.3, 0.0, 10.0), 1.0);
+            assert_eq!(m.name().parse::<VarianceModel>(), Ok(m));
+        }
+    }
+}
