@@ -59,6 +59,12 @@ pub struct GltfSettings {
     /// Do not adjust the alpha of MASK materials' base-colour textures.
     #[arg(long)]
     pub no_mask_coverage: bool,
+    /// Leave the roughness of metallic-roughness textures as filtered. By default, for every
+    /// material with a normal map and a metallic-roughness texture (same texCoord), the
+    /// roughness (G) of levels 1 and up absorbs the normal map's variance over each texel's
+    /// footprint on the surface (specular anti-aliasing).
+    #[arg(long)]
+    pub no_specular_aa: bool,
     #[command(flatten)]
     pub process: super::ProcessArgs,
     #[command(flatten)]
@@ -76,6 +82,7 @@ impl GltfSettings {
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
             process: self.process.options(),
+            specular_aa: !self.no_specular_aa,
         }
     }
 }
@@ -165,6 +172,17 @@ pub fn print_report(r: &GltfReport) {
             i.bytes,
             i.seconds
         );
+        if let Some(f) = &i.roughness_from {
+            println!(
+                "    roughness (G) of levels 1..{} absorbs the variance of normal texture {} \
+                 (image {}, scale {}; {})",
+                i.levels.saturating_sub(1),
+                f.normal_texture,
+                f.normal_image,
+                f.scale,
+                f.model
+            );
+        }
     }
     println!("{} files written in {:.2} s", r.files.len(), r.seconds);
 }

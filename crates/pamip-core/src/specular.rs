@@ -126,9 +126,12 @@ impl VarianceModel {
     }
 }
 
-/// A footprint whose mean normal is shorter than 1 by at most this has no variance: the mean of
-/// identical unit vectors in `f64` (flat normal maps, of any stored value) stays within it.
-const FLAT: f64 = 1e-9;
+/// A footprint whose mean normal is shorter than 1 by at most this (or whose slope variance is at
+/// most this) has no variance. The statistics are kept in `f32` between levels, so the mean of
+/// identical unit normals (a flat normal map, of any stored value) may read up to about `1e-7`
+/// short of 1; `1e-6` is ten times that, and a spread of `sqrt(2e-6)` rad (0.08 degrees) that it
+/// ignores is far below any roughness an 8-bit texture stores.
+const FLAT: f64 = 1e-6;
 
 impl fmt::Display for VarianceModel {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -475,11 +478,99 @@ pub fn working_bytes(normal: (usize, usize), roughness: (usize, usize)) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::edge::EdgeMode;
+
+    /// A deterministic hash in `[0, 1)`.
+    fn hash(k: u64) -> f64 {
+        let mut x = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xD1B5_4A32_D192_ED03;
+        x ^= x >> 31;
+        x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x ^= x >> 29;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A normal map's working values: `flat` gives one tilted normal everywhere, else bumps
+    /// (random slopes up to about 35 degrees).
+    fn normal_map(w: usize, h: usize, flat: bool) -> Image {
+        let mut img = Image::new(w, h, 3);
+        for k in 0..w * h {
+            let (sx, sy) = if flat {
+                (0.3, -0.2)
+            } else {
+                (
+                    1.4 * hash(2 * k as u64) - 0.7,
+                    1.4 * hash(2 * k as u64 + 1) - 0.7,
+                )
+            };
+            let l = (sx * sx + sy * sy + 1.0f64).sqrt();
+            let n = [-sx / l, -sy / l, 1.0 / l];
+            for c in 0..3 {
+                img.data[3 * k + c] = (0.5 * (n[c] + 1.0)) as f32;
+            }
+        }
+        img
+    }
+
+    /// An ORM chain (R occlusion, G roughness, B metallic): level 0 random, the levels below
+    /// plain box means.
+    fn orm_chain(w: usize, h: usize) -> Vec<Image> {
+        let mut l0 = Image::new(w, h, 3);
+        for (i, v) in l0.data.iter_mut().enumerate() {
+            *v = (0.1 + 0.8 * hash(1000 + i as u64)) as f32;
+        }
+        let mut levels = vec![l0];
+        while levels.len() < level_count(w, h) {
+            let last = levels.last().unwrap();
+            let (next, _) = crate::resample::box_reduce(last, &vec![1.0; last.texels()]);
+            levels.push(next);
+        }
+        levels
+    }
+
+    /// Surface areas per texel: varying, with an empty band (no surface) in the middle rows.
+    fn areas(w: usize, h: usize) -> Vec<f64> {
+        (0..w * h)
+            .map(|k| {
+                let y = k / w;
+                if y >= h / 3 && y < h / 2 {
+                    0.0
+                } else {
+                    0.2 + hash(5000 + k as u64)
+                }
+            })
+            .collect()
+    }
+
+    fn absorbed(
+        normal: &Image,
+        areas: &[f64],
+        chain: &[Image],
+        model: VarianceModel,
+    ) -> Vec<Image> {
+        let (w, h) = (chain[0].width, chain[0].height);
+        let n = decode_normals(normal, 1.0).unwrap();
+        let field = NormalField::paired(&n, areas, (w, h));
+        let stats = FootprintStats::new(&field, Edges::both(EdgeMode::Repeat));
+        let mut out = chain.to_vec();
+        stats.absorb(&mut out, 1, model).unwrap();
+        out
+    }
 
     #[test]
     fn overlaps_are_exact_and_sum_to_one() {
-        assert_eq!(overlaps(4, 2), vec![vec![(0, 1.0)], vec![(0, 1.0)], vec![(1, 1.0)], vec![(1, 1.0)]]);
-        assert_eq!(overlaps(2, 4), vec![vec![(0, 0.5), (1, 0.5)], vec![(2, 0.5), (3, 0.5)]]);
+        assert_eq!(
+            overlaps(4, 2),
+            vec![
+                vec![(0, 1.0)],
+                vec![(0, 1.0)],
+                vec![(1, 1.0)],
+                vec![(1, 1.0)]
+            ]
+        );
+        assert_eq!(
+            overlaps(2, 4),
+            vec![vec![(0, 0.5), (1, 0.5)], vec![(2, 0.5), (3, 0.5)]]
+        );
         for (a, b) in [(3, 5), (5, 3), (7, 7), (1, 4), (6, 4)] {
             for list in overlaps(a, b) {
                 let s: f64 = list.iter().map(|x| x.1).sum();
@@ -495,13 +586,148 @@ mod tests {
         let d = |m: VarianceModel| m.widen(a2, r, 2e-4) - a2;
         assert!((d(VarianceModel::Vmf) / 1e-4 - 1.0).abs() < 1e-3);
         assert!((d(VarianceModel::VmfHalf) / 0.5e-4 - 1.0).abs() < 1e-3);
-        // Toksvig adds about 2 (1 - r) (1 - a2)^2-ish for glossy texels.
         assert!((d(VarianceModel::Toksvig) / 2e-4 - 1.0).abs() < 0.05);
         assert!((d(VarianceModel::Slope) / 2e-4 - 1.0).abs() < 1e-9);
         for m in VarianceModel::ALL {
             assert_eq!(m.widen(a2, 1.0, 0.0), a2);
             assert_eq!(m.widen(0.3, 0.0, 10.0), 1.0);
             assert_eq!(m.name().parse::<VarianceModel>(), Ok(m));
+        }
+    }
+
+    #[test]
+    fn a_flat_normal_map_changes_nothing_at_any_level() {
+        for (w, h) in [(32, 32), (24, 10), (7, 5)] {
+            let chain = orm_chain(w, h);
+            for model in VarianceModel::ALL {
+                let out = absorbed(
+                    &normal_map(2 * w, 2 * h, true),
+                    &areas(2 * w, 2 * h),
+                    &chain,
+                    model,
+                );
+                assert_eq!(out, chain, "{w}x{h} {model}");
+                let out = absorbed(&normal_map(w, h, true), &areas(w, h), &chain, model);
+                assert_eq!(out, chain, "{w}x{h} {model}, same size");
+            }
+        }
+    }
+
+    #[test]
+    fn bumps_raise_roughness_with_level_and_touch_only_g_of_levels_1_and_up() {
+        let (w, h) = (64, 48);
+        let mut chain = orm_chain(w, h);
+        // One glossy roughness everywhere, so the means are comparable across levels.
+        for l in &mut chain {
+            l.data.chunks_exact_mut(3).for_each(|t| t[1] = 0.25);
+        }
+        for model in VarianceModel::ALL {
+            let out = absorbed(&normal_map(w, h, false), &areas(w, h), &chain, model);
+            assert_eq!(out[0], chain[0], "{model}: level 0 unchanged");
+            let mut last = 0.25f64;
+            for (l, (a, b)) in out.iter().zip(&chain).enumerate().skip(1) {
+                for (ta, tb) in a.data.chunks_exact(3).zip(b.data.chunks_exact(3)) {
+                    assert_eq!((ta[0], ta[2]), (tb[0], tb[2]), "{model}: R and B unchanged");
+                    assert!(ta[1] >= tb[1], "{model}: roughness only grows");
+                }
+                let mean =
+                    a.data.chunks_exact(3).map(|t| t[1] as f64).sum::<f64>() / a.texels() as f64;
+                // Random bumps: the footprint's variance grows fast over the first levels, then
+                // saturates (it never falls).
+                let step = if l <= 3 { 1e-3 } else { -1e-6 };
+                assert!(
+                    mean > last + step,
+                    "{model}: level {l} mean {mean} after {last}"
+                );
+                assert!(mean <= 1.0);
+                last = mean;
+            }
+        }
+    }
+
+    #[test]
+    fn empty_space_never_contributes() {
+        // Normals of texels without surface changed wildly: the used footprints' statistics
+        // (and so their roughness) stay as they were.
+        let (w, h) = (32, 32);
+        let a = areas(w, h);
+        let smooth = normal_map(w, h, true);
+        let mut mixed = smooth.clone();
+        let wild = normal_map(w, h, false);
+        for k in 0..w * h {
+            if a[k] == 0.0 {
+                mixed.data[3 * k..3 * k + 3].copy_from_slice(&wild.data[3 * k..3 * k + 3]);
+            }
+        }
+        let chain = orm_chain(w, h);
+        assert_eq!(absorbed(&mixed, &a, &chain, VarianceModel::Vmf), chain);
+    }
+
+    #[test]
+    fn sizes_are_paired_through_the_surface() {
+        // A normal map at twice the roughness texture's size whose 2x2 blocks are one normal:
+        // the same statistics as that normal map at the roughness texture's size.
+        let (w, h) = (16, 12);
+        let small = normal_map(w, h, false);
+        let mut big = Image::new(2 * w, 2 * h, 3);
+        let mut big_areas = vec![0.0; 4 * w * h];
+        let small_areas = areas(w, h);
+        for y in 0..2 * h {
+            for x in 0..2 * w {
+                big.texel_mut(x, y)
+                    .copy_from_slice(small.texel(x / 2, y / 2));
+                big_areas[y * 2 * w + x] = small_areas[(y / 2) * w + x / 2] / 4.0;
+            }
+        }
+        let e = Edges::both(EdgeMode::Clamp);
+        let f_small =
+            NormalField::paired(&decode_normals(&small, 1.0).unwrap(), &small_areas, (w, h));
+        let f_big = NormalField::paired(&decode_normals(&big, 1.0).unwrap(), &big_areas, (w, h));
+        for (a, b) in f_small.areas.iter().zip(&f_big.areas) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let (s, b) = (
+            FootprintStats::new(&f_small, e),
+            FootprintStats::new(&f_big, e),
+        );
+        for (ls, lb) in s.levels.iter().zip(&b.levels) {
+            for (x, y) in ls.data.iter().zip(&lb.data) {
+                assert!((x - y).abs() < 1e-5, "{x} {y}");
+            }
+        }
+        // A finer roughness texture than the normal map pairs too (each normal texel spread
+        // over the roughness texels it covers).
+        let f = NormalField::paired(
+            &decode_normals(&small, 1.0).unwrap(),
+            &big_areas,
+            (2 * w, 2 * h),
+        );
+        assert_eq!((f.width(), f.height()), (2 * w, 2 * h));
+    }
+
+    #[test]
+    fn byte_identical_for_any_thread_count() {
+        let (w, h) = (40, 28);
+        let chain = orm_chain(w, h);
+        let nm = normal_map(2 * w + 3, 2 * h - 1, false);
+        let a = areas(2 * w + 3, 2 * h - 1);
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| absorbed(&nm, &a, &chain, VarianceModel::Vmf))
+        };
+        let one = run(1);
+        assert_ne!(one, chain);
+        for t in [2, 3, 5] {
+            let other = run(t);
+            let bits = |v: &Vec<Image>| {
+                v.iter()
+                    .flat_map(|l| l.data.iter().map(|x| x.to_bits()))
+                    .collect::<Vec<u32>>()
+            };
+            assert_eq!(bits(&one), bits(&other), "{t} threads");
         }
     }
 }

@@ -19,8 +19,7 @@ use crate::limits::{format_bytes, Limits};
 use crate::measure::{Needs, SurfaceMeasure};
 use crate::mesh::{Mesh, TextureRef};
 use crate::specular::{
-    decode_normals, pairing_grid, working_bytes, Absorb, FootprintStats, NormalField,
-    VarianceModel,
+    decode_normals, pairing_grid, working_bytes, Absorb, FootprintStats, NormalField, VarianceModel,
 };
 use crate::texture::load::TextureInfo;
 use crate::texture::Texture;

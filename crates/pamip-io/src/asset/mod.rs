@@ -102,6 +102,10 @@ pub struct GltfOptions {
     /// The solver (`--tolerance`; its cancel token stops the run, a binding's Ctrl-C) and the
     /// gutter policy (`--gutter`).
     pub process: ProcessOptions,
+    /// Specular anti-aliasing (docs/design.md section 11): the roughness (G) of a material's
+    /// metallic-roughness chain, levels `1..L`, absorbs the variance of its normal map over
+    /// each texel's footprint on the surface (`--no-specular-aa` turns it off).
+    pub specular_aa: bool,
 }
 
 impl Default for GltfOptions {
@@ -115,6 +119,7 @@ impl Default for GltfOptions {
             alpha_coverage: None,
             mask_coverage: true,
             process: ProcessOptions::default(),
+            specular_aa: true,
         }
     }
 }
@@ -204,6 +209,13 @@ mod wire {
         /// `tolerance`.
         #[serde(skip_serializing_if = "is_default_fit_for")]
         fit_for: FitFor,
+        /// Specular anti-aliasing; left out when on (the default), as `tolerance`.
+        #[serde(skip_serializing_if = "is_true")]
+        specular_aa: bool,
+    }
+
+    fn is_true(b: &bool) -> bool {
+        *b
     }
 
     fn is_default_tolerance(t: &f64) -> bool {
@@ -235,6 +247,7 @@ mod wire {
                 tolerance: o.process.solve.tolerance,
                 gutter: o.process.gutter,
                 fit_for: o.process.solve.fit_for,
+                specular_aa: o.specular_aa,
             }
         }
     }
@@ -258,6 +271,7 @@ mod wire {
                 alpha_coverage: w.alpha_coverage,
                 mask_coverage: w.mask_coverage,
                 process,
+                specular_aa: w.specular_aa,
             }
         }
     }
@@ -303,6 +317,20 @@ pub struct ImageReport {
     pub uri: Option<String>,
     pub bytes: usize,
     pub seconds: f64,
+    /// Specular anti-aliasing: the normal map whose variance this roughness chain absorbed.
+    pub roughness_from: Option<RoughnessFrom>,
+}
+
+/// The normal map a metallic-roughness chain's roughness absorbed (docs/design.md section 11).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RoughnessFrom {
+    /// The normal texture (index into `textures`) and its image (index into `images`).
+    pub normal_texture: usize,
+    pub normal_image: usize,
+    /// Its `normalTexture.scale`.
+    pub scale: f32,
+    /// The variance model.
+    pub model: crate::specular::VarianceModel,
 }
 
 /// What [`process_gltf`] did.
@@ -328,6 +356,16 @@ struct Group {
     coverage: Option<u32>,
     textures: Vec<usize>,
     tex_coords: BTreeSet<u64>,
+    /// The normal map the roughness (G) absorbs ([`specular_sources`]).
+    specular: Option<SpecularSource>,
+}
+
+/// The normal map of every material that uses a metallic-roughness group.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SpecularSource {
+    normal_texture: usize,
+    normal_image: usize,
+    scale: f32,
 }
 
 /// Processes every texture of the asset at `input` and writes the new asset to `output`
@@ -647,6 +685,7 @@ impl AssetPlan {
                 uri,
                 bytes: size,
                 seconds: t0.elapsed().as_secs_f64(),
+                roughness_from: made.roughness_from,
             });
         }
         progress(groups.len(), groups.len(), "writing");
@@ -746,18 +785,7 @@ fn groups(
                  (the chain is made over the untransformed UVs)"
             ));
         }
-        let sampler = tex["sampler"]
-            .as_u64()
-            .map(|s| &json["samplers"][s as usize]);
-        let wrap = |key: &str| match sampler.and_then(|s| s[key].as_u64()) {
-            Some(33071) => EdgeMode::Clamp,
-            Some(33648) => EdgeMode::Mirror,
-            _ => EdgeMode::Repeat,
-        };
-        let edges = Edges {
-            u: wrap("wrapS"),
-            v: wrap("wrapT"),
-        };
+        let edges = texture_edges(json, t);
         let coverage = if first.role == Role::BaseColor {
             opts.alpha_coverage.or_else(|| {
                 let (material, cutoff) = opts
@@ -802,10 +830,130 @@ fn groups(
                 coverage,
                 textures: vec![t],
                 tex_coords: tex_coords.collect(),
+                specular: None,
             }),
         }
     }
+    if opts.specular_aa {
+        for g in &mut out {
+            g.specular = specular_source(json, &uses, g, warnings);
+        }
+    }
     out
+}
+
+/// The sampler's edge modes of texture `t` (`REPEAT` where none is given).
+fn texture_edges(json: &Value, t: usize) -> Edges {
+    let sampler = json["textures"][t]["sampler"]
+        .as_u64()
+        .map(|s| &json["samplers"][s as usize]);
+    let wrap = |key: &str| match sampler.and_then(|s| s[key].as_u64()) {
+        Some(33071) => EdgeMode::Clamp,
+        Some(33648) => EdgeMode::Mirror,
+        _ => EdgeMode::Repeat,
+    };
+    Edges {
+        u: wrap("wrapS"),
+        v: wrap("wrapT"),
+    }
+}
+
+/// The normal map a metallic-roughness group's roughness absorbs (docs/design.md section 11),
+/// or `None`: a group no material reads roughness from, or one no material gives a normal map
+/// (nothing to do), or one whose normal maps cannot be paired with it through one surface (one
+/// warning line that says why). The pairing asks, of every material that uses the group's
+/// textures: a `normalTexture` of one image, read through the same `texCoord` as the group's
+/// texture, with the same edge modes and `scale`, and neither through `KHR_texture_transform`.
+fn specular_source(
+    json: &Value,
+    uses: &[Vec<roles::Use>],
+    g: &Group,
+    warnings: &mut Vec<String>,
+) -> Option<SpecularSource> {
+    let group_uses: Vec<&roles::Use> = g.textures.iter().flat_map(|&t| &uses[t]).collect();
+    if !group_uses.iter().any(|u| u.role == Role::MetallicRoughness) {
+        return None;
+    }
+    let skip = |why: String, warnings: &mut Vec<String>| {
+        warnings.push(format!(
+            "image {} (metallicRoughness): no specular anti-aliasing, {why}",
+            g.source
+        ));
+        None
+    };
+    let with_normal = group_uses
+        .iter()
+        .filter(|u| json["materials"][u.material]["normalTexture"]["index"].is_u64())
+        .count();
+    if with_normal == 0 {
+        return None;
+    }
+    let mut found: Option<SpecularSource> = None;
+    for u in &group_uses {
+        let info = &json["materials"][u.material]["normalTexture"];
+        let Some(nt) = info["index"].as_u64().map(|t| t as usize) else {
+            return skip(
+                format!(
+                    "as material {} uses it ({}) without a normal map and others with one",
+                    u.material, u.slot
+                ),
+                warnings,
+            );
+        };
+        let Some(image) = json["textures"][nt]["source"].as_u64().map(|s| s as usize) else {
+            return skip(
+                format!("as normal texture {nt} has no PNG/JPEG source"),
+                warnings,
+            );
+        };
+        let tc = info["texCoord"].as_u64().unwrap_or(0);
+        if tc != u.tex_coord {
+            return skip(
+                format!(
+                    "as material {} reads it through TEXCOORD_{} and its normal map through                      TEXCOORD_{tc} (pairing through different texture coordinates is not built)",
+                    u.material, u.tex_coord
+                ),
+                warnings,
+            );
+        }
+        if u.transformed || info["extensions"]["KHR_texture_transform"].is_object() {
+            return skip(
+                format!(
+                    "as material {} reads it or its normal map through KHR_texture_transform",
+                    u.material
+                ),
+                warnings,
+            );
+        }
+        if texture_edges(json, nt) != g.edges {
+            return skip(
+                format!(
+                    "as normal texture {nt} has other edge modes (wrapS, wrapT) than the                      metallic-roughness texture"
+                ),
+                warnings,
+            );
+        }
+        let scale = info["scale"].as_f64().unwrap_or(1.0) as f32;
+        let this = SpecularSource {
+            normal_texture: nt,
+            normal_image: image,
+            scale,
+        };
+        match found {
+            None => found = Some(this),
+            Some(f) if f.normal_image == image && f.scale == scale => {}
+            Some(f) => {
+                return skip(
+                    format!(
+                        "as its materials have different normal maps (image {} scale {}, image                          {image} scale {scale})",
+                        f.normal_image, f.scale
+                    ),
+                    warnings,
+                )
+            }
+        }
+    }
+    found
 }
 
 struct Made {
@@ -817,6 +965,7 @@ struct Made {
     triangles: usize,
     coverage: Option<f32>,
     method: Method,
+    roughness_from: Option<RoughnessFrom>,
 }
 
 /// One group's chain, encoded: the texture loaded (checked against `limits` before it is
@@ -841,9 +990,19 @@ fn make_chain(
         ..ChainRequest::new(input, &mesh, group.edges, &methods)
     };
     // The UV and cell-visit limits and the memory budget, from the texture's header.
+    let mut held = 0;
     let mut texture = load_texture_checked(&source, Some(group.role.color_space()), &mut |info| {
-        request.check_memory(info, &[file], limits).map(|_| ())
+        held = request.check_memory(info, &[file], limits)?.estimate.bytes;
+        Ok(())
     })?;
+    let absorb = match group.specular {
+        Some(sp) => specular_absorb(
+            input, bytes, group, sp, &mesh, &texture, limits, held, warnings,
+        )?,
+        None => None,
+    };
+    let roughness_from = absorb.as_ref().map(|(_, r)| r.clone());
+    request.specular = absorb.as_ref().map(|(a, _)| a);
     let coverage = group
         .coverage
         .map(f32::from_bits)
@@ -893,7 +1052,76 @@ fn make_chain(
         triangles: mesh.triangles.len(),
         coverage,
         method: chain.method,
+        roughness_from,
     })
+}
+
+/// The footprint statistics a metallic-roughness group's roughness absorbs from its normal map
+/// `sp` ([`crate::roughness::absorb_for`], its memory checked against `limits` with the `held`
+/// bytes of the chain's own run), or `None` with a warning where the texture has no G channel
+/// of its own or no triangle carries surface.
+#[allow(clippy::too_many_arguments)]
+fn specular_absorb(
+    input: &Path,
+    bytes: &[u8],
+    group: &Group,
+    sp: SpecularSource,
+    mesh: &Mesh,
+    texture: &crate::texture::Texture,
+    limits: &Limits,
+    held: u64,
+    warnings: &mut Vec<String>,
+) -> Result<Option<(crate::specular::Absorb, RoughnessFrom)>> {
+    let skip = |why: &str, warnings: &mut Vec<String>| {
+        warnings.push(format!(
+            "image {} (metallicRoughness): no specular anti-aliasing, {why}",
+            group.source
+        ));
+        Ok(None)
+    };
+    if texture.image.channels < 3 {
+        return skip(
+            "as it is a grey image (its one value is also its metallic and occlusion)",
+            warnings,
+        );
+    }
+    if !mesh
+        .triangles
+        .iter()
+        .any(|t| t.area() > 0.0 && t.uv_signed_area() != 0.0)
+    {
+        return skip(
+            "as no triangle that uses it has both a 3-D and a UV area",
+            warnings,
+        );
+    }
+    let lo = LoadOptions {
+        texture_index: Some(sp.normal_texture),
+    };
+    let normal_ref = crate::mesh::gltf::load_gltf_slice(input, bytes, &lo)?
+        .texture
+        .ok_or_else(|| Error::input(input, format!("image {} has no data", sp.normal_image)))?;
+    let model = crate::specular::VarianceModel::default();
+    let pairing = crate::roughness::Pairing {
+        file: input,
+        mesh,
+        edges: group.edges,
+        size: (texture.image.width, texture.image.height),
+        scale: sp.scale,
+        channel: 1,
+        model,
+    };
+    let normal = crate::roughness::load_normal_map(&pairing, &normal_ref, limits, held)?;
+    let absorb = crate::roughness::absorb_for(&pairing, &normal)?;
+    Ok(Some((
+        absorb,
+        RoughnessFrom {
+            normal_texture: sp.normal_texture,
+            normal_image: sp.normal_image,
+            scale: sp.scale,
+            model,
+        },
+    )))
 }
 
 /// The triangles of every use of a group's textures (one mesh), and the image they map.

@@ -10,8 +10,8 @@
 mod chains;
 mod options;
 
-pub use chains::{make_chains, measure_surface, ChainRequest, Chains, MadeChain, MemoryReport};
 pub(crate) use chains::in_file as chains_in_file;
+pub use chains::{make_chains, measure_surface, ChainRequest, Chains, MadeChain, MemoryReport};
 pub use options::{InputOptions, Job, OutputOptions, ProcessOptions};
 
 use std::path::{Path, PathBuf};
