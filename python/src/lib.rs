@@ -1053,6 +1053,7 @@ fn generate<'py>(
             settings: codec_settings(py, uastc_quality, zstd_level)?,
         },
         limits: limits(py, max_memory)?,
+        roughness_from: None,
     };
     let report = run(py, |cancel| {
         job.process.solve.cancel = cancel;

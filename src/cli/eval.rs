@@ -122,6 +122,13 @@ pub struct EvalArgs {
     codec: Option<pamip::encode::Codec>,
     #[command(flatten)]
     encoder: super::CodecArgs,
+    /// Shaded evaluation of specular anti-aliasing on the plane: GGX specular from this normal
+    /// map's chain and the --texture metallic-roughness chain (plain, and with the roughness
+    /// widened by each variance model) against the truth shaded from level 0 at 2S x 2S
+    /// samples; `bumpy` generates a bumpy normal map and a glossy texture of
+    /// --plane-texture-size. Writes shaded.json into --out and prints the table.
+    #[arg(long, value_name = "NORMAL_MAP", conflicts_with = "corpus")]
+    shaded: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -175,6 +182,9 @@ fn scene_options(a: &SceneArgs) -> SceneOptions {
 pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
     if a.corpus {
         return corpus::run(&a);
+    }
+    if let Some(normal) = &a.shaded {
+        return run_shaded(&a, normal);
     }
     if a.assets.is_some() || !a.scenes.is_empty() {
         anyhow::bail!("--assets and --scenes go with --corpus");
@@ -422,4 +432,114 @@ fn gpu_render(
     _: u32,
 ) -> anyhow::Result<render::Render> {
     anyhow::bail!("this build has no GPU renderer (build with the `gpu` feature)")
+}
+
+/// `pamip eval --shaded`: the shaded evaluation of specular anti-aliasing.
+fn run_shaded(a: &EvalArgs, normal: &std::path::Path) -> anyhow::Result<()> {
+    use pamip::eval::shaded::{self, ShadedOptions};
+    use pamip::mesh::TextureRef;
+    use pamip::texture::load::load_texture;
+    use pamip::Texture;
+    let linear = |img, channels| {
+        Texture::from_stored(
+            img,
+            StoredFormat {
+                depth: BitDepth::U8,
+                channels,
+            },
+            ColorSpace::Linear,
+        )
+    };
+    let (normal_tex, orm, name) = if normal.as_os_str() == "bumpy" {
+        let n = a.scene.plane_texture_size;
+        (
+            linear(shaded::bumpy_normal_map(n), 3),
+            linear(shaded::glossy_orm(n), 3),
+            format!("generated bumpy plane {n}x{n}"),
+        )
+    } else {
+        let Some(t) = &a.scene.texture else {
+            anyhow::bail!(
+                "--shaded {}: name the metallic-roughness texture with --texture",
+                normal.display()
+            );
+        };
+        let load = |p: &std::path::Path| {
+            load_texture(&TextureRef::File(p.to_path_buf()), Some(ColorSpace::Linear))
+        };
+        (
+            load(normal)?,
+            load(t)?,
+            format!("{} with {}", normal.display(), t.display()),
+        )
+    };
+    let opts = ShadedOptions {
+        method: a
+            .methods
+            .first()
+            .copied()
+            .unwrap_or(pamip::method::DEFAULT_METHOD),
+        distances: a.distances,
+        size: a.scene.size,
+        samples: a.scene.samples,
+        process: a.scene.process.options(),
+        ..ShadedOptions::default()
+    };
+    let report = shaded::evaluate_shaded(&normal_tex, &orm, &opts)?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| anyhow::anyhow!("{}: cannot create the directory: {e}", a.out.display()))?;
+    let path = a.out.join("shaded.json");
+    pamip::write::atomic_write(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "{name}: shaded (GGX, 3 lights), {} chains, {}x{} px, truth 2S = {}",
+        report.method,
+        report.size,
+        report.size,
+        2 * report.samples
+    );
+    let models: Vec<String> = opts.models.iter().map(|m| m.to_string()).collect();
+    print!(
+        "  {:<16} {:>5} {:>6} {:>8} {:>9}",
+        "view", "dist", "lod", "noise", "plain"
+    );
+    for m in &models {
+        print!(" {m:>9}");
+    }
+    println!();
+    for r in &report.rows {
+        print!(
+            "  {:<16} {:>5} {:>6.2} {:>8.5} {:>9.5}",
+            r.view, r.distance, r.mean_lod, r.truth_noise, r.plain
+        );
+        for x in &r.adjusted {
+            print!(" {x:>9.5}");
+        }
+        println!();
+    }
+    println!(
+        "  rows the truth resolves (noise < plain): mean RMSE plain -> adjusted (change; geometric mean of the rows' ratios)"
+    );
+    for s in &report.summary {
+        println!(
+            "  {:<9} lod>=2 ({:>2} rows): {:.5} -> {:.5} ({:+.1}%; {:+.1}%)   lod<2 ({:>2} rows): {:.5} -> {:.5} ({:+.1}%; {:+.1}%; worst row {:+.1}%)",
+            s.model.to_string(),
+            s.far_rows,
+            s.far_plain,
+            s.far_adjusted,
+            100.0 * s.far_change,
+            100.0 * s.far_change_geomean,
+            s.near_rows,
+            s.near_plain,
+            s.near_adjusted,
+            100.0 * s.near_change,
+            100.0 * s.near_change_geomean,
+            100.0 * s.near_worst_change
+        );
+    }
+    println!("report in {}", path.display());
+    Ok(())
 }

@@ -228,6 +228,12 @@ struct GenerateArgs {
     /// need more stops with an error that says how much.
     #[arg(long, value_name = "SIZE", value_parser = parse_size)]
     max_memory: Option<u64>,
+    /// Specular anti-aliasing: the texture is a roughness texture (G of a metallic-roughness
+    /// texture, or a grey roughness image; linear unless --color says otherwise) whose levels
+    /// 1 and up absorb this tangent-space normal map's variance over each texel's footprint on
+    /// the surface (the normal map is read through the same texture coordinates; any size).
+    #[arg(long, value_name = "NORMAL_MAP")]
+    roughness_from: Option<PathBuf>,
     #[command(flatten)]
     common: Common,
 }
@@ -283,9 +289,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 texture: a.texture,
                 texture_index: a.texture_index,
                 edge: a.common.edge,
-                color: a.common.color,
+                // A roughness texture is data: linear unless told otherwise.
+                color: a.common.color.or(a
+                    .roughness_from
+                    .is_some()
+                    .then_some(pamip::ColorSpace::Linear)),
             };
-            let j = job(input, a.out, a.max_memory, &a.common);
+            let mut j = job(input, a.out, a.max_memory, &a.common);
+            j.roughness_from = a.roughness_from;
             generate(&j, a.common.json).map(|_| ())
         }
         Command::Demo(a) => demo(a),
@@ -326,6 +337,7 @@ fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -
             settings: c.encoder.settings(),
         },
         limits: pamip::limits::Limits { max_memory },
+        roughness_from: None,
     }
 }
 

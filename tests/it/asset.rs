@@ -494,3 +494,98 @@ fn etc1s_leaves_normal_maps_in_uastc_unless_the_normal_codec_names_it() {
         (Some(S::BasisLZ), Some(S::BasisLZ))
     );
 }
+
+/// The sample with its ORM texture read through `TEXCOORD_0`, the normal map's set.
+fn sample_same_tex_coord(dir: &Path) -> std::path::PathBuf {
+    let input = sample::write_sample(dir, SIZE, false).unwrap();
+    let mut json = json_of(&input);
+    json["materials"][0]["pbrMetallicRoughness"]["metallicRoughnessTexture"]["texCoord"] =
+        serde_json::json!(0);
+    json["materials"][0]["occlusionTexture"]["texCoord"] = serde_json::json!(0);
+    std::fs::write(&input, serde_json::to_vec(&json).unwrap()).unwrap();
+    input
+}
+
+#[test]
+fn specular_aa_widens_only_the_roughness_of_levels_1_and_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = sample_same_tex_coord(&dir.path().join("in"));
+    let run = |aa: bool, name: &str| {
+        let opts = GltfOptions {
+            method: Method::PamBox,
+            codec: Codec::None,
+            specular_aa: aa,
+            ..GltfOptions::default()
+        };
+        let out = dir.path().join("out").join(name);
+        (run_gltf(&input, &out, &opts).unwrap(), dds_of(&out, 2))
+    };
+    let (with, on) = run(true, "on.gltf");
+    let (without, off) = run(false, "off.gltf");
+    let orm = with
+        .images
+        .iter()
+        .find(|i| i.textures.contains(&2))
+        .unwrap();
+    let from = orm
+        .roughness_from
+        .as_ref()
+        .expect("the ORM chain absorbs the normal map");
+    assert_eq!(
+        (from.normal_texture, from.normal_image, from.scale),
+        (1, 1, 0.8)
+    );
+    assert!(
+        with.images
+            .iter()
+            .filter(|i| i.roughness_from.is_some())
+            .count()
+            == 1
+    );
+    assert!(without.images.iter().all(|i| i.roughness_from.is_none()));
+    assert!(
+        with.warnings.iter().all(|w| !w.contains("specular")),
+        "{:?}",
+        with.warnings
+    );
+    assert_eq!(on[0], off[0], "level 0 unchanged");
+    let mut raised = 0;
+    for (l, (a, b)) in on.iter().zip(&off).enumerate().skip(1) {
+        for (ta, tb) in a.2.chunks_exact(4).zip(b.2.chunks_exact(4)) {
+            assert_eq!(
+                (ta[0], ta[2], ta[3]),
+                (tb[0], tb[2], tb[3]),
+                "level {l}: R, B, A"
+            );
+            assert!(ta[1] >= tb[1], "level {l}: roughness only grows");
+            raised += usize::from(ta[1] > tb[1]);
+        }
+    }
+    assert!(raised > 10, "{raised} texels raised");
+    // The other textures are the same bytes.
+    for t in [0, 1, 3] {
+        assert_eq!(
+            dds_of(&dir.path().join("out/on.gltf"), t),
+            dds_of(&dir.path().join("out/off.gltf"), t)
+        );
+    }
+}
+
+#[test]
+fn specular_aa_through_other_tex_coords_is_skipped_with_one_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    // The sample reads its ORM texture through TEXCOORD_1 and its normal map through 0.
+    let (report, _) = process(dir.path(), false, "s.gltf", Codec::None, Method::Box);
+    let lines: Vec<&String> = report
+        .warnings
+        .iter()
+        .filter(|w| w.contains("specular anti-aliasing"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{:?}", report.warnings);
+    assert!(
+        lines[0].contains("TEXCOORD_1") && lines[0].contains("TEXCOORD_0"),
+        "{}",
+        lines[0]
+    );
+    assert!(report.images.iter().all(|i| i.roughness_from.is_none()));
+}

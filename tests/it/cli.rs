@@ -749,3 +749,86 @@ fn one_channel_exr_is_grey() {
         std::fs::remove_dir_all(d.join("out")).unwrap();
     }
 }
+
+/// `generate --roughness-from`: a grey roughness texture's levels 1 and up absorb a bumpy normal
+/// map (twice its size) over the surface; a flat normal map changes nothing; level 0 never.
+#[test]
+fn generate_roughness_from_a_normal_map() {
+    use pamip::texture::{BitDepth, StoredFormat};
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = scene(tmp.path());
+    let grey = StoredFormat {
+        depth: BitDepth::U8,
+        channels: 1,
+    };
+    let rgb = StoredFormat {
+        depth: BitDepth::U8,
+        channels: 3,
+    };
+    let rough = tmp.path().join("rough.png");
+    pamip::write::write_png(&rough, &pamip::Image::filled(64, 64, &[0.3]), grey).unwrap();
+    // Bumpy: random slopes; flat: one tilted normal.
+    let mut bumpy = common::noise(128, 128, 3, 7);
+    bumpy.data.chunks_exact_mut(3).for_each(|t| {
+        let (x, y) = (1.2 * t[0] - 0.6, 1.2 * t[1] - 0.6);
+        let l = (x * x + y * y + 1.0f32).sqrt();
+        t.copy_from_slice(&[
+            0.5 * (x / l + 1.0),
+            0.5 * (y / l + 1.0),
+            0.5 * (1.0 / l + 1.0),
+        ]);
+    });
+    let flat = pamip::Image::filled(128, 128, &[0.6, 0.45, 0.95]);
+    let run = |normal: Option<&pamip::Image>, name: &str| {
+        let out = tmp.path().join(name);
+        let mut args = vec![
+            "generate".to_string(),
+            mesh.to_str().unwrap().into(),
+            "--texture".into(),
+            rough.to_str().unwrap().into(),
+            "--method".into(),
+            "pam-box".into(),
+            "--format".into(),
+            "png".into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ];
+        if let Some(n) = normal {
+            let p = tmp.path().join(format!("{name}.normal.png"));
+            pamip::write::write_png(&p, n, rgb).unwrap();
+            args.push("--roughness-from".into());
+            args.push(p.to_str().unwrap().into());
+        }
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = pamip(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (0..7)
+            .map(|l| std::fs::read(out.join(format!("rough.pam-box.mip{l}.png"))).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let plain = run(None, "plain");
+    assert_eq!(
+        run(Some(&flat), "flat"),
+        plain,
+        "a flat normal map changes nothing"
+    );
+    let widened = run(Some(&bumpy), "bumpy");
+    assert_eq!(widened[0], plain[0], "level 0 unchanged");
+    let decode = |b: &[u8]| image::load_from_memory(b).unwrap().to_luma8().into_raw();
+    let mut last = 0.0;
+    for l in 1..7 {
+        let (w, p) = (decode(&widened[l]), decode(&plain[l]));
+        let used: Vec<(u8, u8)> = w.iter().zip(&p).map(|(a, b)| (*a, *b)).collect();
+        assert!(
+            used.iter().all(|(a, b)| a >= b),
+            "level {l}: roughness only grows"
+        );
+        let mean = used.iter().map(|x| x.0 as f64).sum::<f64>() / used.len() as f64;
+        // Random bumps: the variance grows over the first levels, then saturates.
+        if l <= 3 {
+            assert!(mean > last, "level {l}: {mean} after {last}");
+        }
+        last = mean;
+    }
+    assert!(last > 0.3 * 255.0 + 20.0, "{last}");
+}

@@ -20,27 +20,29 @@
 //!   --FootprintStats::absorb-->  roughness channel of levels 1..L widened by the variance model
 //! ```
 //!
-//! glTF's roughness is perceptual: `alpha = r^2` (glTF 2.0 appendix B). The variance models
-//! ([`VarianceModel`]) all widen `alpha^2`:
+//! glTF's roughness is perceptual: `alpha = r^2` (glTF 2.0 appendix B). Every variance model
+//! ([`VarianceModel`]) widens `alpha^2` by the spread of the footprint's normals. For a small
+//! spread of per-axis slope variance `sigma^2`, the mean unit normal has length
+//! `r ~ 1 - sigma^2` (a von Mises-Fisher lobe of concentration `kappa`: `r = coth kappa -
+//! 1 / kappa ~ 1 - 1 / kappa`, `sigma^2 = 1 / kappa`), and a Beckmann-like lobe has
+//! `alpha^2 = 2 sigma^2` (Olano and Baker, *LEAN mapping*, 2010). So:
 //!
-//! * `vmf` (the default; Unity HDRP's `TextureNormalVariance` + `NormalFiltering`, Filament's
-//!   normal filtering): fit a von Mises-Fisher lobe to the mean normal of length `r`,
-//!   `kappa = (3 r - r^3) / (1 - r^2)` (Banerjee et al. 2005's approximation, used by Han et al.,
-//!   *Frequency Domain Normal Map Filtering*, 2007), variance `sigma^2 = 1 / (2 kappa)`, and
-//!   `alpha'^2 = alpha^2 + 2 sigma^2` (Beckmann's `alpha^2 = 2 sigma^2`, Olano and Baker, *LEAN
-//!   mapping*, 2010).
-//! * `vmf-half`: the same lobe with half the variance, `alpha'^2 = alpha^2 + sigma^2` (Neubelt
-//!   and Pettineo, *Crafting a Next-Gen Material Pipeline for The Order: 1886*, 2013).
+//! * `vmf` (the default, chosen by the shaded evaluation, docs/design.md section 11):
+//!   `alpha'^2 = alpha^2 + 1 / kappa` with Banerjee et al.'s `kappa = (3 r - r^3) / (1 - r^2)`
+//!   (used by Han et al., *Frequency Domain Normal Map Filtering*, 2007): about `sigma^2`, half
+//!   the `2 sigma^2` form.
+//! * `vmf-half`: `alpha'^2 = alpha^2 + 1 / (2 kappa)` (Neubelt and Pettineo, *The Order: 1886*,
+//!   2013).
 //! * `toksvig`: Toksvig's factor (*Mipmapping Normal Maps*, 2005) on the Blinn-Phong exponent
-//!   `s = 2 / alpha^2 - 2` equivalent to GGX's `alpha`: `s' = s r / (r + s (1 - r))`, and
-//!   `alpha'^2 = 2 / (s' + 2)`. For small variance it adds `2 (1 - r)`, twice `vmf`'s `1 - r`.
+//!   `s = 2 / alpha^2 - 2` equivalent to GGX's `alpha`: `s' = s r / (r + s (1 - r))`, `alpha'^2
+//!   = 2 / (s' + 2)`. For small spreads it adds `2 (1 - r) = 2 sigma^2`: the engines' `alpha'^2
+//!   = alpha^2 + 2 sigma^2`, with the variance read from the mean normal's length.
 //! * `slope`: the `2 sigma^2` form with the variance measured, not fitted: the surface-weighted
 //!   variance of the normals' slopes `(n_x / n_z, n_y / n_z)` over the footprint (LEAN mapping's
 //!   second moments, isotropic: `2 sigma^2 = var(s_x) + var(s_y)`).
 //!
 //! Every result is clamped to `alpha' <= 1`, and a footprint without variance leaves the texel
-//! bit for bit as it was (flat normal maps change nothing). Which model is the default was chosen
-//! by the shaded evaluation (`pamip eval --shaded`, docs/design.md section 11).
+//! bit for bit as it was (flat normal maps change nothing).
 
 use std::fmt;
 use std::str::FromStr;
@@ -57,12 +59,12 @@ use crate::image::{level_count, level_size, Image};
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum VarianceModel {
-    /// `alpha'^2 = alpha^2 + 1 / kappa` (vMF fit, `2 sigma^2` with `sigma^2 = 1 / (2 kappa)`).
+    /// `alpha'^2 = alpha^2 + 1 / kappa` (vMF fit, about `sigma^2`).
     #[default]
     Vmf,
     /// `alpha'^2 = alpha^2 + 1 / (2 kappa)`.
     VmfHalf,
-    /// Toksvig's factor on the equivalent Blinn-Phong exponent.
+    /// Toksvig's factor on the equivalent Blinn-Phong exponent (about `2 sigma^2`).
     Toksvig,
     /// `alpha'^2 = alpha^2 + var(s_x) + var(s_y)`, the slopes' measured variance.
     Slope,
@@ -91,7 +93,7 @@ impl VarianceModel {
     pub fn widen(self, a2: f64, r: f64, v: f64) -> f64 {
         let a2 = a2.clamp(0.0, 1.0);
         let lost = 1.0 - r;
-        if !(lost > FLAT) {
+        if lost.is_nan() || lost <= FLAT {
             return a2;
         }
         let r = r.clamp(0.0, 1.0);
@@ -116,7 +118,7 @@ impl VarianceModel {
                 }
             }
             VarianceModel::Slope => {
-                if !(v > FLAT) {
+                if v.is_nan() || v <= FLAT {
                     return a2;
                 }
                 a2 + v
@@ -189,8 +191,8 @@ pub fn decode_normals(map: &Image, scale: f32) -> Result<Image> {
             } else {
                 [0.0, 0.0, 1.0]
             };
-            for k in 0..3 {
-                o[k] = n[k] as f32;
+            for (o, n) in o.iter_mut().zip(n) {
+                *o = n as f32;
             }
         });
     Ok(out)
@@ -262,7 +264,7 @@ impl NormalField {
                 for &(y, fy) in grid_rows {
                     for x in 0..gw {
                         let a = grid_areas[y * gw + x] * fy;
-                        if !(a > 0.0) {
+                        if a.is_nan() || a <= 0.0 {
                             continue;
                         }
                         // The cell's moments: the overlap-weighted mean of its normal texels.

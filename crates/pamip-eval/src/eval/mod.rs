@@ -32,6 +32,7 @@ pub mod images;
 pub mod load;
 pub mod overshoot;
 pub mod plot;
+pub mod shaded;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -221,11 +221,40 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
         &job.output.unique_formats(),
         &job.limits,
     )?;
+    if let Some(p) = &job.roughness_from {
+        loaded.inputs.push(p.clone());
+    }
     let plan = plan_outputs(job, &loaded)?;
+    // Specular anti-aliasing: the normal map paired with the texture through the surface.
+    let absorb = match &job.roughness_from {
+        Some(p) => {
+            let img = &loaded.texture.image;
+            let pairing = crate::roughness::Pairing {
+                file: &job.input.mesh,
+                mesh: &loaded.mesh,
+                edges: loaded.edges,
+                size: (img.width, img.height),
+                scale: 1.0,
+                // G of a metallic-roughness texture; a grey image's one value.
+                channel: if img.channels >= 3 { 1 } else { 0 },
+                model: crate::specular::VarianceModel::default(),
+            };
+            let source = TextureRef::File(p.clone());
+            let normal = crate::roughness::load_normal_map(
+                &pairing,
+                &source,
+                &job.limits,
+                memory.estimate.bytes,
+            )?;
+            Some(crate::roughness::absorb_for(&pairing, &normal)?)
+        }
+        None => None,
+    };
     record(&mut timings, "load", t.elapsed().as_secs_f64());
     let request = ChainRequest {
         mesh: &loaded.mesh,
         edges: loaded.edges,
+        specular: absorb.as_ref(),
         ..request
     };
     let made = make_chains(&request, &mut loaded.texture, progress)?;

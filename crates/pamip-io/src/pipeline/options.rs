@@ -94,6 +94,11 @@ pub struct Job {
     pub output: OutputOptions,
     pub codec: CodecOptions,
     pub limits: Limits,
+    /// Specular anti-aliasing (`--roughness-from`, docs/design.md section 11): the texture is a
+    /// roughness (or metallic-roughness) texture whose perceptual roughness (G, or the one
+    /// value of a grey image) of levels `1..L` absorbs this normal map's variance over each
+    /// texel's footprint on the surface.
+    pub roughness_from: Option<std::path::PathBuf>,
 }
 
 impl Default for Job {
@@ -107,6 +112,7 @@ impl Default for Job {
             output: OutputOptions::default(),
             codec: CodecOptions::default(),
             limits: Limits::default(),
+            roughness_from: None,
         }
     }
 }
@@ -120,6 +126,13 @@ impl Job {
         }
         self.process.check()?;
         self.channels.check()?;
+        if self.roughness_from.is_some() && self.channels.normal_map {
+            return Err(Error::Usage(
+                "--roughness-from makes a roughness texture's chain; it does not go with \
+                 --normal-map"
+                    .into(),
+            ));
+        }
         self.codec
             .check(self.output.formats.contains(&FileFormat::Dds))
     }
