@@ -140,11 +140,15 @@ def generate(
     zstd_level: int = 18,
     objective: bool = False,
     gutter: Union[int, Literal["full"], None] = None,
+    roughness_from: Optional[Path] = None,
 ) -> Dict[str, Any]:
     """`pamip generate MESH --out OUT ...`: every method's chain (default: all) of the
     mesh file's texture, written as PNG levels and KTX2 (default) into `out`. Returns the
     report `--json` prints (objective=True adds each chain's trilinear objective). A method
-    that fails raises Error after the others' outputs were written."""
+    that fails raises Error after the others' outputs were written. `roughness_from`, a
+    normal map: the texture is a roughness texture (G, or a grey image's one value; linear
+    unless `color` says otherwise) whose levels 1 and up absorb the normal map's variance
+    over each texel's footprint on the surface (`--roughness-from`)."""
 
 def process_gltf(
     input: Path,
@@ -161,10 +165,12 @@ def process_gltf(
     uastc_quality: int = 2,
     zstd_level: int = 18,
     gutter: Union[int, Literal["full"], None] = None,
+    specular_aa: bool = True,
 ) -> Dict[str, Any]:
     """`pamip gltf INPUT --out OUTPUT`: every texture of a glTF asset gets its chain (by
     `method`, default `DEFAULT_METHOD`) as KTX2 (UASTC, KHR_texture_basisu) or DDS
     ("bc7" or "none", MSFT_texture_dds). Nothing is written unless every texture succeeds.
+    `specular_aa=False` leaves metallic-roughness chains as filtered (`--no-specular-aa`).
     Returns the report."""
 
 def eval(

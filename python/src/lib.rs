@@ -995,11 +995,11 @@ fn method_list(py: Python<'_>, names: Option<&Bound<'_, PyAny>>) -> PyResult<Opt
 #[pyo3(signature = (mesh, *, out=None, texture=None, texture_index=None, methods=None,
     edge=None, color=None, formats=None, codec=None, normal_map=None, alpha=None,
     alpha_coverage=None, tolerance=None, fit_for=None, max_memory=None, uastc_quality=None, zstd_level=None,
-    objective=None, gutter=None),
+    objective=None, gutter=None, roughness_from=None),
     text_signature = "(mesh, *, out='pamip-out', texture=None, texture_index=None, \
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=False, \
     alpha='straight', alpha_coverage=None, tolerance=1e-06, fit_for='both', max_memory=None, uastc_quality=2, \
-    zstd_level=18, objective=False, gutter=None)")]
+    zstd_level=18, objective=False, gutter=None, roughness_from=None)")]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
     py: Python<'py>,
@@ -1022,7 +1022,9 @@ fn generate<'py>(
     zstd_level: Option<&Bound<'py, PyAny>>,
     objective: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
+    roughness_from: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let roughness_from = opt_path(py, roughness_from, "roughness_from")?;
     let formats: Vec<FileFormat> = match text_list(py, formats, "formats")? {
         None => OutputOptions::default().formats,
         Some(f) => f
@@ -1038,7 +1040,10 @@ fn generate<'py>(
                 .map(|i| count(py, Some(i), "texture_index", 0))
                 .transpose()?,
             edge: edge_option(py, edge)?,
-            color: self::color(py, color)?,
+            // A roughness texture is data: linear unless told otherwise (as the CLI).
+            color: self::color(py, color)?.or(roughness_from
+                .is_some()
+                .then_some(pamip_io::ColorSpace::Linear)),
         },
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
@@ -1053,7 +1058,7 @@ fn generate<'py>(
             settings: codec_settings(py, uastc_quality, zstd_level)?,
         },
         limits: limits(py, max_memory)?,
-        roughness_from: None,
+        roughness_from,
     };
     let report = run(py, |cancel| {
         job.process.solve.cancel = cancel;
@@ -1071,10 +1076,10 @@ fn generate<'py>(
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec=None, alpha=None,
     alpha_coverage=None, mask_coverage=None, tolerance=None, fit_for=None, max_memory=None,
-    uastc_quality=None, zstd_level=None, gutter=None),
+    uastc_quality=None, zstd_level=None, gutter=None, specular_aa=None),
     text_signature = "(input, output, *, method=None, codec='uastc', alpha='straight', \
     alpha_coverage=None, mask_coverage=True, tolerance=1e-06, fit_for='both', max_memory=None, \
-    uastc_quality=2, zstd_level=18, gutter=None)")]
+    uastc_quality=2, zstd_level=18, gutter=None, specular_aa=True)")]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
@@ -1091,6 +1096,7 @@ fn process_gltf<'py>(
     uastc_quality: Option<&Bound<'py, PyAny>>,
     zstd_level: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
+    specular_aa: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let input = path(py, input, "input")?;
     let output = path(py, output, "output")?;
@@ -1105,6 +1111,7 @@ fn process_gltf<'py>(
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
         mask_coverage: flag(py, mask_coverage, "mask_coverage", true)?,
         process: process(py, tolerance, fit_for, gutter)?,
+        specular_aa: flag(py, specular_aa, "specular_aa", true)?,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
