@@ -147,3 +147,21 @@ def test_stubs_match_the_module():
 def test_package_doctest():
     failures, tried = doctest.testmod(pamip)
     assert tried > 0 and failures == 0
+
+
+def test_generate_roughness_from_a_normal_map(tmp_path):
+    # A grey roughness texture; a bumpy normal map at twice its size; levels 1 and up widen,
+    # level 0 stays; without roughness_from nothing changes.
+    write_png(tmp_path / "r.png", np.full((32, 32), 77, np.uint8))
+    slopes = noise((64, 64, 2), np.float32) * 1.2 - 0.6
+    n = np.concatenate([-slopes, np.ones((64, 64, 1), np.float32)], axis=2)
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    write_png(tmp_path / "n.png", np.round((n + 1) * 127.5).astype(np.uint8))
+    write_obj(tmp_path / "m.obj", POS, UV, IX, "r.png")
+    kw = dict(methods=["pam-box"], formats=["png"])
+    pamip.generate(tmp_path / "m.obj", out=tmp_path / "a", **kw)
+    pamip.generate(tmp_path / "m.obj", out=tmp_path / "b", roughness_from=tmp_path / "n.png", **kw)
+    from PIL import Image
+    lv = lambda d, l: np.asarray(Image.open(tmp_path / d / f"r.pam-box.mip{l}.png"), np.int32)
+    assert (lv("a", 0) == lv("b", 0)).all()
+    assert (lv("b", 1) >= lv("a", 1)).all() and lv("b", 2).mean() > lv("a", 2).mean() + 10
