@@ -25,9 +25,6 @@
 //! assert_eq!(chain.levels[1].data, vec![1.0, 0.0, 0.0, 0.5]);
 //! ```
 
-use std::fmt;
-use std::str::FromStr;
-
 use rayon::prelude::*;
 
 use crate::chain::MipChain;
@@ -55,27 +52,12 @@ pub enum AlphaMode {
     Premultiplied,
 }
 
-impl fmt::Display for AlphaMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            AlphaMode::Straight => "straight",
-            AlphaMode::Premultiplied => "premultiplied",
-        })
-    }
-}
-
-impl FromStr for AlphaMode {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "straight" => Ok(AlphaMode::Straight),
-            "premultiplied" => Ok(AlphaMode::Premultiplied),
-            _ => Err(format!(
-                "unknown alpha mode '{s}' (expected straight or premultiplied)"
-            )),
-        }
-    }
-}
+crate::named_values!(
+    AlphaMode,
+    "alpha mode",
+    Or,
+    [Straight = "straight", Premultiplied = "premultiplied"]
+);
 
 /// What the channels of a texture mean, for filtering.
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -370,16 +352,7 @@ fn match_coverage(level: &mut Image, reference: f32, target: f64, q: fn(f32) -> 
 
 /// The greatest value below `t` that is stored below the reference (`t` from [`threshold`]).
 fn last_below(t: f32, q: fn(f32) -> f32) -> f32 {
-    let reference = q(t);
-    let (mut lo, mut hi) = (0.0f32, t);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if q(mid) >= reference {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
+    let (lo, _) = bisect(t, q(t), q);
     q(lo).min(lo)
 }
 
@@ -391,7 +364,13 @@ fn threshold(reference: f32, q: fn(f32) -> f32) -> Option<f32> {
     if q(0.0) >= reference {
         return Some(0.0);
     }
-    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+    Some(bisect(1.0, reference, q).1)
+}
+
+/// `[lo, hi]` inside `[0, top]` after 60 halvings, with `q(lo) < reference <= q(hi)` where the
+/// ends of `[0, top]` are on those sides.
+fn bisect(top: f32, reference: f32, q: fn(f32) -> f32) -> (f32, f32) {
+    let (mut lo, mut hi) = (0.0f32, top);
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if q(mid) >= reference {
@@ -400,7 +379,7 @@ fn threshold(reference: f32, q: fn(f32) -> f32) -> Option<f32> {
             lo = mid;
         }
     }
-    Some(hi)
+    (lo, hi)
 }
 
 #[cfg(test)]

@@ -30,8 +30,11 @@ pub mod image;
 pub mod measure;
 pub mod mesh;
 pub mod method;
+pub mod names;
 pub mod resample;
 pub mod specular;
+#[cfg(test)]
+mod test_util;
 pub mod texture;
 
 pub use chain::MipChain;

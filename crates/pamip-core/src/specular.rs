@@ -44,9 +44,6 @@
 //! Every result is clamped to `alpha' <= 1`, and a footprint without variance leaves the texel
 //! bit for bit as it was (flat normal maps change nothing).
 
-use std::fmt;
-use std::str::FromStr;
-
 use rayon::prelude::*;
 
 use crate::edge::Edges;
@@ -71,22 +68,6 @@ pub enum VarianceModel {
 }
 
 impl VarianceModel {
-    pub const ALL: [VarianceModel; 4] = [
-        VarianceModel::Vmf,
-        VarianceModel::VmfHalf,
-        VarianceModel::Toksvig,
-        VarianceModel::Slope,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            VarianceModel::Vmf => "vmf",
-            VarianceModel::VmfHalf => "vmf-half",
-            VarianceModel::Toksvig => "toksvig",
-            VarianceModel::Slope => "slope",
-        }
-    }
-
     /// `alpha'^2` for a texel of GGX `alpha^2 = a2` whose footprint's mean unit normal has
     /// length `r` and whose slopes have variance `v` (`var(s_x) + var(s_y)`), clamped to
     /// `[a2, 1]`. Returns `a2` itself where the footprint has no variance.
@@ -135,27 +116,17 @@ impl VarianceModel {
 /// ignores is far below any roughness an 8-bit texture stores.
 const FLAT: f64 = 1e-6;
 
-impl fmt::Display for VarianceModel {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for VarianceModel {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        VarianceModel::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = VarianceModel::ALL.iter().map(|m| m.name()).collect();
-                format!(
-                    "unknown variance model '{s}' (expected one of: {})",
-                    names.join(", ")
-                )
-            })
-    }
-}
+crate::named_values!(
+    VarianceModel,
+    "variance model",
+    OneOf,
+    [
+        Vmf = "vmf",
+        VmfHalf = "vmf-half",
+        Toksvig = "toksvig",
+        Slope = "slope"
+    ]
+);
 
 /// The smallest `n_z` a slope is taken at (84 degrees from the surface normal): normals at or
 /// below the tangent plane (broken data) would give unbounded slopes.

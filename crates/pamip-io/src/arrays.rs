@@ -55,6 +55,15 @@ impl Samples<'_> {
         }
     }
 
+    /// The bytes the samples take.
+    fn bytes(&self) -> usize {
+        match self {
+            Samples::U8(s) => std::mem::size_of_val(*s),
+            Samples::U16(s) => std::mem::size_of_val(*s),
+            Samples::F32(s) => std::mem::size_of_val(*s),
+        }
+    }
+
     fn depth(&self) -> BitDepth {
         match self {
             Samples::U8(_) => BitDepth::U8,
@@ -136,6 +145,9 @@ pub fn mip_chain(
     texture: TextureArray,
     opts: &ChainOptions,
 ) -> Result<Chain> {
+    // The caller's copies of the arrays live through the run: one budget covers them too.
+    let vertices = positions.data.len() + uvs.data.len();
+    let held = 8 * (vertices + indices.map_or(0, |i| i.data.len())) + texture.samples.bytes();
     let mesh = mesh(positions, uvs, indices, v_up)?;
     let info = texture_info(texture, "texture")?;
     opts.process.check()?;
@@ -144,6 +156,7 @@ pub fn mip_chain(
     let request = ChainRequest {
         channels: opts.channels,
         process: opts.process,
+        held_bytes: held as u64,
         ..ChainRequest::new(Path::new(MESH_NAME), &mesh, opts.edges, &methods)
     };
     request.check_memory(&info, &[], &opts.limits)?;
@@ -180,14 +193,8 @@ pub fn mesh(
     indices: Option<Array<i64>>,
     v_up: bool,
 ) -> Result<Mesh> {
-    let v = rows(positions, "positions", 3, "(V, 3): x, y, z per vertex")?;
-    let n = rows(uvs, "uvs", 2, "(V, 2): u, v per vertex")?;
-    if n != v {
-        return Err(Error::input(
-            "uvs",
-            format!("has {n} rows but positions has {v}; give one UV per position"),
-        ));
-    }
+    let v = rows(positions, "positions", 3, POSITIONS)?;
+    one_uv_per_position(rows(uvs, "uvs", 2, UVS)?, v)?;
     finite(positions.data, 3, "positions")?;
     finite(uvs.data, 2, "uvs")?;
     let corner = |i: usize| {
@@ -243,6 +250,21 @@ pub fn mesh(
         }
     };
     Ok(Mesh { triangles })
+}
+
+/// The shapes [`mesh`] expects of `positions` and `uvs`.
+const POSITIONS: &str = "(V, 3): x, y, z per vertex";
+const UVS: &str = "(V, 2): u, v per vertex";
+
+/// Refuses `n` rows of `uvs` for `v` positions.
+fn one_uv_per_position(n: usize, v: usize) -> Result<()> {
+    if n != v {
+        return Err(Error::input(
+            "uvs",
+            format!("has {n} rows but positions has {v}; give one UV per position"),
+        ));
+    }
+    Ok(())
 }
 
 /// The rows of a `(N, cols)` array with `N >= 1`.
@@ -303,14 +325,8 @@ pub fn check_shapes(
     texture_sample_bytes: usize,
     limits: &Limits,
 ) -> Result<()> {
-    let v = rows_of(positions, "positions", 3, "(V, 3): x, y, z per vertex")?;
-    let n = rows_of(uvs, "uvs", 2, "(V, 2): u, v per vertex")?;
-    if n != v {
-        return Err(Error::input(
-            "uvs",
-            format!("has {n} rows but positions has {v}; give one UV per position"),
-        ));
-    }
+    let v = rows_of(positions, "positions", 3, POSITIONS)?;
+    one_uv_per_position(rows_of(uvs, "uvs", 2, UVS)?, v)?;
     let t = match indices {
         Some(ix) => rows_of(
             ix,
@@ -337,15 +353,12 @@ pub fn check_shapes(
 pub fn check_copies(what: &str, bytes: u64, limits: &Limits) -> Result<()> {
     let budget = limits.memory_budget();
     if bytes > budget {
-        let from = match limits.max_memory {
-            Some(_) => "max_memory",
-            None => "the default: this machine's physical memory; raise it with max_memory",
-        };
         return Err(Error::Limit(format!(
             "{what}: copying them would need about {}, more than the memory budget of {} \
-             ({from}); give smaller arrays",
+             ({}); give smaller arrays",
             crate::limits::format_bytes(bytes),
-            crate::limits::format_bytes(budget)
+            crate::limits::format_bytes(budget),
+            limits.budget_source("max_memory"),
         )));
     }
     Ok(())
@@ -710,6 +723,42 @@ mod tests {
                 assert_eq!(level.data, LevelData::U8(want), "{m} level {l}");
             }
         }
+    }
+
+    /// The run's memory check counts the caller's copies of the arrays: a budget that covers
+    /// the chain's own estimate but not the copies as well is refused.
+    #[test]
+    fn the_budget_counts_the_arrays_copies() {
+        let ex = crate::demo::example(32);
+        let (p, t) = corners(&ex.mesh);
+        let bytes = vec![100u8; 32 * 32 * 3];
+        let pos = Array {
+            data: &p,
+            shape: &[p.len() / 3, 3],
+        };
+        let uvs = Array {
+            data: &t,
+            shape: &[t.len() / 2, 2],
+        };
+        let tex = TextureArray {
+            samples: Samples::U8(&bytes),
+            shape: &[32, 32, 3],
+        };
+        let o = opts(Method::PamBox);
+        let methods = [o.method];
+        let mesh = mesh(pos, uvs, None, false).unwrap();
+        let info = texture_info(tex, "texture").unwrap();
+        let request = ChainRequest::new(Path::new(MESH_NAME), &mesh, o.edges, &methods);
+        let own = request.estimate_memory(&info, &[]).unwrap().0.bytes;
+        let held = (8 * (p.len() + t.len()) + bytes.len()) as u64;
+        let run = |max: u64| {
+            let limits = Limits {
+                max_memory: Some(max),
+            };
+            mip_chain(pos, uvs, None, false, tex, &ChainOptions { limits, ..o })
+        };
+        assert!(matches!(run(own + held - 1), Err(Error::Limit(_))));
+        assert!(run(own + held).is_ok());
     }
 
     #[test]

@@ -21,7 +21,7 @@ use crate::channels::Channels;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
+use crate::limits::{estimate_memory, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, Needs, SurfaceMeasure};
 use crate::mesh::Mesh;
 use crate::method::objective::Objective;
@@ -63,6 +63,10 @@ pub struct ChainRequest<'a> {
     /// normal variance of each texel's footprint ([`crate::specular::Absorb::apply`]; level 0
     /// and the other channels unchanged).
     pub specular: Option<&'a crate::specular::Absorb>,
+    /// Bytes the caller holds through the run beside what the estimate counts (the bindings'
+    /// copies of their arrays), added to [`ChainRequest::estimate_memory`] so that one budget
+    /// covers both.
+    pub held_bytes: u64,
 }
 
 impl<'a> ChainRequest<'a> {
@@ -81,6 +85,7 @@ impl<'a> ChainRequest<'a> {
             keep_texel_areas: false,
             box_fallback: false,
             specular: None,
+            held_bytes: 0,
         }
     }
 
@@ -127,6 +132,11 @@ impl<'a> ChainRequest<'a> {
             measure: Some(plan),
             threads: rayon::current_num_threads(),
         });
+        let estimate = MemoryEstimate {
+            bytes: estimate.bytes.saturating_add(self.held_bytes),
+            heap: estimate.heap.saturating_add(self.held_bytes),
+            ..estimate
+        };
         Ok((estimate, plan))
     }
 
@@ -139,25 +149,18 @@ impl<'a> ChainRequest<'a> {
         limits: &Limits,
     ) -> Result<MemoryReport> {
         let (estimate, plan) = self.estimate_memory(info, formats)?;
-        let budget = limits.memory_budget();
-        if estimate.bytes > budget {
-            let from = match limits.max_memory {
-                Some(_) => "--max-memory",
-                None => "the default: this machine's physical memory; raise it with --max-memory",
-            };
-            return Err(Error::Limit(format!(
-                "this run would need about {} of memory ({} x {} texture, {} channels, {} method(s), \
-                 {} triangles), more than the budget of {} ({from}); choose fewer methods or a \
-                 smaller texture",
-                format_bytes(estimate.bytes),
+        let what = || {
+            format!(
+                "{} x {} texture, {} channels, {} method(s), {} triangles",
                 info.width,
                 info.height,
                 info.format.channels,
                 self.methods.len(),
                 self.mesh.triangles.len(),
-                format_bytes(budget),
-            )));
-        }
+            )
+        };
+        let advice = "choose fewer methods or a smaller texture";
+        let budget = limits.check_run(estimate.bytes, what, advice)?;
         Ok(MemoryReport {
             estimate,
             budget,

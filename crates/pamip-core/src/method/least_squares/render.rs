@@ -295,7 +295,8 @@ mod tests {
     /// Two charts of different density and stretch in a 32 x 24 texture, with empty space.
     fn atlas() -> Mesh {
         let mut triangles = Vec::new();
-        let quad = |t: &mut Vec<Triangle>, uv0: DVec2, uv1: DVec2, sx: f64, sy: f64, z: f64| {
+        let quad = |t: &mut Vec<Triangle>, [u0, v0, u1, v1]: [f64; 4], [sx, sy, z]: [f64; 3]| {
+            let (uv0, uv1) = (DVec2::new(u0, v0), DVec2::new(u1, v1));
             let p = |u: f64, v: f64| DVec3::new(u * sx, v * sy, z + 0.3 * u * v);
             let c = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
             let at = |k: usize| {
@@ -310,35 +311,14 @@ mod tests {
                 });
             }
         };
-        quad(
-            &mut triangles,
-            DVec2::new(0.05, 0.1),
-            DVec2::new(0.45, 0.8),
-            1.0,
-            4.0,
-            0.0,
-        );
-        quad(
-            &mut triangles,
-            DVec2::new(0.55, 0.2),
-            DVec2::new(0.93, 0.55),
-            0.3,
-            0.3,
-            2.0,
-        );
+        // UV rectangles (u0, v0, u1, v1) and surface sizes and heights (sx, sy, z).
+        quad(&mut triangles, [0.05, 0.1, 0.45, 0.8], [1.0, 4.0, 0.0]);
+        quad(&mut triangles, [0.55, 0.2, 0.93, 0.55], [0.3, 0.3, 2.0]);
         Mesh { triangles }
     }
 
     fn noise(w: usize, h: usize, ch: usize) -> Image {
-        let mut img = Image::new(w, h, ch);
-        let mut s = 12345u64;
-        for v in img.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) as f32;
-        }
-        img
+        crate::test_util::noise(w, h, ch, 12345)
     }
 
     /// Per level, `E_l(c) = c' (M_ll + tau) c / 2 - c' (b_l + tau t)`, the objective the

@@ -173,25 +173,16 @@ fn tables(r: &CorpusReport) -> Vec<Table> {
         out.push(Table {
             title: sc.scene.clone(),
             link: Some(format!("scenes/{}/index.html", sc.scene)),
-            head: [
-                "method",
-                "mean RMSE",
-                "/ box",
-                "pooled / box",
-                "FLIP",
-                "worst / box",
-                &t,
-                "> box",
-                "held out: mean RMSE",
-                "/ box",
-                "pooled / box",
-                "FLIP",
-                "worst / box",
-                &t,
-                "> box",
-            ]
-            .map(String::from)
-            .to_vec(),
+            // The same columns for the tuning scenes and the held-out ones.
+            head: {
+                let mut head = vec!["method".to_string()];
+                for part in ["", "held out: "] {
+                    head.push(format!("{part}mean RMSE"));
+                    let rest = ["/ box", "pooled / box", "FLIP", "worst / box", &t, "> box"];
+                    head.extend(rest.map(String::from));
+                }
+                head
+            },
             rows: sc
                 .tuning
                 .iter()
