@@ -1008,7 +1008,7 @@ fn generate<'py>(
     gutter: Option<&Bound<'py, PyAny>>,
     roughness_from: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let roughness_from = opt_path(py, roughness_from, "roughness_from")?;
+    let roughness_from = optional(py, roughness_from, "roughness_from", path)?;
     let formats: Vec<FileFormat> = match text_list(py, formats, "formats")? {
         None => OutputOptions::default().formats,
         Some(f) => f

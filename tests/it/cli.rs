@@ -638,8 +638,7 @@ fn one_channel_exr_is_grey() {
 #[test]
 fn generate_roughness_from_a_normal_map() {
     use pamip::texture::{BitDepth, StoredFormat};
-    let tmp = tempfile::tempdir().unwrap();
-    let mesh = scene(tmp.path());
+    let (tmp, mesh, _) = scene();
     let grey = StoredFormat {
         depth: BitDepth::U8,
         channels: 1,
