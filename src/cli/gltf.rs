@@ -63,6 +63,12 @@ pub struct GltfSettings {
     /// level 0), as few as bring the median to at most T. The PNG/JPEG fallback stays whole.
     #[arg(long, value_name = "T", value_parser = super::parse_texel_density)]
     pub max_texel_density: Option<f64>,
+    /// Leave the roughness of metallic-roughness textures as filtered. By default, for every
+    /// material with a normal map and a metallic-roughness texture (same texCoord), the
+    /// roughness (G) of levels 1 and up absorbs the normal map's variance over each texel's
+    /// footprint on the surface (specular anti-aliasing).
+    #[arg(long)]
+    pub no_specular_aa: bool,
     #[command(flatten)]
     pub process: super::ProcessArgs,
     #[command(flatten)]
@@ -81,6 +87,7 @@ impl GltfSettings {
             mask_coverage: !self.no_mask_coverage,
             process: self.process.options(),
             max_texel_density: self.max_texel_density,
+            specular_aa: !self.no_specular_aa,
         }
     }
 }
@@ -170,6 +177,17 @@ pub fn print_report(r: &GltfReport) {
             i.bytes,
             i.seconds
         );
+        if let Some(f) = &i.roughness_from {
+            println!(
+                "    roughness (G) of levels 1..{} absorbs the variance of normal texture {} \
+                 (image {}, scale {}; {})",
+                i.levels.saturating_sub(1),
+                f.normal_texture,
+                f.normal_image,
+                f.scale,
+                f.model
+            );
+        }
     }
     println!("{} files written in {:.2} s", r.files.len(), r.seconds);
 }

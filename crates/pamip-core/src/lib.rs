@@ -32,6 +32,7 @@ pub mod mesh;
 pub mod method;
 pub mod names;
 pub mod resample;
+pub mod specular;
 #[cfg(test)]
 mod test_util;
 pub mod texture;
