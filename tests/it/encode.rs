@@ -320,7 +320,8 @@ fn codec_options_are_shared_by_every_command() {
         let lines: Vec<String> = text
             .lines()
             .filter(|l| l.contains("--uastc-quality") || l.contains("--zstd-level"))
-            .map(|l| l.trim().to_string())
+            // Words only: clap pads the columns to each command's longest option.
+            .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
             .collect();
         assert_eq!(lines.len(), 2, "{cmd}: {text}");
         lines
