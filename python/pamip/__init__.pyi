@@ -52,6 +52,7 @@ def mip_chain(
     max_memory: Optional[Size] = None,
     v_up: bool = False,
     gutter: Union[int, Literal["full"], None] = None,
+    gutter_fill: Optional[Literal["own", "push-pull"]] = None,
 ) -> List[np.ndarray]:
     """The mip chain of `texture` over the mesh, level 0 first.
 
@@ -71,7 +72,12 @@ def mip_chain(
     max_memory: the run's memory budget, bytes or "4GiB"; None: physical memory.
     v_up: the UVs have v = 0 at the bottom row (OBJ, Blender), not the top (glTF).
     gutter: how far the surface methods' chart colours reach into the empty space at
-        levels 1..L, in texels of each level (None: the CLI's default, 4), or "full".
+        levels 1..L, in texels of each level (None: the CLI's default, 4), or "full"
+        (push-pull over the whole empty space).
+    gutter_fill: what fills that band (the CLI's --gutter-fill): "own" (None: the default)
+        keeps level 0's own empty-space content, filtered as box filters it, where it
+        continues the charts, and push-pull elsewhere; "push-pull" everywhere. Refused
+        (UsageError) with gutter="full".
 
     Returns arrays of the texture's dtype: level l is max(1, H >> l) x max(1, W >> l),
     the last 1 x 1. They are exactly the levels `pamip generate` writes (PNG for 8- and
@@ -134,6 +140,7 @@ def generate(
     zstd_level: int = 18,
     objective: bool = False,
     gutter: Union[int, Literal["full"], None] = None,
+    gutter_fill: Optional[Literal["own", "push-pull"]] = None,
 ) -> Dict[str, Any]:
     """`pamip generate MESH --out OUT ...`: every method's chain (default: all) of the
     mesh file's texture, written as PNG levels and KTX2 (default) into `out`. Returns the
@@ -154,6 +161,7 @@ def process_gltf(
     uastc_quality: int = 2,
     zstd_level: int = 18,
     gutter: Union[int, Literal["full"], None] = None,
+    gutter_fill: Optional[Literal["own", "push-pull"]] = None,
 ) -> Dict[str, Any]:
     """`pamip gltf INPUT --out OUTPUT`: every texture of a glTF asset gets its chain (by
     `method`, default `DEFAULT_METHOD`) as KTX2 (UASTC, KHR_texture_basisu) or DDS
@@ -181,6 +189,7 @@ def eval(
     tolerance: float = 1e-6,
     max_memory: Optional[Size] = None,
     gutter: Union[int, Literal["full"], None] = None,
+    gutter_fill: Optional[Literal["own", "push-pull"]] = None,
 ) -> Dict[str, Any]:
     """`pamip eval` with the software renderer: every method's chain rendered from
     `views` directions at `distances` distances against the supersampled truth;

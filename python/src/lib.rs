@@ -22,7 +22,7 @@ use pamip_io::arrays::{self, Array, LevelData, Samples, TextureArray};
 use pamip_io::cancel::{Cancel, CancelSource};
 use pamip_io::channels::{AlphaMode, Channels};
 use pamip_io::encode::{Codec, CodecOptions, CodecSettings};
-use pamip_io::gutter::Gutter;
+use pamip_io::gutter::{Gutter, GutterFill};
 use pamip_io::limits::Limits;
 use pamip_io::method::{Method, DEFAULT_METHOD};
 use pamip_io::pipeline::{self, InputOptions, Job, OutputOptions, ProcessOptions};
@@ -375,15 +375,31 @@ fn channels(
     })
 }
 
-/// The solver and the gutter policy of a call's `tolerance` (`None`: pamip's default) and
-/// `gutter`.
+/// The solver and the gutter policy of a call's `tolerance` (`None`: pamip's default),
+/// `gutter` and `gutter_fill` (`None`: the default, `"own"`; refused with `gutter="full"`, as
+/// the CLI refuses `--gutter-fill` with `--gutter full`).
 fn process(
     py: Python<'_>,
     tolerance: Option<f64>,
     gutter: Option<&Bound<'_, PyAny>>,
+    gutter_fill: Option<&str>,
 ) -> PyResult<ProcessOptions> {
+    let gutter = self::gutter(py, gutter)?;
+    let fill = gutter_fill
+        .map(|f| parse::<GutterFill>(py, "gutter_fill", f))
+        .transpose()?;
+    if let (Gutter::Full, Some(f)) = (gutter, fill) {
+        return Err(usage(
+            py,
+            format!(
+                "gutter_fill=\"{f}\" with gutter=\"full\": full is push-pull over the whole \
+                 empty space; gutter_fill chooses what fills a band (gutter=N)"
+            ),
+        ));
+    }
     let mut p = ProcessOptions {
-        gutter: self::gutter(py, gutter)?,
+        gutter,
+        gutter_fill: fill.unwrap_or_default(),
         ..ProcessOptions::default()
     };
     if let Some(t) = tolerance {
@@ -417,7 +433,7 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
     color=None, normal_map=false, alpha="straight", alpha_coverage=None, tolerance=None,
-    max_memory=None, v_up=false, gutter=None))]
+    max_memory=None, v_up=false, gutter=None, gutter_fill=None))]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
     py: Python<'py>,
@@ -435,6 +451,7 @@ fn mip_chain<'py>(
     max_memory: Option<&Bound<'py, PyAny>>,
     v_up: bool,
     gutter: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&str>,
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
     let opts = arrays::ChainOptions {
         method: self::method(py, method)?,
@@ -444,7 +461,7 @@ fn mip_chain<'py>(
         },
         color: self::color(py, color)?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, gutter, gutter_fill)?,
         limits: limits(py, max_memory)?,
     };
     let p = floats(py, positions, "positions")?;
@@ -611,7 +628,7 @@ fn method_list(py: Python<'_>, names: Option<Vec<String>>) -> PyResult<Option<Ve
 #[pyo3(signature = (mesh, *, out=PathBuf::from("pamip-out"), texture=None, texture_index=None,
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=false,
     alpha="straight", alpha_coverage=None, tolerance=None, max_memory=None, uastc_quality=2,
-    zstd_level=18, objective=false, gutter=None))]
+    zstd_level=18, objective=false, gutter=None, gutter_fill=None))]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
     py: Python<'py>,
@@ -633,6 +650,7 @@ fn generate<'py>(
     zstd_level: i32,
     objective: bool,
     gutter: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let formats: Vec<FileFormat> = match formats {
         None => OutputOptions::default().formats,
@@ -651,7 +669,7 @@ fn generate<'py>(
         },
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, gutter, gutter_fill)?,
         objective,
         output: OutputOptions { out, formats },
         codec: CodecOptions {
@@ -676,7 +694,7 @@ fn generate<'py>(
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec="uastc", alpha="straight",
     alpha_coverage=None, mask_coverage=true, tolerance=None, max_memory=None, uastc_quality=2,
-    zstd_level=18, gutter=None))]
+    zstd_level=18, gutter=None, gutter_fill=None))]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
@@ -692,6 +710,7 @@ fn process_gltf<'py>(
     uastc_quality: u32,
     zstd_level: i32,
     gutter: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let mut opts = pamip_io::asset::GltfOptions {
         method: self::method(py, method)?,
@@ -700,7 +719,7 @@ fn process_gltf<'py>(
         alpha: parse(py, "alpha", alpha)?,
         alpha_coverage,
         mask_coverage,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, gutter, gutter_fill)?,
         ..Default::default()
     };
     opts.check().map_err(|e| py_error(py, e))?;
@@ -719,7 +738,7 @@ fn process_gltf<'py>(
 #[pyo3(signature = (mesh=None, *, out=PathBuf::from("pamip-eval"), scene="orbit", texture=None,
     texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1,
     edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=None,
-    max_memory=None, gutter=None))]
+    max_memory=None, gutter=None, gutter_fill=None))]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
     py: Python<'py>,
@@ -742,6 +761,7 @@ fn eval<'py>(
     tolerance: Option<f64>,
     max_memory: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use pamip_eval::eval::{self as ev, load::SceneOptions};
     let scene_opts = SceneOptions {
@@ -764,7 +784,7 @@ fn eval<'py>(
         samples,
         image_views: images,
         renderer: ev::Renderer::Software,
-        process: process(py, tolerance, gutter)?,
+        process: process(py, tolerance, gutter, gutter_fill)?,
         ..Default::default()
     };
     let report = run(py, |cancel| {

@@ -215,3 +215,34 @@ def test_gutter_rejects_what_the_cli_rejects(demo):
     for bad in ["wide", -1, 1.5]:
         with pytest.raises(pamip.UsageError, match="gutter"):
             pamip.mip_chain(positions, uvs, texture, v_up=True, gutter=bad)
+
+
+@pytest.mark.parametrize("fill", ["own", "push-pull"])
+def test_gutter_fill_matches_the_cli(cli, tmp_path, fill):
+    """`gutter_fill=` is the CLI's `--gutter-fill`: the same levels byte for byte, on an atlas
+    painted into a flat background of its charts' colour (noise inside the warped plane's
+    chart), which the own gutter keeps and push-pull does not."""
+    positions, uvs, indices = atlas()
+    h = w = 96
+    tex = np.empty((h, w, 3), np.uint8)
+    tex[:] = [242, 230, 217]
+    tex[int(0.55 * h):int(0.85 * h), int(0.15 * w):int(0.45 * w)] = noise((int(0.85 * h) - int(0.55 * h), int(0.45 * w) - int(0.15 * w), 3), np.uint8)
+    write_png(tmp_path / "flat.png", tex)
+    write_obj(tmp_path / "flat.obj", positions, uvs, indices, "flat.png")
+    p, t = read_obj(tmp_path / "flat.obj")
+    m = "pam-box"
+    levels = pamip.mip_chain(p, t, tex, method=m, v_up=True, gutter_fill=fill)
+    d = cli_levels(cli, tmp_path, tmp_path / "flat.obj", m, "--format", "png", "--gutter-fill", fill)
+    assert_levels(levels, png_levels(d, "flat", m), f"gutter_fill {fill}")
+    default = pamip.mip_chain(p, t, tex, method=m, v_up=True)
+    same = all(np.array_equal(a, b) for a, b in zip(levels, default))
+    assert same == (fill == "own"), "own is the default, and push-pull differs from it here"
+
+
+def test_gutter_fill_rejects_what_the_cli_rejects(demo):
+    positions, uvs = read_obj(demo / "demo.obj")
+    texture = read_png(demo / "demo_texture.png")
+    for kw in [dict(gutter_fill="both"), dict(gutter="full", gutter_fill="own"),
+               dict(gutter="full", gutter_fill="push-pull")]:
+        with pytest.raises(pamip.UsageError, match="gutter_fill"):
+            pamip.mip_chain(positions, uvs, texture, v_up=True, **kw)

@@ -45,7 +45,7 @@ pub struct BatchArgs {
 }
 
 pub fn run(a: BatchArgs) -> anyhow::Result<()> {
-    let defaults = a.settings.options();
+    let defaults = a.settings.options()?;
     let jobs = if a.source.is_dir() {
         batch::plan_dir(&a.source, &a.out, &defaults)?
     } else {

@@ -194,7 +194,7 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
         samples: a.scene.samples,
         image_views: a.images,
         renderer: a.scene.renderer,
-        process: a.scene.process.options(),
+        process: a.scene.process.options()?,
         codec: pamip::encode::CodecOptions {
             codec: a.codec,
             settings: a.encoder.settings(),
@@ -313,7 +313,7 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     plan.output(&a.out)?;
     let camera = scene.orbit.camera(view, a.distance, a.scene.size);
     let frame = Frame::new(&scene.mesh, &camera);
-    let process = a.scene.process.options();
+    let process = a.scene.process.options()?;
     let (chains, _) = eval::make_scene_chains(&scene, &methods, process, &mut |_| {})?;
     let stored = eval::as_stored(&scene.texture, &chains[0].levels);
     let r = if a.truth {

@@ -66,8 +66,8 @@ pub struct GltfSettings {
 }
 
 impl GltfSettings {
-    pub fn options(&self) -> GltfOptions {
-        GltfOptions {
+    pub fn options(&self) -> anyhow::Result<GltfOptions> {
+        Ok(GltfOptions {
             method: self.method,
             codec: self.codec,
             normal_codec: self.normal_codec,
@@ -75,8 +75,8 @@ impl GltfSettings {
             alpha: self.alpha,
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
-            process: self.process.options(),
-        }
+            process: self.process.options()?,
+        })
     }
 }
 
@@ -103,7 +103,7 @@ pub fn default_output(input: &Path) -> PathBuf {
 
 pub fn run(a: GltfArgs) -> anyhow::Result<()> {
     let out = a.out.clone().unwrap_or_else(|| default_output(&a.input));
-    let opts = a.settings.options();
+    let opts = a.settings.options()?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = ProgressBar::new(1);
         b.set_style(

@@ -93,8 +93,8 @@ struct Common {
     encoder: CodecArgs,
 }
 
-/// `--tolerance` and `--gutter`: how chains are made, the same options in every command that
-/// makes them.
+/// `--tolerance`, `--gutter` and `--gutter-fill`: how chains are made, the same options in
+/// every command that makes them.
 #[derive(Args, Debug, Clone)]
 pub struct ProcessArgs {
     /// Relative residual at which the least-squares methods stop (docs/design.md section 5).
@@ -105,29 +105,52 @@ pub struct ProcessArgs {
 }
 
 impl ProcessArgs {
-    pub fn options(&self) -> ProcessOptions {
+    /// The options; `--gutter-fill` with `--gutter full` is refused (full is push-pull
+    /// everywhere: the fill would have no effect).
+    pub fn options(&self) -> anyhow::Result<ProcessOptions> {
+        let g = &self.gutter;
+        if let (pamip::gutter::Gutter::Full, Some(f)) = (g.gutter, g.gutter_fill) {
+            return Err(pamip::Error::Usage(format!(
+                "--gutter-fill {f} with --gutter full: full is push-pull over the whole empty \
+                 space; --gutter-fill chooses what fills a band (--gutter N)"
+            ))
+            .into());
+        }
         let mut p = ProcessOptions {
-            gutter: self.gutter.gutter,
+            gutter: g.gutter,
+            gutter_fill: g.gutter_fill.unwrap_or_default(),
             ..ProcessOptions::default()
         };
         p.solve.tolerance = self.tolerance;
-        p
+        Ok(p)
     }
 }
 
-/// `--gutter`, the same option for generate, demo, gltf and batch.
+/// `--gutter` and `--gutter-fill`, the same options for generate, demo, gltf, batch and eval.
 #[derive(Args, Debug, Clone)]
 pub struct GutterArg {
     /// How far the surface methods' gutter filling reaches past the charts at levels 1..L:
     /// N texels of each level (rounded out to 4x4 blocks; the rest of the empty space is one
-    /// flat colour, which compresses to almost nothing), or full (the whole empty space, as
-    /// before). The default reaches every texel 16x anisotropic filtering can sample from the
-    /// surface; raise it for a negative LOD bias or for other meshes sharing the texture.
+    /// flat colour, which compresses to almost nothing), or full (push-pull over the whole
+    /// empty space, as before compact gutters and own gutters). The default reaches every
+    /// texel 16x anisotropic filtering can sample from the surface; raise it for a negative
+    /// LOD bias or for other meshes sharing the texture.
     #[arg(long = "gutter", value_name = "N|full", default_value_t = pamip::gutter::Gutter::default(), value_parser = parse_gutter)]
     pub gutter: pamip::gutter::Gutter,
+    /// What fills the band of --gutter N: own (the default) keeps level 0's own empty-space
+    /// content, filtered as box filters it, in each region of the empty space whose colours
+    /// continue the charts it borders (within one 8-bit step), and push-pull elsewhere;
+    /// push-pull blends the charts' colours outward everywhere (as before). Not with
+    /// --gutter full, which is push-pull everywhere.
+    #[arg(long = "gutter-fill", value_name = "own|push-pull", value_parser = parse_gutter_fill)]
+    pub gutter_fill: Option<pamip::gutter::GutterFill>,
 }
 
 pub fn parse_gutter(s: &str) -> Result<pamip::gutter::Gutter, String> {
+    s.parse()
+}
+
+pub fn parse_gutter_fill(s: &str) -> Result<pamip::gutter::GutterFill, String> {
     s.parse()
 }
 
@@ -268,7 +291,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 edge: a.common.edge,
                 color: a.common.color,
             };
-            let j = job(input, a.out, a.max_memory, &a.common);
+            let j = job(input, a.out, a.max_memory, &a.common)?;
             generate(&j, a.common.json).map(|_| ())
         }
         Command::Demo(a) => demo(a),
@@ -280,9 +303,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -> Job {
+fn job(
+    input: InputOptions,
+    out: PathBuf,
+    max_memory: Option<u64>,
+    c: &Common,
+) -> anyhow::Result<Job> {
     let defaults = OutputOptions::default();
-    Job {
+    Ok(Job {
         input,
         methods: if c.methods.is_empty() {
             Method::ALL.to_vec()
@@ -294,7 +322,7 @@ fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -
             alpha: c.alpha,
             alpha_coverage: c.alpha_coverage,
         },
-        process: c.process.options(),
+        process: c.process.options()?,
         objective: c.json,
         output: OutputOptions {
             out,
@@ -309,7 +337,7 @@ fn job(input: InputOptions, out: PathBuf, max_memory: Option<u64>, c: &Common) -
             settings: c.encoder.settings(),
         },
         limits: pamip::limits::Limits { max_memory },
-    }
+    })
 }
 
 fn generate(job: &Job, json: bool) -> anyhow::Result<pipeline::Report> {
@@ -379,7 +407,7 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
         color: a.common.color,
         ..Default::default()
     };
-    let job = job(input, a.out.clone(), a.max_memory, &a.common);
+    let job = job(input, a.out.clone(), a.max_memory, &a.common)?;
     // What generate checks once the example is on disk, checked before it is made or written
     // (so that a refused run writes nothing): the options, and the memory of the run with the
     // example's mesh and its texture (8-bit RGB; the PNG at most its raw size plus deflate's

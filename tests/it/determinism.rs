@@ -255,3 +255,67 @@ fn image_of(w: usize, h: usize) -> pamip::Image {
     }
     img
 }
+
+/// Own gutters (docs/design.md section 3): on an atlas whose background continues its charts
+/// (so the continuation test and `box`'s chain enter every surface method's chain), every
+/// method's PNG levels and UASTC KTX2 are the same bytes for 1, 2 and 8 threads; the report
+/// says the empty space was kept.
+#[test]
+fn own_gutters_are_byte_identical_for_1_2_and_8_threads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let atlas = crate::common::atlas();
+    let tris: Vec<Tri> = atlas
+        .triangles
+        .iter()
+        .map(|t| {
+            (
+                t.pos.iter().map(|p| (p.x, p.y, p.z)).collect(),
+                t.uv.iter().map(|u| (u.x, u.y)).collect(),
+            )
+        })
+        .collect();
+    std::fs::write(d.join("m.obj"), obj(&tris)).unwrap();
+    let (w, h) = (93, 70);
+    let edges = pamip::Edges::both(pamip::EdgeMode::Repeat);
+    let img = crate::common::painted_atlas(&atlas, w, h, edges, &[0.95, 0.9, 0.85], 11);
+    let png = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let t = img.texel(x as usize, y as usize);
+        image::Rgb([0, 1, 2].map(|k| (t[k] * 255.0).round() as u8))
+    });
+    png.save(d.join("t.png")).unwrap();
+    let (mesh, tex, out) = (d.join("m.obj"), d.join("t.png"), d.join("out"));
+    let args = ["-f", "ktx2", "-f", "png", "--codec", "uastc", "--json"];
+    let reference = run_with(&mesh, &tex, &out, 1, "repeat", &args);
+    for m in pamip::Method::ALL {
+        assert!(reference.contains_key(&format!("t.{m}.ktx2")), "{m}");
+    }
+    for threads in [2, 8] {
+        let got = run_with(&mesh, &tex, &out, threads, "repeat", &args);
+        assert!(got == reference, "1 and {threads} threads differ");
+    }
+    // The report (stdout) says the background continues its charts.
+    let o = Command::new(env!("CARGO_BIN_EXE_pamip"))
+        .args([
+            "generate",
+            mesh.to_str().unwrap(),
+            "-t",
+            tex.to_str().unwrap(),
+        ])
+        .args([
+            "-m",
+            "pam-box",
+            "-f",
+            "png",
+            "--json",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let own = &report["own_gutter"];
+    assert!(own["own_texels"].as_u64().unwrap() > 0, "{own}");
+    assert_eq!(own["own_texels"], own["empty_texels"], "{own}");
+}

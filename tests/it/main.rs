@@ -5,7 +5,7 @@
 //!
 //! | module | what it checks |
 //! | --- | --- |
-//! | `methods`, `least_squares`, `channels`, `robustness` | the methods' properties (constants stay constant, optimality, bounds, gutters), on generated meshes |
+//! | `methods`, `least_squares`, `channels`, `robustness`, `gutters` | the methods' properties (constants stay constant, optimality, bounds, gutters; own gutters through the chain stage), on generated meshes |
 //! | `load`, `write`, `encode`, `codec_options` | loaders, writers, encoders and their options |
 //! | `cli`, `determinism`, `limits` | the binary's commands, byte-identical outputs for any thread count, the memory model against the real heap |
 //! | `asset`, `batch` | `pamip gltf` and `pamip batch` |
@@ -28,6 +28,7 @@ mod determinism;
 mod encode;
 mod eval;
 mod eval_corpus;
+mod gutters;
 mod hostile_assets;
 mod hostile_eval;
 mod hostile_inputs;

@@ -2,7 +2,8 @@
 
 use crate::common;
 
-use pamip::gutter::Gutter;
+use pamip::gutter::{Gutter, GutterFill};
+use pamip::image::level_count;
 use pamip::method::{Method, MipBuilder};
 use pamip::{EdgeMode, Edges, Image, Mesh, SurfaceMeasure};
 
@@ -81,54 +82,56 @@ fn pam_box_follows_the_stretch() {
 
 /// Texture: chart colour on texels within one texel of the surface, magenta elsewhere.
 fn magenta_atlas(mesh: &Mesh, w: usize, h: usize, edges: Edges) -> Image {
-    let areas = SurfaceMeasure::new(mesh, w, h, edges).texel_areas();
-    let mut img = Image::filled(w, h, &[1.0, 0.0, 1.0]);
-    for y in 0..h as i64 {
-        for x in 0..w as i64 {
-            let near = (-1..=1).any(|dy: i64| {
-                (-1..=1).any(|dx: i64| {
-                    let (xx, yy) = (edges.u.index(x + dx, w), edges.v.index(y + dy, h));
-                    areas[yy * w + xx] > 0.0
-                })
-            });
-            if near {
-                img.texel_mut(x as usize, y as usize)
-                    .copy_from_slice(&[0.2, 0.9, 0.4]);
-            }
-        }
-    }
-    img
+    common::ringed_atlas(mesh, w, h, edges, &[0.2, 0.9, 0.4], &[1.0, 0.0, 1.0])
 }
 
 #[test]
 fn no_empty_space_colour_reaches_the_surface() {
-    for mode in MODES {
-        let edges = Edges::both(mode);
-        for (w, h) in [(64, 64), (45, 30)] {
-            let mesh = common::atlas();
-            let img = magenta_atlas(&mesh, w, h, edges);
-            let areas = SurfaceMeasure::areas(&mesh, w, h, edges);
-            for (m, chain) in chains(&mesh, &img, edges) {
-                if !m.uses_surface() {
-                    continue;
-                }
-                // Gutter filling spreads the charts' own colour: no magenta at any level >= 1,
-                // with the full fill and with compact gutters (the flat colour of the blocks no
-                // sample reaches is the charts' too).
-                for gutter in [Gutter::Full, Gutter::Band(0), Gutter::default()] {
-                    let mut levels = chain.levels.clone();
-                    let reach = gutter.reach(&areas);
-                    if let (Gutter::Band(0), Some(r)) = (gutter, &reach) {
-                        // The atlas has empty space that the narrowest band flattens.
-                        assert!((1..levels.len()).any(|l| r.kept_fraction(l) < 1.0));
-                    }
-                    if let (Some(r), true) = (&reach, m.uses_surface()) {
-                        r.compact(&mut levels);
-                    }
-                    for (l, level) in levels.iter().enumerate().skip(1) {
-                        for t in level.data.chunks(3) {
-                            let d = (t[0] - 0.2).abs() + (t[1] - 0.9).abs() + (t[2] - 0.4).abs();
-                            assert!(d < 1e-4, "{m} {gutter} {mode} {w}x{h} level {l}: {t:?}");
+    // Gutter filling spreads the charts' own colour: no background colour at any level >= 1,
+    // through the chain stage with every band and fill (the flat colour of the blocks no sample
+    // reaches is the charts' too). The backgrounds: magenta, and colours two 8-bit steps off
+    // the charts' in one channel, which the own gutter's continuation test must refuse as
+    // surely as magenta (docs/design.md section 3, "Own gutters").
+    let step = 1.0 / 255.0;
+    let chart = [0.2f32, 0.9, 0.4];
+    let backgrounds = [
+        [1.0, 0.0, 1.0],
+        [0.2 + 2.0 * step, 0.9, 0.4],
+        [0.2, 0.9 - 2.0 * step, 0.4],
+        [0.2, 0.9, 0.4 + 2.0 * step],
+    ];
+    for far in backgrounds {
+        for mode in MODES {
+            let edges = Edges::both(mode);
+            for (w, h) in [(64, 64), (45, 30)] {
+                let mesh = common::atlas();
+                let img = common::ringed_atlas(&mesh, w, h, edges, &chart, &far);
+                let areas = SurfaceMeasure::areas(&mesh, w, h, edges);
+                let narrowest = Gutter::Band(0).reach(&areas).unwrap();
+                // The atlas has empty space that the narrowest band flattens.
+                assert!((1..level_count(w, h)).any(|l| narrowest.kept_fraction(l) < 1.0));
+                for (gutter, fill) in [
+                    (Gutter::Full, GutterFill::PushPull),
+                    (Gutter::Band(0), GutterFill::Own),
+                    (Gutter::Band(0), GutterFill::PushPull),
+                    (Gutter::default(), GutterFill::Own),
+                    (Gutter::default(), GutterFill::PushPull),
+                ] {
+                    let (chains, _) = common::stage(&mesh, &img, edges, gutter, fill);
+                    for (m, levels) in Method::ALL.iter().zip(&chains) {
+                        if !m.uses_surface() {
+                            continue;
+                        }
+                        for (l, level) in levels.iter().enumerate().skip(1) {
+                            for t in level.data.chunks(3) {
+                                let d = (t[0] - chart[0]).abs()
+                                    + (t[1] - chart[1]).abs()
+                                    + (t[2] - chart[2]).abs();
+                                assert!(
+                                    d < 1e-4,
+                                    "{far:?} {m} {gutter} {fill} {mode} {w}x{h} level {l}: {t:?}"
+                                );
+                            }
                         }
                     }
                 }

@@ -8,6 +8,11 @@ pub struct MipChain {
     pub levels: Vec<Image>,
     /// What the solver reached, for the least-squares methods.
     pub solver: Option<SolverReport>,
+    /// Per level, the texels the method's gutter filling set, `filled[l][k]`: no objective
+    /// constrains them (docs/design.md section 3, "Unused texels"). An empty mask (or none past
+    /// the end) means none: level 0, a level whose every texel is used, the image-space
+    /// methods. These are the texels the gutter policy may replace ([`crate::gutter`]).
+    pub filled: Vec<Vec<bool>>,
 }
 
 /// What a least-squares method's solver reached (docs/design.md section 5).

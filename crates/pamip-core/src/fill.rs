@@ -58,6 +58,15 @@ pub fn push_pull(image: &mut Image, used: &[bool], edges: Edges) {
     }
 }
 
+/// The texels [`push_pull`] (or [`pull_chain`]) fills for the mask `used`: the unused ones, or
+/// none (an empty mask) when no texel is used or every texel is.
+pub(crate) fn filled_mask(used: &[bool]) -> Vec<bool> {
+    if !used.iter().any(|&u| u) || used.iter().all(|&u| u) {
+        return Vec::new();
+    }
+    used.iter().map(|&u| !u).collect()
+}
+
 /// Gutter filling of a whole chain whose levels are themselves a push pyramid (`box-ignore`,
 /// `pam-box`: each level is the weighted mean of the used texels of the one above). The pull
 /// pass of push-pull then needs no pyramid of its own: from the coarsest level up, every unused

@@ -171,6 +171,9 @@ pub struct MemoryEstimate {
     pub measure: u64,
     /// Building the chains: every chain built so far, plus the largest method's working set.
     pub methods: u64,
+    /// The own gutter (docs/design.md section 3): every chain, `box`'s chain, level 0 in the
+    /// stored encoding, the texel areas and the regions' labels; 0 without a surface method.
+    pub gutter: u64,
     /// Writing: every chain, its stored copy and the encoders' buffers.
     pub write: u64,
 }
@@ -212,7 +215,10 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
     let mut methods: Vec<Method> = s.methods.to_vec();
     methods.sort();
     methods.dedup();
-    let chains = methods.len() as u64 * chain;
+    // The surface methods' chains also flag the texels their gutter filling set (a byte per
+    // texel of the chain).
+    let surface = methods.iter().filter(|m| m.uses_surface()).count() as u64;
+    let chains = methods.len() as u64 * chain + surface * chain_texels;
     let largest = methods
         .iter()
         .map(|&m| method_bytes(m, s.width, s.height, s.channels))
@@ -220,6 +226,12 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
         .unwrap_or(0);
     let built = base + measure_held + chains;
     let methods_peak = built + largest;
+    // The own gutter beside them: box's chain and its flags per level, level 0 stored, the
+    // areas (f64), the labels (u32) and the seam flags.
+    let gutter = match surface {
+        0 => 0,
+        _ => built + chain + chain_texels + n * c * F32 + 13 * n,
+    };
 
     // Encoders: one file per thread at a time, raw samples plus the encoded output.
     // PNG: one level per file, 8 or 16 bits. The other formats (KTX2, DDS): the whole chain in
@@ -240,13 +252,14 @@ pub fn estimate_memory(s: &RunShape) -> MemoryEstimate {
         .unwrap_or(0);
     let write = built + chains + threads.min(files(s, levels)) * file;
 
-    let heap = load.max(measure).max(methods_peak).max(write);
+    let heap = load.max(measure).max(methods_peak).max(gutter).max(write);
     MemoryEstimate {
         bytes: heap + heap / 8 + PROCESS_BYTES,
         heap,
         load,
         measure,
         methods: methods_peak,
+        gutter,
         write,
     }
 }

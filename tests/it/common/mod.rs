@@ -88,3 +88,107 @@ pub fn noise(w: usize, h: usize, ch: usize, seed: u64) -> pamip::Image {
     }
     img
 }
+
+/// Whether some texel within `r` texels (per axis, through the edge modes) of `(x, y)` is
+/// touched (`areas > 0`).
+pub fn near_surface(
+    areas: &[f64],
+    w: usize,
+    h: usize,
+    edges: pamip::Edges,
+    x: usize,
+    y: usize,
+    r: i64,
+) -> bool {
+    (-r..=r).any(|dy| {
+        (-r..=r).any(|dx| {
+            let (xx, yy) = (
+                edges.u.index(x as i64 + dx, w),
+                edges.v.index(y as i64 + dy, h),
+            );
+            areas[yy * w + xx] > 0.0
+        })
+    })
+}
+
+/// `chart` on the texels within one texel of the surface, `far` elsewhere: a background that
+/// the charts' seams do not show (magenta; or a colour a few steps off theirs).
+pub fn ringed_atlas(
+    mesh: &Mesh,
+    w: usize,
+    h: usize,
+    edges: pamip::Edges,
+    chart: &[f32],
+    far: &[f32],
+) -> pamip::Image {
+    let areas = pamip::SurfaceMeasure::areas(mesh, w, h, edges).texel_areas();
+    let mut img = pamip::Image::filled(w, h, far);
+    for y in 0..h {
+        for x in 0..w {
+            if near_surface(&areas, w, h, edges, x, y, 1) {
+                img.texel_mut(x, y).copy_from_slice(chart);
+            }
+        }
+    }
+    img
+}
+
+/// An atlas like Spot's: noise inside the charts, `background` on the empty space and on the
+/// chart texels within 3 texels of it (the charts painted into a flat background of their own
+/// colour).
+pub fn painted_atlas(
+    mesh: &Mesh,
+    w: usize,
+    h: usize,
+    edges: pamip::Edges,
+    background: &[f32],
+    seed: u64,
+) -> pamip::Image {
+    let areas = pamip::SurfaceMeasure::areas(mesh, w, h, edges).texel_areas();
+    let empty: Vec<f64> = areas
+        .iter()
+        .map(|&a| if a > 0.0 { 0.0 } else { 1.0 })
+        .collect();
+    let noise = noise(w, h, background.len(), seed);
+    let mut img = pamip::Image::filled(w, h, background);
+    for y in 0..h {
+        for x in 0..w {
+            if areas[y * w + x] > 0.0 && !near_surface(&empty, w, h, edges, x, y, 3) {
+                img.texel_mut(x, y).copy_from_slice(noise.texel(x, y));
+            }
+        }
+    }
+    img
+}
+
+/// Every method's stored levels from the chain stage, in `Method::ALL`'s order, and what the
+/// continuation test decided.
+pub fn stage(
+    mesh: &Mesh,
+    img: &pamip::Image,
+    edges: pamip::Edges,
+    gutter: pamip::gutter::Gutter,
+    fill: pamip::gutter::GutterFill,
+) -> (Vec<Vec<pamip::Image>>, Option<pamip::gutter::OwnReport>) {
+    use pamip::pipeline::{make_chains, ChainRequest, ProcessOptions};
+    use pamip::texture::{BitDepth, StoredFormat};
+    use pamip::{ColorSpace, Method, Texture};
+    let format = StoredFormat {
+        depth: BitDepth::U8,
+        channels: img.channels,
+    };
+    let mut tex = Texture::from_stored(img.clone(), format, ColorSpace::Linear);
+    let req = ChainRequest {
+        process: ProcessOptions {
+            gutter,
+            gutter_fill: fill,
+            ..ProcessOptions::default()
+        },
+        ..ChainRequest::new(std::path::Path::new("atlas"), mesh, edges, &Method::ALL)
+    };
+    let made = make_chains(&req, &mut tex, &mut |_| {}).unwrap();
+    let report = made.own_gutter.map(|(r, _)| r);
+    let chains = made.all_or_error().unwrap();
+    assert_eq!(chains.len(), Method::ALL.len());
+    (chains.into_iter().map(|c| c.levels).collect(), report)
+}

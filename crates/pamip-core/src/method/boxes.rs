@@ -24,6 +24,7 @@ pub(crate) fn build_box(src: &Source<'_>) -> Result<MipChain> {
     Ok(MipChain {
         levels: out,
         solver: None,
+        filled: Vec::new(),
     })
 }
 
@@ -65,9 +66,21 @@ fn surface_box(src: &Source<'_>, binary: bool) -> Result<MipChain> {
     }
     // The chain is its own push pyramid: one pull pass fills every level's gutter.
     crate::fill::pull_chain(&mut out, &used, src.edges);
+    // pull_chain fills levels 1..L - 1; the coarsest is 1 x 1 and used.
+    let last = used.len() - 1;
+    let filled = used
+        .iter()
+        .enumerate()
+        .map(|(l, u)| match l {
+            0 => Vec::new(),
+            l if l == last => Vec::new(),
+            _ => crate::fill::filled_mask(u),
+        })
+        .collect();
     Ok(MipChain {
         levels: out,
         solver: None,
+        filled,
     })
 }
 

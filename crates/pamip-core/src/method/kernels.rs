@@ -54,6 +54,7 @@ pub(crate) fn build_kaiser(src: &Source<'_>) -> Result<MipChain> {
     Ok(MipChain {
         levels: out,
         solver: None,
+        filled: Vec::new(),
     })
 }
 
@@ -68,6 +69,7 @@ fn from_level0(src: &Source<'_>, level: fn(&Image, usize, usize, Edges) -> Image
     MipChain {
         levels: out,
         solver: None,
+        filled: Vec::new(),
     }
 }
 

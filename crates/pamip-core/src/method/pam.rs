@@ -13,10 +13,15 @@ use crate::measure::{CellGrid, SurfaceMeasure};
 pub(crate) fn build_tent(src: &Source<'_>) -> Result<MipChain> {
     let measure = src.measure()?;
     let mut levels = vec![src.level0.clone()];
-    levels.extend(tent_levels(src.level0, measure, src.edges));
+    let mut filled = vec![Vec::new()];
+    for (level, f) in tent_levels(src.level0, measure, src.edges) {
+        levels.push(level);
+        filled.push(f);
+    }
     Ok(MipChain {
         levels,
         solver: None,
+        filled,
     })
 }
 
@@ -28,8 +33,13 @@ pub(crate) fn tent_bytes(w: usize, h: usize, channels: usize) -> u64 {
 }
 
 /// `pam-tent` levels `1..L`: `c_lk = integral(phi_lk f rho) / integral(phi_lk rho)`, exact on
-/// the coarse grids; texels whose hat never meets the surface are gutter-filled.
-pub(crate) fn tent_levels(level0: &Image, measure: &SurfaceMeasure, edges: Edges) -> Vec<Image> {
+/// the coarse grids; texels whose hat never meets the surface are gutter-filled. Each level
+/// with the texels its gutter filling set (see [`MipChain::filled`]).
+pub(crate) fn tent_levels(
+    level0: &Image,
+    measure: &SurfaceMeasure,
+    edges: Edges,
+) -> Vec<(Image, Vec<bool>)> {
     let mut out = Vec::new();
     let ch = level0.channels;
     let mut grid = CellGrid::first(measure, Some(level0));
@@ -49,6 +59,7 @@ pub(crate) fn tent_levels(level0: &Image, measure: &SurfaceMeasure, edges: Edges
                 }
             }
         }
+        let filled = crate::fill::filled_mask(&used);
         if used.iter().any(|&u| u) {
             push_pull(&mut img, &used, edges);
         } else {
@@ -56,7 +67,7 @@ pub(crate) fn tent_levels(level0: &Image, measure: &SurfaceMeasure, edges: Edges
             // to tell from rounding): the plain tent, as an image-space method would.
             img = crate::resample::tent_level(level0, w, h, edges);
         }
-        out.push(img);
+        out.push((img, filled));
         grid = g.coarser();
     }
     out

@@ -78,7 +78,7 @@ pub const MSFT_TEXTURE_DDS: &str = "MSFT_texture_dds";
 
 /// How `pamip gltf` processes an asset. In JSON (a batch manifest's `options`, the stamps)
 /// its fields are flat: `method`, `codec`, `normal_codec`, `alpha`, `alpha_coverage`,
-/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance` and `gutter`.
+/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance`, `gutter` and `gutter_fill`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(from = "wire::Options", into = "wire::Options")]
 pub struct GltfOptions {
@@ -100,7 +100,7 @@ pub struct GltfOptions {
     /// every level, with the material's `alphaCutoff` as the reference.
     pub mask_coverage: bool,
     /// The solver (`--tolerance`; its cancel token stops the run, a binding's Ctrl-C) and the
-    /// gutter policy (`--gutter`).
+    /// gutter policy (`--gutter`, `--gutter-fill`).
     pub process: ProcessOptions,
 }
 
@@ -167,7 +167,7 @@ mod wire {
 
     use crate::channels::AlphaMode;
     use crate::encode::{etc1s::Etc1sOptions, uastc::UastcOptions, Codec, CodecSettings};
-    use crate::gutter::Gutter;
+    use crate::gutter::{Gutter, GutterFill};
     use crate::method::{Method, SolveOptions};
     use crate::pipeline::ProcessOptions;
 
@@ -189,6 +189,9 @@ mod wire {
         #[serde(skip_serializing_if = "is_default_tolerance")]
         tolerance: f64,
         gutter: Gutter,
+        /// Always written: own gutters changed the default outputs, so stamps made before
+        /// this option existed (push-pull) must not match.
+        gutter_fill: GutterFill,
     }
 
     fn is_default_tolerance(t: &f64) -> bool {
@@ -215,6 +218,7 @@ mod wire {
                 zstd_level: o.settings.zstd_level,
                 tolerance: o.process.solve.tolerance,
                 gutter: o.process.gutter,
+                gutter_fill: o.process.gutter_fill,
             }
         }
     }
@@ -224,6 +228,7 @@ mod wire {
             let mut process = ProcessOptions::default();
             process.solve.tolerance = w.tolerance;
             process.gutter = w.gutter;
+            process.gutter_fill = w.gutter_fill;
             super::GltfOptions {
                 method: w.method,
                 codec: w.codec,

@@ -9,7 +9,8 @@
 //! 3. each method built, guarded (a failure or a panic loses that method only);
 //! 4. the objectives evaluated, on the chains as the methods made them;
 //! 5. the chains finished ([`Channels::after`]: un-premultiplied, renormalised, coverage);
-//! 6. the surface methods' gutters compacted ([`crate::gutter`]);
+//! 6. the surface methods' gutters: level 0's own content kept where it continues the charts,
+//!    then compacted ([`crate::gutter`]);
 //! 7. the stored values of every level ([`Texture::to_stored`]).
 
 use std::path::Path;
@@ -19,6 +20,7 @@ use crate::chain::{MipChain, SolverReport};
 use crate::channels::Channels;
 use crate::edge::Edges;
 use crate::error::{Error, Result};
+use crate::gutter::{Gutter, GutterFill, OwnGutter, OwnReport};
 use crate::image::Image;
 use crate::limits::{estimate_memory, format_bytes, Limits, MeasurePlan, MemoryEstimate, RunShape};
 use crate::measure::{MeasureStats, Needs, SurfaceMeasure};
@@ -195,6 +197,9 @@ pub struct Chains {
     /// The surface method that `box` replaced, when [`ChainRequest::box_fallback`] found
     /// nothing to measure (the caller warns).
     pub fell_back: Option<Method>,
+    /// What the own gutter's continuation test decided, when it ran (a surface method with
+    /// a band and `--gutter-fill own`), and its seconds.
+    pub own_gutter: Option<(OwnReport, f64)>,
 }
 
 impl Chains {
@@ -282,15 +287,31 @@ pub fn make_chains(
         _ => (vec![None; built.len()], None),
     };
     // Last, so that the alpha coverage and the push-pull of un-premultiplying see the full
-    // gutters: the blocks no sample reaches become flat.
+    // gutters: level 0's own content where it continues the charts, then the blocks no
+    // sample reaches become flat (docs/design.md section 3).
     let reach = measure.as_ref().and_then(|m| req.process.gutter.reach(m));
+    let surface = built.iter().any(|(m, ..)| m.uses_surface());
+    let own = match (&measure, req.process.gutter, req.process.gutter_fill) {
+        (Some(m), Gutter::Band(_), GutterFill::Own) if surface => {
+            let t = Instant::now();
+            let own = own_gutter(&builder, m, &req.channels, level0.as_ref(), tex, req.edges)?;
+            Some((own, t.elapsed().as_secs_f64()))
+        }
+        _ => None,
+    };
+    drop(builder);
     drop(measure);
     let mut chains = Vec::with_capacity(built.len());
     for ((m, mut chain, seconds), objective) in built.into_iter().zip(objectives) {
         req.channels
             .after(&mut chain, level0.as_ref(), tex, req.edges);
-        if let (Some(r), true) = (&reach, m.uses_surface()) {
-            r.compact(&mut chain.levels);
+        if m.uses_surface() {
+            if let Some((o, _)) = &own {
+                o.keep(&mut chain.levels, &chain.filled);
+            }
+            if let Some(r) = &reach {
+                r.compact(&mut chain.levels, own.as_ref().map(|o| &o.0));
+            }
         }
         let levels = chain.levels.iter().map(|l| tex.to_stored(l)).collect();
         chains.push(MadeChain {
@@ -309,7 +330,29 @@ pub fn make_chains(
         measure_seconds,
         objective_seconds,
         fell_back,
+        own_gutter: own.map(|(o, s)| (o.report(), s)),
     })
+}
+
+/// The own gutter of `tex` (docs/design.md section 3, "Own gutters"): the continuation test on
+/// level 0 in the stored encoding, and `box`'s chain finished as the methods' chains are.
+fn own_gutter(
+    builder: &MipBuilder,
+    measure: &SurfaceMeasure,
+    channels: &Channels,
+    level0: Option<&Image>,
+    tex: &Texture,
+    edges: Edges,
+) -> Result<OwnGutter> {
+    let mut boxed = builder.build(Method::Box)?;
+    channels.after(&mut boxed, level0, tex, edges);
+    let stored = tex.to_stored(&tex.image);
+    Ok(OwnGutter::new(
+        &stored,
+        &measure.texel_areas(),
+        edges,
+        boxed.levels,
+    ))
 }
 
 /// Measures `mesh` (read from `file`) over a `w x h` texture, for what `needs` says. The one

@@ -74,7 +74,13 @@ pub struct Report {
     pub failed: Vec<MethodFailure>,
     /// The memory the run was estimated to need, and its budget (bytes).
     pub memory: MemoryReport,
-    /// Seconds per stage: `load`, `measure`, each method by name, `write`.
+    /// What the own gutter's continuation test decided (docs/design.md section 3, "Own
+    /// gutters"), when it ran: regions of the empty space, those that continue their charts,
+    /// and their texels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub own_gutter: Option<crate::gutter::OwnReport>,
+    /// Seconds per stage: `load`, `measure`, each method by name, `gutter` (the continuation
+    /// test, when it ran), `write`.
     pub timings: serde_json::Map<String, serde_json::Value>,
 }
 
@@ -230,6 +236,9 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
     if let Some(s) = made.objective_seconds {
         record(&mut timings, "objective", s);
     }
+    if let Some((_, s)) = made.own_gutter {
+        record(&mut timings, "gutter", s);
+    }
     let tex = &loaded.texture;
     let (w, h) = (tex.image.width, tex.image.height);
 
@@ -260,6 +269,7 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
             })
             .collect(),
         memory,
+        own_gutter: made.own_gutter.map(|(r, _)| r),
         timings,
     })
 }

@@ -10,7 +10,7 @@ use crate::color::ColorSpace;
 use crate::edge::EdgeMode;
 use crate::encode::CodecOptions;
 use crate::error::{Error, Result};
-use crate::gutter::Gutter;
+use crate::gutter::{Gutter, GutterFill};
 use crate::limits::Limits;
 use crate::method::{Method, SolveOptions};
 use crate::write::FileFormat;
@@ -39,6 +39,10 @@ pub struct ProcessOptions {
     pub solve: SolveOptions,
     /// How far the surface methods' gutter colours reach at levels `1..L` (`--gutter`).
     pub gutter: Gutter,
+    /// What those colours are within a band (`--gutter-fill`): level 0's own where it
+    /// continues the charts (the default), or push-pull. [`Gutter::Full`] is push-pull
+    /// everywhere whatever this says.
+    pub gutter_fill: GutterFill,
 }
 
 impl ProcessOptions {

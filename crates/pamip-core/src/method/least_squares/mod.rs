@@ -258,15 +258,10 @@ fn build(src: &Source<'_>, trilinear: bool, constrained: bool) -> Result<MipChai
         constrained,
     };
     // The solver's peak is the chain's: hold no copy of level 0 meanwhile.
-    let (levels, report) = levels(src.level0, measure, src.edges, method, src.options);
+    let solved = levels(src.level0, measure, src.edges, method, src.options);
     // A cancelled solve stopped early: its levels are not a result.
     src.options.cancel.check()?;
-    let mut out = vec![src.level0.clone()];
-    out.extend(levels);
-    Ok(MipChain {
-        levels: out,
-        solver: Some(report),
-    })
+    Ok(solved.chain(src.level0))
 }
 
 /// Working set of the least-squares methods beside the assembly's dense moments (calibrated
@@ -276,14 +271,38 @@ pub(crate) fn working_bytes(w: usize, h: usize, channels: usize) -> u64 {
     moment_grid_bytes(w, h, channels) + 24 * n + 2 * n * c * F32
 }
 
-/// Levels `1..L` of a least-squares method, and what the solver reached.
+/// Levels `1..L` of a least-squares method, what the solver reached, and the texels its gutter
+/// filling set.
+pub(crate) struct Solved {
+    pub levels: Vec<Image>,
+    pub report: SolverReport,
+    /// Per level `1..L` (`filled[l - 1]`), see [`MipChain::filled`].
+    pub filled: Vec<Vec<bool>>,
+}
+
+impl Solved {
+    /// The chain: `level0` and the solved levels.
+    pub fn chain(self, level0: &Image) -> MipChain {
+        let mut levels = vec![level0.clone()];
+        levels.extend(self.levels);
+        let mut filled = vec![Vec::new()];
+        filled.extend(self.filled);
+        MipChain {
+            levels,
+            solver: Some(self.report),
+            filled,
+        }
+    }
+}
+
+/// Levels `1..L` of a least-squares method.
 fn levels(
     level0: &Image,
     measure: &SurfaceMeasure,
     edges: Edges,
     method: LsMethod,
     opts: &SolveOptions,
-) -> (Vec<Image>, SolverReport) {
+) -> Solved {
     let asm = system::assemble_with(measure, level0, method.trilinear);
     solve_assembly(&asm, level0.channels, edges, method, opts)
 }
@@ -294,7 +313,7 @@ fn solve_assembly(
     edges: Edges,
     method: LsMethod,
     opts: &SolveOptions,
-) -> (Vec<Image>, SolverReport) {
+) -> Solved {
     let mut out: Vec<Image> = asm
         .levels
         .iter()
@@ -340,10 +359,16 @@ fn solve_assembly(
             used.push(u);
         }
     }
+    let mut filled = Vec::with_capacity(out.len());
     for (img, used) in out.iter_mut().zip(&used) {
         push_pull(img, used, edges);
+        filled.push(crate::fill::filled_mask(used));
     }
-    (out, report)
+    Solved {
+        levels: out,
+        report,
+        filled,
+    }
 }
 
 #[cfg(test)]

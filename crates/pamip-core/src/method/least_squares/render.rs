@@ -22,7 +22,7 @@
 use super::footprint::Footprint;
 use super::operator::{Block, Coefs};
 use super::system::{self, Assembly};
-use super::{solve_assembly, LsMethod};
+use super::{solve_assembly, LsMethod, Solved};
 use crate::chain::{MipChain, SolverReport};
 use crate::edge::Edges;
 use crate::error::Result;
@@ -44,13 +44,7 @@ pub(crate) fn render_bytes(w: usize, h: usize, channels: usize) -> u64 {
 /// `pam-render`.
 pub(crate) fn build_render(src: &Source<'_>) -> Result<MipChain> {
     let measure = src.measure()?;
-    let (levels, report) = levels(src.level0, measure, src.edges, src.options, 1.0);
-    let mut out = vec![src.level0.clone()];
-    out.extend(levels);
-    Ok(MipChain {
-        levels: out,
-        solver: Some(report),
-    })
+    Ok(levels(src.level0, measure, src.edges, src.options, 1.0).chain(src.level0))
 }
 
 /// Levels `1..L` of `pam-render` with footprints `scale` times a pixel's (`1` is the method).
@@ -60,15 +54,16 @@ pub(crate) fn levels(
     edges: Edges,
     opts: &SolveOptions,
     scale: f64,
-) -> (Vec<Image>, SolverReport) {
+) -> Solved {
     let Some(asm) = assembly(level0, measure, edges, scale) else {
-        return (
-            Vec::new(),
-            SolverReport {
+        return Solved {
+            levels: Vec::new(),
+            report: SolverReport {
                 iterations: Vec::new(),
                 relative_residual: 0.0,
             },
-        );
+            filled: Vec::new(),
+        };
     };
     let method = LsMethod {
         trilinear: false,
@@ -329,7 +324,7 @@ mod tests {
             tolerance: 1e-10,
             ..SolveOptions::default()
         };
-        let (levels, _) = super::levels(&img, &m, edges, &opts, 0.0);
+        let levels = super::levels(&img, &m, edges, &opts, 0.0).levels;
         let pbc = MipBuilder::new(&img, edges)
             .with_measure(&m)
             .with_solve_options(opts)

@@ -233,7 +233,7 @@ fn warm_start_is_pam_tent() {
     let img = noise(40, 24, 3, 9);
     let asm = assemble(&m, &img);
     let tent = crate::method::pam::tent_levels(&img, &m, Edges::both(EdgeMode::Clamp));
-    for (li, t) in tent.iter().enumerate() {
+    for (li, (t, _)) in tent.iter().enumerate() {
         let sys = Problem::new(&asm, Kind::Bilinear(li), 1e-4);
         for j in 0..t.texels() {
             if sys.used[0][j] {

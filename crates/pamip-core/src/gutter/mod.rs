@@ -1,12 +1,21 @@
-//! The gutter policy at levels `1..L` (docs/design.md section 3, "Gutter filling"): which of the
-//! push-pull colours ([`crate::fill`]) a chain keeps.
+//! The gutter policy at levels `1..L` (docs/design.md section 3, "Gutter filling" and "Own
+//! gutters"): what the surface methods' unused texels show.
 //!
-//! Push-pull fills the whole empty space with smooth chart colours, which costs bits at every
-//! level although no sample reads most of it. [`Reach::compact`] keeps the filled colours only on
-//! the texels some GPU sample taken on the surface can reach (a band of `N` texels of each level
-//! around the texels the surface touches, rounded out to the 4x4 blocks of block compression) and
-//! sets every other block to one flat colour, which every block codec and zstd store in almost
-//! nothing. Level 0 never changes. [`Gutter`] is the option (`--gutter N|full`).
+//! Push-pull ([`crate::fill`]) fills the whole empty space with smooth chart colours, which costs
+//! bits at every level although no sample reads most of it, and replaces the texture's own
+//! empty-space content even where that content already continues the charts. Two policies, run
+//! by the chain stage on every surface method's chain:
+//!
+//! * [`OwnGutter::keep`] (`--gutter-fill own`, the default): in the regions of level 0's empty
+//!   space that continue the charts they border ([`Regions`]), the unused texels take `box`'s
+//!   values, level 0's own content as `box` filters it; push-pull stays in the others.
+//! * [`Reach::compact`]: the filled colours are kept only on the texels some GPU sample taken on
+//!   the surface can reach (a band of `N` texels of each level around the texels the surface
+//!   touches, rounded out to the 4x4 blocks of block compression); every other block becomes one
+//!   flat colour, which every block codec and zstd store in almost nothing.
+//!
+//! Level 0 never changes. [`Gutter`] is the band option (`--gutter N|full`), [`GutterFill`] the
+//! fill (`--gutter-fill own|push-pull`); `--gutter full` is push-pull everywhere.
 
 use std::fmt;
 use std::str::FromStr;
@@ -15,6 +24,9 @@ use crate::edge::{EdgeMode, Edges};
 use crate::image::{level_count, level_size, Image};
 use crate::measure::SurfaceMeasure;
 use crate::resample::for_each_row;
+
+mod own;
+pub use own::{OwnGutter, OwnReport, Regions, CHART_RADIUS, TOLERANCE};
 
 /// How far the gutter filling's chart colours reach at levels `1..L` (docs/design.md section 3,
 /// "Gutter filling"; `--gutter`).
@@ -83,6 +95,48 @@ impl<'de> serde::Deserialize<'de> for Gutter {
         match Raw::deserialize(d)? {
             Raw::N(n) => Ok(Gutter::Band(n)),
             Raw::S(s) => s.parse().map_err(serde::de::Error::custom),
+        }
+    }
+}
+
+/// What the surface methods' unused texels at levels `1..L` show within a [`Gutter::Band`]
+/// (docs/design.md section 3, "Own gutters"; `--gutter-fill`). [`Gutter::Full`] is push-pull
+/// everywhere, whatever this says.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum GutterFill {
+    /// Level 0's own empty-space content, filtered as `box` filters it, in the regions of the
+    /// empty space that continue their charts ([`OwnGutter`]); push-pull in the others.
+    #[default]
+    Own,
+    /// Push-pull everywhere (the chart colours blended outward, [`crate::fill`]).
+    PushPull,
+}
+
+impl GutterFill {
+    pub const NAMES: [&'static str; 2] = ["own", "push-pull"];
+}
+
+impl fmt::Display for GutterFill {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            GutterFill::Own => "own",
+            GutterFill::PushPull => "push-pull",
+        })
+    }
+}
+
+impl FromStr for GutterFill {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "own" => Ok(GutterFill::Own),
+            "push-pull" => Ok(GutterFill::PushPull),
+            _ => Err(format!(
+                "unknown gutter fill '{s}' (expected own or push-pull)"
+            )),
         }
     }
 }
@@ -158,19 +212,28 @@ impl Reach {
     }
 
     /// Sets every texel of the blocks of levels `1..L` that no sample reaches to one flat
-    /// colour per level: the mean of the kept blocks that border them (the chart colours the
-    /// flat region meets, so that even a sample that strayed past the band would see the
-    /// charts' own colours, never the background). Level 0 and the kept blocks are left bit
-    /// for bit as they are.
-    pub fn compact(&self, levels: &mut [Image]) {
+    /// colour per level: with `own`, where some of those texels may take level 0's own value
+    /// ([`OwnGutter::eligible`]), the mean of their own values (on Spot, its background
+    /// colour itself); otherwise the mean of the kept blocks that border them (the chart
+    /// colours the flat region meets). Either way a sample that strayed past the band would
+    /// see the charts' own colours, never the background. Level 0 and the kept blocks are
+    /// left bit for bit as they are.
+    pub fn compact(&self, levels: &mut [Image], own: Option<&OwnGutter>) {
         assert_eq!(
             levels.len(),
             self.levels.len(),
             "Reach::compact: one mask per level"
         );
-        for (level, (bw, bh, keep)) in levels.iter_mut().zip(&self.levels).skip(1) {
+        for (l, (level, (bw, bh, keep))) in levels.iter_mut().zip(&self.levels).enumerate().skip(1)
+        {
             let (bw, bh) = (*bw, *bh);
-            let Some(flat) = border_mean(level, bw, bh, keep) else {
+            if keep.iter().all(|&k| k) {
+                continue;
+            }
+            let flat = own
+                .and_then(|o| own_mean(o, l, bw, keep))
+                .or_else(|| border_mean(level, bw, bh, keep));
+            let Some(flat) = flat else {
                 continue;
             };
             let (w, ch) = (level.width, level.channels);
@@ -185,6 +248,27 @@ impl Reach {
             for_each_row(&mut level.data, w * ch, row);
         }
     }
+}
+
+/// The mean own value of the texels of level `l`'s blocks that are not kept and may take
+/// level 0's own value; `None` when there is none.
+fn own_mean(own: &OwnGutter, l: usize, bw: usize, keep: &[bool]) -> Option<Vec<f32>> {
+    let (image, eligible) = (own.own(l), own.eligible(l));
+    let ch = image.channels;
+    let mut sum = vec![0.0f64; ch];
+    let mut n = 0usize;
+    for y in 0..image.height {
+        for x in 0..image.width {
+            if keep[(y / 4) * bw + x / 4] || !eligible[y * image.width + x] {
+                continue;
+            }
+            for (s, v) in sum.iter_mut().zip(image.texel(x, y)) {
+                *s += f64::from(*v);
+            }
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum.iter().map(|s| (s / n as f64) as f32).collect())
 }
 
 /// The mean colour of the kept blocks of a level that touch (8-neighbourhood) a block that is
@@ -347,7 +431,7 @@ mod tests {
                         })
                         .collect();
                     let orig = levels.clone();
-                    reach.compact(&mut levels);
+                    reach.compact(&mut levels, None);
                     assert_eq!(levels[0], orig[0], "level 0 never changes");
                     for l in 1..levels.len() {
                         let (lw, lh) = level_size(w, h, l);
@@ -410,6 +494,23 @@ mod tests {
             assert_eq!(g.to_string().parse::<Gutter>(), Ok(g));
             let j = serde_json::to_string(&g).unwrap();
             assert_eq!(serde_json::from_str::<Gutter>(&j).unwrap(), g);
+        }
+        assert_eq!(GutterFill::default(), GutterFill::Own);
+        assert!("both"
+            .parse::<GutterFill>()
+            .unwrap_err()
+            .contains("push-pull"));
+        for (f, name) in [GutterFill::Own, GutterFill::PushPull]
+            .into_iter()
+            .zip(GutterFill::NAMES)
+        {
+            assert_eq!(f.to_string(), name);
+            assert_eq!(name.parse::<GutterFill>(), Ok(f));
+            assert_eq!(serde_json::to_string(&f).unwrap(), format!("\"{name}\""));
+            assert_eq!(
+                serde_json::from_str::<GutterFill>(&format!("\"{name}\"")).unwrap(),
+                f
+            );
         }
     }
 }
