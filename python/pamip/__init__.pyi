@@ -49,6 +49,7 @@ def mip_chain(
     alpha: Alpha = "straight",
     alpha_coverage: Optional[float] = None,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     v_up: bool = False,
     gutter: Union[int, Literal["full"], None] = None,
@@ -69,6 +70,8 @@ def mip_chain(
     alpha: "straight" or "premultiplied" (colour weighted by alpha while filtering).
     alpha_coverage: keep the fraction of texels with alpha >= this at every level.
     tolerance: the least-squares methods' relative residual, in (0, 1).
+    fit_for: the sampler pam-render fits the chain for: "trilinear", "anisotropic" (16x) or
+        "both" (the CLI's --fit-for; the other methods ignore it).
     max_memory: the run's memory budget, bytes or "4GiB"; None: physical memory.
     v_up: the UVs have v = 0 at the bottom row (OBJ, Blender), not the top (glTF).
     gutter: how far the surface methods' chart colours reach into the empty space at
@@ -83,9 +86,11 @@ def mip_chain(
     the last 1 x 1. They are exactly the levels `pamip generate` writes (PNG for 8- and
     16-bit; the float KTX2 for float32) for the same mesh and texture.
 
-    Raises InputError (bad arrays: shapes, dtypes, NaN, empty, indices out of range),
-    UsageError (bad options), LimitError (size, UV range, memory), KeyboardInterrupt
-    (Ctrl-C: the solve stops at its next iteration).
+    Raises InputError (bad arrays: shapes, dtypes, NaN, infinite or huge float samples,
+    empty, indices out of range), UsageError (bad options, an argument of the wrong type or
+    an integer out of its range, naming the argument), LimitError (size, UV range, memory;
+    checked from the shapes before anything is copied), KeyboardInterrupt (Ctrl-C: the
+    solve stops at its next iteration). Any byte order is accepted.
     """
 
 def write_ktx2(
@@ -135,6 +140,7 @@ def generate(
     alpha: Alpha = "straight",
     alpha_coverage: Optional[float] = None,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     uastc_quality: int = 2,
     zstd_level: int = 18,
@@ -157,6 +163,7 @@ def process_gltf(
     alpha_coverage: Optional[float] = None,
     mask_coverage: bool = True,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     uastc_quality: int = 2,
     zstd_level: int = 18,
@@ -187,6 +194,7 @@ def eval(
     plane_texture_size: int = 512,
     images: int = 4,
     tolerance: float = 1e-6,
+    fit_for: str = "both",
     max_memory: Optional[Size] = None,
     gutter: Union[int, Literal["full"], None] = None,
     gutter_fill: Optional[Literal["own", "push-pull"]] = None,

@@ -29,8 +29,12 @@ pub struct BenchArgs {
     /// Texture of the mesh (default: the one the mesh file names).
     #[arg(long, short = 't', value_name = "IMAGE")]
     texture: Option<PathBuf>,
-    /// Runs per cell; the fastest is reported (robust against a noisy machine).
-    #[arg(long, default_value_t = 3)]
+    /// Runs per cell, 1 to 1000; the fastest is reported (robust against a noisy machine).
+    #[arg(
+        long,
+        default_value_t = 3,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=pamip::limits::MAX_REPEAT as u64)
+    )]
     repeat: usize,
     /// Print one JSON object (`results`: one row per size and method) instead of the table.
     #[arg(long)]
@@ -46,6 +50,8 @@ pub struct BenchArgs {
     /// that would need more stops with an error that says how much.
     #[arg(long, value_name = "SIZE", value_parser = super::parse_size)]
     max_memory: Option<u64>,
+    #[command(flatten)]
+    fit_for: super::FitForArg,
 }
 
 #[derive(serde::Serialize)]
@@ -72,6 +78,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let limits = Limits {
         max_memory: a.max_memory,
+    };
+    let solve = pamip::method::SolveOptions {
+        fit_for: a.fit_for.fit_for,
+        ..Default::default()
     };
     let mut methods = vec![Method::Box];
     let chosen = if a.methods.is_empty() {
@@ -115,11 +125,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 &limits,
             )?;
             let ex = pamip::demo::example(size);
-            let texture = Texture {
-                image: ex.texture,
-                format,
-                color: ColorSpace::Linear,
-            };
+            let texture = Texture::from_working(ex.texture, format, ColorSpace::Linear);
             (file.to_path_buf(), ex.mesh, texture, EXAMPLE.to_string())
         }
     };
@@ -143,15 +149,15 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let mut rows = Vec::new();
     for &size in &a.sizes {
-        let mut img = Texture {
-            image: resample(&source.image, size, size),
-            format: source.format,
-            color: source.color,
-        };
+        let mut img = Texture::from_working(
+            resample(&source.image, size, size),
+            source.format,
+            source.color,
+        );
         let mut box_secs = f64::NAN;
         for &m in &methods {
             let (secs, peak, iterations) =
-                time_method(&file, &mesh, &mut img, edges, m, a.repeat.max(1))?;
+                time_method(&file, &mesh, &mut img, edges, m, a.repeat.max(1), solve)?;
             if m == Method::Box {
                 box_secs = secs;
             }
@@ -244,12 +250,14 @@ fn time_phases(
     println!("| size | box | measure | {} |", names.join(" | "));
     println!("| --- |{}", " --- |".repeat(names.len() + 2));
     for &size in &a.sizes {
-        let mut img = Texture {
-            image: resample(&source.image, size, size),
-            format: source.format,
-            color: source.color,
-        };
-        let (box_secs, _, _) = time_method(file, mesh, &mut img, edges, Method::Box, repeat)?;
+        let mut img = Texture::from_working(
+            resample(&source.image, size, size),
+            source.format,
+            source.color,
+        );
+        let solve = pamip::method::SolveOptions::default();
+        let (box_secs, _, _) =
+            time_method(file, mesh, &mut img, edges, Method::Box, repeat, solve)?;
         let mut measure_secs = f64::INFINITY;
         let mut measure = None;
         for _ in 0..repeat {
@@ -301,12 +309,14 @@ fn time_method(
     edges: Edges,
     m: Method,
     repeat: usize,
+    solve: pamip::method::SolveOptions,
 ) -> anyhow::Result<(f64, usize, Option<Vec<usize>>)> {
     let methods = [m];
-    let request = ChainRequest {
+    let mut request = ChainRequest {
         measure_always: false,
         ..ChainRequest::new(file, mesh, edges, &methods)
     };
+    request.process.solve = solve;
     let mut best = f64::INFINITY;
     let mut iterations = None;
     let base = alloc_peak::reset();

@@ -200,10 +200,11 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
             settings: a.encoder.settings(),
         },
     };
-    eval::load::check_distances(&opts)?;
+    opts.check()?;
     let plan = OutputPlan::new().with_hint("choose another --out");
     let scene = scene_opts.load(a.scene.views, &opts.methods, &plan)?;
     eval::plan_outputs(&scene, &opts, &a.out, &plan)?;
+    eval::check_memory(&scene, &opts, &scene_opts.limits, 0)?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = ProgressBar::new(0);
         b.set_style(
@@ -259,17 +260,27 @@ pub fn run_eval(a: EvalArgs) -> anyhow::Result<()> {
             }
         );
         println!(
-            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>11} {:>13}",
-            "rank", "method", "RMSE", "PSNR dB", "pooled", "worse/box", "max RMSE/box"
+            "  {:>4}  {:<26} {:>9} {:>9} {:>9} {:>7} {:>7} {:>11} {:>13}",
+            "rank",
+            "method",
+            "RMSE",
+            "PSNR dB",
+            "pooled",
+            "FLIP",
+            "pooled",
+            "worse/box",
+            "max RMSE/box"
         );
         for s in &report.summary {
             println!(
-                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>11} {:>13}",
+                "  {:>4}  {:<26} {:>9.5} {:>9.2} {:>9.5} {:>7.4} {:>7.4} {:>11} {:>13}",
                 s.rank,
                 s.method,
                 s.rmse,
                 s.psnr,
                 s.rmse_pooled,
+                s.flip,
+                s.flip_pooled,
                 s.worse_than_box
                     .map(|n| n.to_string())
                     .unwrap_or_else(|| "-".into()),
@@ -297,6 +308,14 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     if !(a.distance > 0.0 && a.distance.is_finite()) {
         anyhow::bail!("--distance must be positive (got {})", a.distance);
     }
+    if a.view >= pamip::limits::MAX_VIEWS {
+        return Err(pamip::Error::Limit(format!(
+            "--view {} is out of range; views go from 0 to {}",
+            a.view,
+            pamip::limits::MAX_VIEWS - 1
+        ))
+        .into());
+    }
     let views = a.scene.views.max(a.view + 1);
     let method = a.method.unwrap_or(Method::Box);
     let methods = [method];
@@ -311,10 +330,20 @@ pub fn run_render(a: RenderArgs) -> anyhow::Result<()> {
     };
     // Refused before any work when it would replace an input.
     plan.output(&a.out)?;
+    // One chain and one render (no strip), within the memory budget before either is made.
+    let render_opts = Options {
+        methods: methods.to_vec(),
+        distances: 1,
+        size: a.scene.size,
+        samples: a.scene.samples,
+        image_views: 0,
+        ..Options::default()
+    };
+    eval::check_memory(&scene, &render_opts, &scene_opts.limits, 0)?;
     let camera = scene.orbit.camera(view, a.distance, a.scene.size);
     let frame = Frame::new(&scene.mesh, &camera);
     let process = a.scene.process.options()?;
-    let (chains, _) = eval::make_scene_chains(&scene, &methods, process, &mut |_| {})?;
+    let (chains, _, _) = eval::make_scene_chains(&scene, &methods, process, &mut |_| {})?;
     let stored = eval::as_stored(&scene.texture, &chains[0].levels);
     let r = if a.truth {
         render::truth(&frame, &stored[0], scene.edges, a.scene.samples)

@@ -93,13 +93,15 @@ struct Common {
     encoder: CodecArgs,
 }
 
-/// `--tolerance`, `--gutter` and `--gutter-fill`: how chains are made, the same options in
-/// every command that makes them.
+/// `--tolerance`, `--fit-for`, `--gutter` and `--gutter-fill`: how chains are made, the same
+/// options in every command that makes them.
 #[derive(Args, Debug, Clone)]
 pub struct ProcessArgs {
     /// Relative residual at which the least-squares methods stop (docs/design.md section 5).
     #[arg(long, value_name = "T", default_value_t = pamip::method::SolveOptions::DEFAULT_TOLERANCE, value_parser = parse_tolerance)]
     pub tolerance: f64,
+    #[command(flatten)]
+    pub fit_for: FitForArg,
     #[command(flatten)]
     pub gutter: GutterArg,
 }
@@ -122,6 +124,7 @@ impl ProcessArgs {
             ..ProcessOptions::default()
         };
         p.solve.tolerance = self.tolerance;
+        p.solve.fit_for = self.fit_for.fit_for;
         Ok(p)
     }
 }
@@ -151,6 +154,20 @@ pub fn parse_gutter(s: &str) -> Result<pamip::gutter::Gutter, String> {
 }
 
 pub fn parse_gutter_fill(s: &str) -> Result<pamip::gutter::GutterFill, String> {
+    s.parse()
+}
+
+/// `--fit-for`, the same option in every command that builds chains.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct FitForArg {
+    /// The sampler pam-render fits its chain for: trilinear (no anisotropic filtering, as
+    /// three.js by default), anisotropic (16x anisotropic filtering, as engines commonly force)
+    /// or both (half the views each). The other methods ignore it (docs/design.md section 9).
+    #[arg(long = "fit-for", value_name = "SAMPLER", default_value_t = pamip::method::FitFor::default(), value_parser = parse_fit_for)]
+    pub fit_for: pamip::method::FitFor,
+}
+
+pub fn parse_fit_for(s: &str) -> Result<pamip::method::FitFor, String> {
     s.parse()
 }
 
@@ -270,7 +287,7 @@ fn parse_format(s: &str) -> Result<FileFormat, String> {
 fn parse_tolerance(s: &str) -> Result<f64, String> {
     let t: f64 = s.parse().map_err(|_| {
         format!(
-            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {})",
+            "'{s}' is not a number; give a tolerance between 0 and 1 (such as {:e})",
             pamip::method::SolveOptions::DEFAULT_TOLERANCE
         )
     })?;
@@ -432,6 +449,21 @@ fn demo(a: DemoArgs) -> anyhow::Result<()> {
         ..pipeline::ChainRequest::new(&mesh, &demo_mesh, edges, &job.methods)
     };
     request.check_memory(&info, &job.output.formats, &job.limits)?;
+    // Every file the run writes (the example, then every chain's) planned before the example
+    // is written: one that is a FIFO, socket or block device stops it with nothing written.
+    let check = pamip::write::OutputPlan::new().with_hint("choose another --out");
+    for f in ["demo.obj", "demo.mtl", "demo_texture.png"] {
+        check.output(a.out.join(f))?;
+    }
+    let levels = pamip::image::level_count(n, n);
+    for &m in &job.methods {
+        for f in job.output.unique_formats() {
+            for p in pipeline::output_paths(&a.out, "demo_texture", m, levels, f) {
+                check.output(&p)?;
+            }
+        }
+    }
+    drop(check);
     let ex = pamip::demo::example(n);
     pamip::demo::write_example(&ex, &a.out)?;
     drop(ex);

@@ -128,6 +128,7 @@ impl Channels {
                 // Normal maps are data: filter the stored values.
                 tex.image = tex.to_stored(&tex.image);
                 tex.color = ColorSpace::Linear;
+                tex.stored_level0 = None;
             }
             if tex.format.channels == 2 {
                 tex.image = rebuild_z(&tex.image);
@@ -241,12 +242,15 @@ fn unpremultiply(level: &mut Image, lo: f32, hi: f32, edges: Edges) {
         .chunks_exact(ch)
         .map(|t| t[ch - 1] >= MIN_ALPHA)
         .collect();
+    // In f64 and within f32's range: a wild float alpha (tiny beside huge colours) never
+    // turns a finite texel into an infinite one.
+    let (lo, hi) = (lo.max(-f32::MAX), hi.min(f32::MAX));
     level.data.par_chunks_mut(ch).for_each(|t| {
         let a = t[ch - 1];
         if a >= MIN_ALPHA {
-            t[..ch - 1]
-                .iter_mut()
-                .for_each(|c| *c = (*c / a).clamp(lo, hi));
+            t[..ch - 1].iter_mut().for_each(|c| {
+                *c = (f64::from(*c) / f64::from(a)).clamp(f64::from(lo), f64::from(hi)) as f32
+            });
         }
     });
     if used.iter().all(|&u| u) || !used.iter().any(|&u| u) {
@@ -327,8 +331,12 @@ fn match_coverage(level: &mut Image, reference: f32, target: f64, q: fn(f32) -> 
             }
         }
     };
+    // Only positive alphas move (a negative or zero one stays below the reference whatever
+    // the scale), so that a huge scale (a tiny alpha's `t / a`) never turns one infinite.
     level.data.par_chunks_mut(ch).for_each(|x| {
-        x[ch - 1] = (x[ch - 1] * scale).min(1.0);
+        if x[ch - 1] > 0.0 {
+            x[ch - 1] = (x[ch - 1] * scale).min(1.0);
+        }
     });
     // Texels of equal alpha at the boundary can make `want` unreachable by scaling alone:
     // move the texels nearest the reference across it, one quantisation step each.

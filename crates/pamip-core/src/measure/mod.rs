@@ -16,11 +16,13 @@ mod clip;
 pub(crate) mod grid;
 mod plan;
 mod pyramid;
+pub mod range;
 pub mod stretch;
 
 pub use plan::{max_cell_visits, MeasurePlan, MAX_UV};
 
 pub(crate) use pyramid::CellGrid;
+pub use range::{local_range, LocalRange};
 pub use stretch::Stretch;
 
 /// Cells of the coarse grid `G_1` (dense per-cell moments of the surface methods that
@@ -135,6 +137,8 @@ pub struct SurfaceMeasure {
     stats: MeasureStats,
     /// The footprint shape per block ([`Stretch`]), kept with the moments.
     stretch: Option<Stretch>,
+    /// The triangles measured (kept with the moments), for [`SurfaceMeasure::reweighted`].
+    mesh: Option<std::sync::Arc<Mesh>>,
 }
 
 /// One band of rows: runs of whole cells and cut cells, sorted by row, with row indexes.
@@ -191,7 +195,8 @@ impl SurfaceMeasure {
 
     /// Measures what `needs` says and no more: per-texel areas on the texel grid, or the nine
     /// moments of every cell of the base grid, and the stretch when asked for (the one
-    /// measurement of a run, for the union of its methods' [`Needs`]). Errors as
+    /// measurement of a run, for the union of its methods' [`Needs`]; with the stretch it keeps
+    /// its triangles too, for [`SurfaceMeasure::reweighted`]). Errors as
     /// [`SurfaceMeasure::try_new`].
     pub fn measure(
         mesh: &Mesh,
@@ -201,9 +206,12 @@ impl SurfaceMeasure {
         needs: Needs,
     ) -> Result<Self> {
         let (xa, ya) = Self::axes(width, height, edges, needs.moments);
-        let mut m = Self::build(mesh, width, height, edges, xa, ya, needs.moments)?;
+        let mut m = Self::build(mesh, width, height, edges, xa, ya, needs.moments, None)?;
         if needs.stretch {
             m.stretch = Some(Stretch::new(mesh, width, height, edges));
+            if needs.moments {
+                m.mesh = Some(std::sync::Arc::new(mesh.clone()));
+            }
         }
         Ok(m)
     }
@@ -215,6 +223,27 @@ impl SurfaceMeasure {
             moments: self.moments,
             stretch: self.stretch.is_some(),
         }
+    }
+
+    /// The same measurement with each triangle's density multiplied by `weight(triangle)`
+    /// (`rho_T w_T`; triangles of weight 0 or below, or not finite, carry nothing): the
+    /// weighted surface measure of a fit that counts some of the surface more than the rest
+    /// (`pam-render`'s view weights). The grids and the stretch are this measure's. `None`
+    /// for a measure that keeps no triangles (one without the moments and the stretch).
+    pub fn reweighted(
+        &self,
+        weight: impl Fn(&crate::mesh::Triangle) -> f64,
+    ) -> Option<Result<SurfaceMeasure>> {
+        let mesh = self.mesh.as_ref()?;
+        let weights: Vec<f64> = mesh.triangles.iter().map(weight).collect();
+        let (xa, ya) = (self.xa.clone(), self.ya.clone());
+        let (w, h, e) = (self.width, self.height, self.edges);
+        Some(
+            Self::build(mesh, w, h, e, xa, ya, true, Some(&weights)).map(|mut m| {
+                m.stretch = self.stretch.clone();
+                m
+            }),
+        )
     }
 
     /// Measures only the surface area each level-0 texel carries: all that `box-ignore` and
@@ -241,7 +270,7 @@ impl SurfaceMeasure {
     ) -> Result<MeasurePlan> {
         assert!(width > 0 && height > 0, "texture size must be positive");
         let (xa, ya) = Self::axes(width, height, edges, needs.moments);
-        plan::prepare(mesh, &xa, &ya, needs.moments).map(|p| p.2)
+        plan::prepare(mesh, &xa, &ya, needs.moments, None).map(|p| p.2)
     }
 
     fn axes(width: usize, height: usize, edges: Edges, moments: bool) -> (Axis, Axis) {
@@ -262,6 +291,7 @@ impl SurfaceMeasure {
         self.moments
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn build(
         mesh: &Mesh,
         width: usize,
@@ -270,10 +300,11 @@ impl SurfaceMeasure {
         xa: Axis,
         ya: Axis,
         moments: bool,
+        weights: Option<&[f64]>,
     ) -> Result<SurfaceMeasure> {
         assert!(width > 0 && height > 0, "texture size must be positive");
         let ny = ya.cells();
-        let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments)?;
+        let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments, weights)?;
 
         // Bin triangles by the bands of real rows they reach (after folding).
         let bands = ny.div_ceil(BAND_ROWS);
@@ -317,7 +348,9 @@ impl SurfaceMeasure {
             moments,
             bands,
             stats,
+            // Set by `measure` (a reweighted measure takes the stretch of the one it reweights).
             stretch: None,
+            mesh: None,
         })
     }
 

@@ -26,9 +26,11 @@
 //! end: a failed or interrupted evaluation leaves nothing.
 
 pub mod corpus;
+pub mod flip;
 pub mod html;
 pub mod images;
 pub mod load;
+pub mod overshoot;
 pub mod plot;
 
 use std::path::{Path, PathBuf};
@@ -183,6 +185,20 @@ pub struct Options {
     pub codec: CodecOptions,
 }
 
+impl Options {
+    /// The one check of an evaluation's options, before anything is loaded: methods,
+    /// distances, the solver, the codec ([`Error::Usage`] or [`Error::Limit`] naming the
+    /// option).
+    pub fn check(&self) -> Result<()> {
+        if self.methods.is_empty() {
+            return Err(Error::Usage("no method given".into()));
+        }
+        load::check_distances(self)?;
+        self.process.check()?;
+        self.codec.check(false)
+    }
+}
+
 impl Default for Options {
     fn default() -> Self {
         Options {
@@ -211,6 +227,8 @@ pub struct Row {
     pub psnr: Option<f64>,
     /// RMSE of linear working values.
     pub rmse_linear: f64,
+    /// Mean FLIP over the compared pixels ([`flip`]).
+    pub flip: f64,
     /// Mean level of detail the test render's probes used.
     pub mean_lod: f64,
     /// Pixels compared.
@@ -232,6 +250,9 @@ pub struct MethodSummary {
     /// RMSE over every compared pixel of every row together (close views, with more pixels,
     /// weigh more).
     pub rmse_pooled: f64,
+    /// Mean of the rows' FLIP, and FLIP over every compared pixel of every row.
+    pub flip: f64,
+    pub flip_pooled: f64,
     /// Rows (view, distance) where this method's RMSE is above `box`'s (null without `box`).
     pub worse_than_box: Option<usize>,
     /// The largest `rmse / rmse(box)` over rows (null without `box`).
@@ -248,6 +269,8 @@ pub struct Report {
     pub settings: serde_json::Value,
     pub results: Vec<Row>,
     pub summary: Vec<MethodSummary>,
+    /// Per method, how far its levels leave the local range of level 0 ([`overshoot`]).
+    pub overshoot: Vec<overshoot::Overshoot>,
     /// Seconds: `measure`, `chains`, `truth`, `render`, `images`, `total`.
     pub timings: serde_json::Map<String, serde_json::Value>,
 }
@@ -312,6 +335,95 @@ pub fn shipped(scene: &Scene, opts: &Options, chains: &[MadeChain]) -> Result<Ve
         .collect()
 }
 
+/// The memory an evaluation of `scene` with `opts` needs ([`crate::limits::estimate_eval_memory`]:
+/// its chains, their stored copies and the renders), plus `held` bytes the caller keeps (other
+/// scenes), checked against the budget of `limits` once the scene is loaded and before any
+/// chain is built or anything rendered: [`Error::Limit`] saying how much. `pamip render` is
+/// one method with no strip (`opts.image_views` 0).
+pub fn check_memory(
+    scene: &Scene,
+    opts: &Options,
+    limits: &crate::limits::Limits,
+    held: u64,
+) -> Result<crate::limits::MemoryEstimate> {
+    use crate::limits::{estimate_eval_memory, format_bytes, RenderShape, RunShape};
+    let img = &scene.texture.image;
+    let mut methods = opts.methods.clone();
+    methods.sort();
+    methods.dedup();
+    // What make_scene_chains measures.
+    let name = Path::new(&scene.mesh_name);
+    let needs = ChainRequest::new(name, &scene.mesh, scene.edges, &methods).needs();
+    let plan = crate::measure::SurfaceMeasure::plan(
+        &scene.mesh,
+        img.width,
+        img.height,
+        scene.edges,
+        needs,
+    )
+    .map_err(|e| match e {
+        Error::Limit(m) => Error::Limit(format!("{}: {m}", scene.mesh_name)),
+        e => e,
+    })?;
+    let threads = rayon::current_num_threads();
+    let views = &scene.views;
+    let shared = (0..views.len()).any(|i| {
+        (i + 1..views.len())
+            .any(|j| views[j].direction == views[i].direction && views[j].up == views[i].up)
+    });
+    let mut estimate = estimate_eval_memory(
+        &RunShape {
+            width: img.width,
+            height: img.height,
+            channels: img.channels,
+            depth: scene.texture.format.depth,
+            encoded_bytes: 0,
+            triangles: scene.mesh.triangles.len(),
+            methods: &methods,
+            formats: &[],
+            measure: Some(plan),
+            threads,
+        },
+        &RenderShape {
+            size: opts.size,
+            channels: img.channels,
+            samples: opts.samples,
+            triangles: scene.mesh.triangles.len(),
+            methods: methods.len(),
+            strips: opts.image_views > 0,
+            kept_truths: if shared { opts.distances } else { 0 },
+            rows: views.len() * opts.distances * methods.len(),
+            threads,
+        },
+    );
+    estimate.bytes += held;
+    let budget = limits.memory_budget();
+    if estimate.bytes > budget {
+        let from = match limits.max_memory {
+            Some(_) => "--max-memory",
+            None => "the default: this machine's physical memory; raise it with --max-memory",
+        };
+        return Err(Error::Limit(format!(
+            "this run would need about {} of memory ({} x {} texture, {} channels, {} \
+             method(s), {} triangles, renders of {} x {} pixels with {} x {} truth samples), \
+             more than the budget of {} ({from}); choose fewer methods, a smaller --size or \
+             --samples, or a smaller texture",
+            format_bytes(estimate.bytes),
+            img.width,
+            img.height,
+            img.channels,
+            methods.len(),
+            scene.mesh.triangles.len(),
+            opts.size,
+            opts.size,
+            opts.samples,
+            opts.samples,
+            format_bytes(budget),
+        )));
+    }
+    Ok(estimate)
+}
+
 /// Squared-error sums of one render against the truth.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Errors {
@@ -357,7 +469,8 @@ fn psnr(rmse: f64) -> Option<f64> {
 }
 
 /// Every method's chain of `scene`, made by the chain stage of every command
-/// ([`make_chains`]: one measurement, the gutter policy of `process`), with the measuring time
+/// ([`make_chains`]: one measurement, the gutter policy of `process`), with the per-texel
+/// surface areas of that measurement (for the overshoot statistics) and the measuring time
 /// (seconds). UVs past the limits and a mesh with nothing to measure are errors naming the
 /// scene's mesh; a method that fails fails the evaluation.
 pub fn make_scene_chains(
@@ -365,20 +478,22 @@ pub fn make_scene_chains(
     methods: &[Method],
     process: ProcessOptions,
     progress: &mut dyn FnMut(Progress),
-) -> Result<(Vec<MadeChain>, f64)> {
+) -> Result<(Vec<MadeChain>, Vec<f64>, f64)> {
     let name = Path::new(&scene.mesh_name);
     let request = ChainRequest {
         process,
+        keep_texel_areas: true,
         ..ChainRequest::new(name, &scene.mesh, scene.edges, methods)
     };
     let mut texture = scene.texture.clone();
-    let made = make_chains(&request, &mut texture, &mut |stage| {
+    let mut made = make_chains(&request, &mut texture, &mut |stage| {
         if let crate::pipeline::Stage::Method(m) = stage {
             progress(Progress::Chain(m))
         }
     })?;
     let seconds = made.measure_seconds;
-    Ok((made.all_or_error()?, seconds))
+    let areas = made.texel_areas.take().unwrap_or_default();
+    Ok((made.all_or_error()?, areas, seconds))
 }
 
 /// Every file an evaluation of `scene` with `opts` may write into `out`: `report.json`,
@@ -440,9 +555,7 @@ pub fn evaluate(
     plan: &OutputPlan,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Report> {
-    if opts.methods.is_empty() {
-        return Err(Error::Usage("no method given".into()));
-    }
+    opts.check()?;
     if opts.size == 0 || opts.samples == 0 || opts.distances == 0 || scene.views.is_empty() {
         return Err(Error::Usage(
             "size, samples, distances and views must all be at least 1".into(),
@@ -450,10 +563,20 @@ pub fn evaluate(
     }
     crate::limits::check_render_size("the render size", opts.size, opts.size)?;
     let t_total = Instant::now();
-    opts.process.check()?;
-    let (chains, measure_s) = make_scene_chains(scene, &opts.methods, opts.process, progress)?;
+    let (chains, areas, measure_s) =
+        make_scene_chains(scene, &opts.methods, opts.process, progress)?;
     let stored: Vec<Vec<Image>> = shipped(scene, opts, &chains)?;
     let level0 = &stored[0][0];
+    let t = Instant::now();
+    let overshoots: Vec<overshoot::Overshoot> = chains
+        .iter()
+        .zip(&stored)
+        .map(|(c, levels)| {
+            let m = c.method;
+            overshoot::overshoot(m.name(), &scene.texture, levels, &areas, scene.edges)
+        })
+        .collect();
+    let overshoot_s = t.elapsed().as_secs_f64();
 
     let mut tr = match opts.renderer {
         Renderer::Software => TestRenderer::Software,
@@ -481,7 +604,7 @@ pub fn evaluate(
     let color = scene.texture.color;
     let mut results = Vec::new();
     let mut strips: Vec<images::Strip> = Vec::new();
-    let (mut truth_s, mut render_s, mut images_s) = (0.0, 0.0, 0.0);
+    let (mut truth_s, mut render_s, mut images_s, mut flip_s) = (0.0, 0.0, 0.0, 0.0);
     // Views that differ only in their anisotropy share the camera, hence the truth: it is made
     // once and kept until the last of them (keyed by the first such view and the distance).
     let views = &scene.views;
@@ -514,6 +637,8 @@ pub fn evaluate(
             truth_s += t.elapsed().as_secs_f64();
             progress(Progress::Render(format!("{} x{factor}: truth", view.name)));
             let mut renders = Vec::new();
+            // Each method's render, display values and errors; FLIP for all of them at once.
+            let mut tests: Vec<(usize, Render, Vec<f32>, Errors)> = Vec::new();
             for (k, m) in chains.iter().map(|c| c.method).enumerate() {
                 let t = Instant::now();
                 let test = match &mut tr {
@@ -536,6 +661,22 @@ pub fn evaluate(
                 if e.pixels == 0 {
                     continue;
                 }
+                tests.push((k, test, dtest, e));
+            }
+            let t = Instant::now();
+            let flips: Vec<f64> = {
+                use rayon::prelude::*;
+                tests
+                    .par_iter()
+                    .map(|(_, test, dtest, _)| {
+                        let (sum, n) = flip::flip_sum(test, truth, dtest, dtruth);
+                        sum / n.max(1) as f64
+                    })
+                    .collect()
+            };
+            flip_s += t.elapsed().as_secs_f64();
+            for ((k, test, dtest, e), fl) in tests.into_iter().zip(flips) {
+                let m = chains[k].method;
                 results.push(Row {
                     method: m.name().to_string(),
                     view: view.name.clone(),
@@ -543,6 +684,7 @@ pub fn evaluate(
                     rmse: e.rmse,
                     psnr: psnr(e.rmse),
                     rmse_linear: e.rmse_linear,
+                    flip: fl,
                     mean_lod: test.mean_lod(),
                     pixels: e.pixels,
                 });
@@ -571,6 +713,8 @@ pub fn evaluate(
     timings.insert("truth".into(), truth_s.into());
     timings.insert("render".into(), render_s.into());
     timings.insert("images".into(), images_s.into());
+    timings.insert("flip".into(), flip_s.into());
+    timings.insert("overshoot".into(), overshoot_s.into());
     let img = &scene.texture.image;
     let settings = serde_json::json!({
         "scene": scene.kind,
@@ -602,7 +746,9 @@ pub fn evaluate(
         "codec": opts.codec.codec,
         "codec_settings": opts.codec.codec.map(|_| format!("{:?}", opts.codec.settings)),
         "metric": "RMSE of display values (sRGB-encoded for sRGB textures, [0,1], colour \
-                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE)",
+                   channels) over pixels whose centre covers the mesh; PSNR = 20 log10(1/RMSE); \
+                   FLIP (LDR, NVIDIA's reference through nv-flip) over the same pixels",
+        "flip_pixels_per_degree": flip::PIXELS_PER_DEGREE,
         "truth": "mean of bilinear level 0 over S x S jittered stratified samples per pixel \
                   that hit the mesh",
     });
@@ -610,6 +756,7 @@ pub fn evaluate(
         settings,
         results,
         summary,
+        overshoot: overshoots,
         timings,
     };
     let t = Instant::now();
@@ -669,6 +816,12 @@ pub fn summarize(rows: &[Row], chains: &[MadeChain]) -> Vec<MethodSummary> {
                     let px: usize = mine.iter().map(|r| r.pixels).sum();
                     let se: f64 = mine.iter().map(|r| r.rmse * r.rmse * r.pixels as f64).sum();
                     (se / px.max(1) as f64).sqrt()
+                },
+                flip: mine.iter().map(|r| r.flip).sum::<f64>() / n,
+                flip_pooled: {
+                    let px: usize = mine.iter().map(|r| r.pixels).sum();
+                    let s: f64 = mine.iter().map(|r| r.flip * r.pixels as f64).sum();
+                    s / px.max(1) as f64
                 },
                 worse_than_box: has_box.then(|| {
                     mine.iter()

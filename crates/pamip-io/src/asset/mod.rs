@@ -137,6 +137,17 @@ impl GltfOptions {
                 )));
             }
         }
+        // UASTC's RDO with no texture in UASTC would change nothing: say so.
+        let uastc = [Class::Color, Class::Normal]
+            .iter()
+            .any(|&c| self.codec_for(c) == Codec::Uastc);
+        if let (Some(l), false) = (self.settings.uastc.rdo, uastc) {
+            return Err(Error::Usage(format!(
+                "--uastc-rdo {l} applies to UASTC only, and --codec {} encodes no texture in \
+                 UASTC; use --codec uastc, or leave --uastc-rdo out",
+                self.codec
+            )));
+        }
         Ok(())
     }
 
@@ -168,7 +179,7 @@ mod wire {
     use crate::channels::AlphaMode;
     use crate::encode::{etc1s::Etc1sOptions, uastc::UastcOptions, Codec, CodecSettings};
     use crate::gutter::{Gutter, GutterFill};
-    use crate::method::{Method, SolveOptions};
+    use crate::method::{FitFor, Method, SolveOptions};
     use crate::pipeline::ProcessOptions;
 
     #[derive(serde::Serialize, serde::Deserialize)]
@@ -189,6 +200,10 @@ mod wire {
         #[serde(skip_serializing_if = "is_default_tolerance")]
         tolerance: f64,
         gutter: Gutter,
+        /// The sampler `pam-render` fits its chains for; left out when it is the default, as
+        /// `tolerance`.
+        #[serde(skip_serializing_if = "is_default_fit_for")]
+        fit_for: FitFor,
         /// Always written: own gutters changed the default outputs, so stamps made before
         /// this option existed (push-pull) must not match.
         gutter_fill: GutterFill,
@@ -196,6 +211,10 @@ mod wire {
 
     fn is_default_tolerance(t: &f64) -> bool {
         *t == SolveOptions::DEFAULT_TOLERANCE
+    }
+
+    fn is_default_fit_for(f: &FitFor) -> bool {
+        *f == FitFor::default()
     }
 
     impl Default for Options {
@@ -219,6 +238,7 @@ mod wire {
                 tolerance: o.process.solve.tolerance,
                 gutter: o.process.gutter,
                 gutter_fill: o.process.gutter_fill,
+                fit_for: o.process.solve.fit_for,
             }
         }
     }
@@ -227,6 +247,7 @@ mod wire {
         fn from(w: Options) -> Self {
             let mut process = ProcessOptions::default();
             process.solve.tolerance = w.tolerance;
+            process.solve.fit_for = w.fit_for;
             process.gutter = w.gutter;
             process.gutter_fill = w.gutter_fill;
             super::GltfOptions {
@@ -409,7 +430,7 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     inputs.extend(document::scheme_files(&c.json, &in_dir));
 
     let mut warnings = Vec::new();
-    let groups = groups(&c.json, opts, extension, &mut warnings);
+    let groups = groups(input, &c.json, opts, extension, &mut warnings);
     let out_stem = output
         .file_stem()
         .map(|s| sanitize(&s.to_string_lossy()))
@@ -441,10 +462,13 @@ pub fn plan_gltf(input: &Path, output: &Path, opts: &GltfOptions) -> Result<Asse
     // Files the input refers to, for an output in another directory: a relative URI inside
     // the input's directory is copied to the same relative place; one that leaves it (`..`)
     // is rewritten to point back at the input's file.
-    let same_dir = match (in_dir.canonicalize(), out_dir.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => in_dir == out_dir,
-    };
+    // An output written through a character device (`--out /dev/null`) is one GLB file:
+    // nothing is copied beside it.
+    let same_dir = crate::write::writes_through(output)
+        || match (in_dir.canonicalize(), out_dir.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => in_dir == out_dir,
+        };
     let mut copies: Vec<(PathBuf, PathBuf)> = Vec::new();
     let mut rewrites = Vec::new();
     let mut rewrite_warnings = Vec::new();
@@ -680,6 +704,7 @@ impl AssetPlan {
 
 /// The textures to process, grouped; conflicts and skipped textures become warnings.
 fn groups(
+    input: &Path,
     json: &Value,
     opts: &GltfOptions,
     extension: &str,
@@ -740,9 +765,25 @@ fn groups(
         };
         let coverage = if first.role == Role::BaseColor {
             opts.alpha_coverage.or_else(|| {
-                opts.mask_coverage
-                    .then(|| us.iter().find_map(|u| u.alpha_cutoff))
-                    .flatten()
+                let (material, cutoff) = opts
+                    .mask_coverage
+                    .then(|| {
+                        us.iter()
+                            .find_map(|u| u.alpha_cutoff.map(|c| (u.material, c)))
+                    })
+                    .flatten()?;
+                if (0.0..=1.0).contains(&cutoff) {
+                    return Some(cutoff);
+                }
+                // Valid glTF (alphaCutoff has no maximum), but every texel is cut (or none
+                // is) at every level: there is no coverage to keep.
+                warnings.push(format!(
+                    "{}: material {material} has alphaCutoff {cutoff}, outside [0, 1]: every \
+                     texel passes or fails its alpha test at every level, so texture {t}'s \
+                     alpha is left as filtered",
+                    input.display()
+                ));
+                None
             })
         } else {
             None

@@ -209,10 +209,24 @@ pub struct CodecOptions {
 }
 
 impl CodecOptions {
-    /// Refuses settings out of range, and a Basis codec when a DDS file is asked for (`dds`)
-    /// ([`crate::Error::Usage`] naming the option).
+    /// Refuses settings out of range, a Basis codec when a DDS file is asked for (`dds`), and
+    /// UASTC's RDO with another codec, where it would change nothing ([`crate::Error::Usage`]
+    /// naming the option).
     pub fn check(&self, dds: bool) -> crate::Result<()> {
         self.settings.check()?;
+        match (self.settings.uastc.rdo, self.codec) {
+            (Some(_), Some(Codec::Uastc)) | (None, _) => {}
+            (Some(l), c) => {
+                return Err(crate::Error::Usage(format!(
+                    "--uastc-rdo {l} applies to --codec uastc only{}; use --codec uastc, or \
+                     leave --uastc-rdo out",
+                    match c {
+                        Some(c) => format!(", not {c}"),
+                        None => " (no --codec was given)".into(),
+                    }
+                )))
+            }
+        }
         match self.codec {
             Some(c) if dds && c.is_basis() => Err(basis_needs_ktx2(c)),
             _ => Ok(()),

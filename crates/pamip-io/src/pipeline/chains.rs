@@ -52,6 +52,9 @@ pub struct ChainRequest<'a> {
     /// image-space methods (`gltf`, whose fallback is box anyway, and `bench`, which times box
     /// alone).
     pub measure_always: bool,
+    /// Keep the surface area each level-0 texel carries in [`Chains::texel_areas`] (what an
+    /// evaluation's overshoot statistics read), so that nothing measures the surface twice.
+    pub keep_texel_areas: bool,
     /// What a mesh with nothing to measure (no triangle with both a 3-D and a UV area) gets:
     /// `false`, the input error; `true`, `box` chains instead of the surface methods', with a
     /// warning (a glTF asset may map a texture that way, and box needs no surface).
@@ -71,6 +74,7 @@ impl<'a> ChainRequest<'a> {
             process: ProcessOptions::default(),
             objective: false,
             measure_always: true,
+            keep_texel_areas: false,
             box_fallback: false,
         }
     }
@@ -200,6 +204,9 @@ pub struct Chains {
     /// What the own gutter's continuation test decided, when it ran (a surface method with
     /// a band and `--gutter-fill own`), and its seconds.
     pub own_gutter: Option<(OwnReport, f64)>,
+    /// The surface area of each level-0 texel, when [`ChainRequest::keep_texel_areas`] (and
+    /// the surface was measured).
+    pub texel_areas: Option<Vec<f64>>,
 }
 
 impl Chains {
@@ -300,6 +307,10 @@ pub fn make_chains(
         _ => None,
     };
     drop(builder);
+    let texel_areas = measure
+        .as_ref()
+        .filter(|_| req.keep_texel_areas)
+        .map(|m| m.texel_areas());
     drop(measure);
     let mut chains = Vec::with_capacity(built.len());
     for ((m, mut chain, seconds), objective) in built.into_iter().zip(objectives) {
@@ -331,6 +342,7 @@ pub fn make_chains(
         objective_seconds,
         fell_back,
         own_gutter: own.map(|(o, s)| (o.report(), s)),
+        texel_areas,
     })
 }
 

@@ -220,7 +220,12 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
         objective: job.objective,
         ..ChainRequest::new(&job.input.mesh, &empty, Edges::default(), &job.methods)
     };
-    let (mut loaded, memory) = load_within(&job.input, &request, &job.output.formats, &job.limits)?;
+    let (mut loaded, memory) = load_within(
+        &job.input,
+        &request,
+        &job.output.unique_formats(),
+        &job.limits,
+    )?;
     let plan = plan_outputs(job, &loaded)?;
     record(&mut timings, "load", t.elapsed().as_secs_f64());
     let request = ChainRequest {
@@ -296,17 +301,6 @@ pub fn output_paths(
     }
 }
 
-/// The job's formats, each once, in the order first given.
-fn formats(job: &Job) -> Vec<FileFormat> {
-    let mut out: Vec<FileFormat> = Vec::new();
-    for &f in &job.output.formats {
-        if !out.contains(&f) {
-            out.push(f);
-        }
-    }
-    out
-}
-
 /// The outputs of every method of `job`, planned against its inputs as soon as the texture's
 /// size is known (before any chain is built): an output that would land on an input, or an
 /// `--out` that is a file, stops the run before any work.
@@ -336,7 +330,7 @@ fn plan_outputs(job: &Job, loaded: &Loaded) -> Result<OutputPlan> {
     let tex = &loaded.texture.image;
     let levels = crate::image::level_count(tex.width, tex.height);
     for &m in &job.methods {
-        for f in formats(job) {
+        for f in job.output.unique_formats() {
             for p in output_paths(out, &loaded.stem, m, levels, f) {
                 plan.output(&p)?;
             }
@@ -358,7 +352,7 @@ fn write_chains(
     let mut tasks: Vec<(PathBuf, usize, Option<usize>, FileFormat)> = Vec::new();
     for (k, c) in chains.iter().enumerate() {
         let mut files = Vec::new();
-        for f in formats(job) {
+        for f in job.output.unique_formats() {
             let paths = output_paths(&job.output.out, &loaded.stem, c.method, c.levels.len(), f);
             for (l, p) in paths.iter().enumerate() {
                 tasks.push((p.clone(), k, (f == FileFormat::Png).then_some(l), f));
