@@ -434,7 +434,7 @@ mod tests {
                 let label = components(&touched, w, h, &at);
                 // Union-find over every pair of empty 8-neighbours, by the edge modes.
                 let mut parent: Vec<usize> = (0..w * h).collect();
-                fn find(p: &mut Vec<usize>, mut k: usize) -> usize {
+                fn find(p: &mut [usize], mut k: usize) -> usize {
                     while p[k] != k {
                         p[k] = p[p[k]];
                         k = p[k];

@@ -306,7 +306,6 @@ pub fn make_chains(
         }
         _ => None,
     };
-    drop(builder);
     let texel_areas = measure
         .as_ref()
         .filter(|_| req.keep_texel_areas)
