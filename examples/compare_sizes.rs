@@ -99,7 +99,9 @@ fn magenta(mesh: &Path, out: &Path) {
     let stored = tex.to_stored(&tex.image);
     let (w, h) = (stored.width, stored.height);
     let edges = loaded.edges.unwrap_or_default();
-    let areas = SurfaceMeasure::areas(&loaded.mesh, w, h, edges).texel_areas();
+    let areas = SurfaceMeasure::measure(&loaded.mesh, w, h, edges, pamip::measure::Needs::AREAS)
+        .unwrap()
+        .texel_areas();
     let near = |x: usize, y: usize| {
         (-1i64..=1).any(|dy| {
             (-1i64..=1).any(|dx| {

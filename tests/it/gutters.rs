@@ -67,7 +67,9 @@ fn a_background_that_continues_the_charts_is_kept_as_box_filters_it() {
         for mode in MODES {
             let edges = Edges::both(mode);
             let img = common::painted_atlas(&mesh, w, h, edges, &CREAM, 3);
-            let areas = SurfaceMeasure::areas(&mesh, w, h, edges).texel_areas();
+            let areas = SurfaceMeasure::measure(&mesh, w, h, edges, pamip::measure::Needs::AREAS)
+                .unwrap()
+                .texel_areas();
             let touched = touched_levels(&areas, w, h);
             for band in [Gutter::Band(0), Gutter::default(), Gutter::Band(16)] {
                 let (own, report) = stage(&mesh, &img, edges, band, GutterFill::Own);
@@ -198,7 +200,9 @@ fn each_region_of_the_empty_space_is_decided_on_its_own() {
         for mode in MODES {
             let edges = Edges::both(mode);
             let mut img = common::painted_atlas(&mesh, w, h, edges, &CREAM, 5);
-            let areas = SurfaceMeasure::areas(&mesh, w, h, edges).texel_areas();
+            let areas = SurfaceMeasure::measure(&mesh, w, h, edges, pamip::measure::Needs::AREAS)
+                .unwrap()
+                .texel_areas();
             let centre = |x: usize, n: usize| (x as f64 + 0.5) / n as f64;
             let hole: Vec<bool> = (0..w * h)
                 .map(|k| {

@@ -32,6 +32,23 @@ impl Image {
         }
     }
 
+    /// A `width x height` image of `channels`, texel `(x, y)` set by `f(x, y, texel)` (row by
+    /// row).
+    pub fn from_fn(
+        width: usize,
+        height: usize,
+        channels: usize,
+        mut f: impl FnMut(usize, usize, &mut [f32]),
+    ) -> Self {
+        let mut img = Image::new(width, height, channels);
+        for y in 0..height {
+            for x in 0..width {
+                f(x, y, img.texel_mut(x, y));
+            }
+        }
+        img
+    }
+
     pub fn texels(&self) -> usize {
         self.width * self.height
     }
@@ -51,6 +68,13 @@ impl Image {
 /// Size of level `l` of a `w x h` chain: `max(1, w >> l) x max(1, h >> l)` (docs/design.md section 2).
 pub fn level_size(w: usize, h: usize, l: usize) -> (usize, usize) {
     ((w >> l).max(1), (h >> l).max(1))
+}
+
+/// The UV of the centre of texel `(x, y)` of a `w x h` texture, `((x + 1/2) / w, (y + 1/2) / h)`
+/// (docs/design.md section 2). Rounded to `f32`, it is the quotient computed in `f32` for every
+/// size up to `2^24`.
+pub fn texel_centre(x: usize, y: usize, w: usize, h: usize) -> (f64, f64) {
+    ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64)
 }
 
 /// Number of levels of a full chain, level 0 included; the last one is `1 x 1`.

@@ -84,20 +84,17 @@ impl Needs {
     /// Per-texel areas only (`box-ignore`, `pam-box`): the texel grid, a quarter of the cells.
     pub const AREAS: Needs = Needs {
         areas: true,
-        moments: false,
-        stretch: false,
+        ..Needs::NOTHING
     };
     /// The moments (`pam-tent`, the least-squares methods, the trilinear objective).
     pub const MOMENTS: Needs = Needs {
-        areas: true,
         moments: true,
-        stretch: false,
+        ..Needs::AREAS
     };
     /// The moments and the stretch (`pam-render`).
     pub const FOOTPRINT: Needs = Needs {
-        areas: true,
-        moments: true,
         stretch: true,
+        ..Needs::MOMENTS
     };
 
     /// What either needs.
@@ -205,8 +202,7 @@ impl SurfaceMeasure {
         edges: Edges,
         needs: Needs,
     ) -> Result<Self> {
-        let (xa, ya) = Self::axes(width, height, edges, needs.moments);
-        let mut m = Self::build(mesh, width, height, edges, xa, ya, needs.moments, None)?;
+        let mut m = Self::build(mesh, width, height, edges, needs.moments, None)?;
         if needs.stretch {
             m.stretch = Some(Stretch::new(mesh, width, height, edges));
             if needs.moments {
@@ -236,27 +232,13 @@ impl SurfaceMeasure {
     ) -> Option<Result<SurfaceMeasure>> {
         let mesh = self.mesh.as_ref()?;
         let weights: Vec<f64> = mesh.triangles.iter().map(weight).collect();
-        let (xa, ya) = (self.xa.clone(), self.ya.clone());
         let (w, h, e) = (self.width, self.height, self.edges);
         Some(
-            Self::build(mesh, w, h, e, xa, ya, true, Some(&weights)).map(|mut m| {
+            Self::build(mesh, w, h, e, true, Some(&weights)).map(|mut m| {
                 m.stretch = self.stretch.clone();
                 m
             }),
         )
-    }
-
-    /// Measures only the surface area each level-0 texel carries: all that `box-ignore` and
-    /// `pam-box` need, on the texel grid (a quarter of the cells) and without higher moments.
-    ///
-    /// Panics as [`SurfaceMeasure::new`] does.
-    pub fn areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> SurfaceMeasure {
-        Self::try_areas(mesh, width, height, edges).unwrap_or_else(|e| panic!("{e}"))
-    }
-
-    /// [`SurfaceMeasure::areas`], with the errors of [`SurfaceMeasure::try_new`].
-    pub fn try_areas(mesh: &Mesh, width: usize, height: usize, edges: Edges) -> Result<Self> {
-        Self::measure(mesh, width, height, edges, Needs::AREAS)
     }
 
     /// What a measurement (with all moments, or areas only) would cost, and whether it is
@@ -268,12 +250,13 @@ impl SurfaceMeasure {
         edges: Edges,
         needs: Needs,
     ) -> Result<MeasurePlan> {
-        assert!(width > 0 && height > 0, "texture size must be positive");
         let (xa, ya) = Self::axes(width, height, edges, needs.moments);
         plan::prepare(mesh, &xa, &ya, needs.moments, None).map(|p| p.2)
     }
 
+    /// The grid's axes: the base grid's with `moments`, else the texel grid's.
     fn axes(width: usize, height: usize, edges: Edges, moments: bool) -> (Axis, Axis) {
+        assert!(width > 0 && height > 0, "texture size must be positive");
         if moments {
             let levels = level_count(width, height);
             (
@@ -286,7 +269,7 @@ impl SurfaceMeasure {
     }
 
     /// Whether every cell's moments are kept ([`SurfaceMeasure::new`]) or only per-texel areas
-    /// ([`SurfaceMeasure::areas`]).
+    /// ([`Needs::AREAS`]).
     pub fn has_moments(&self) -> bool {
         self.moments
     }
@@ -297,12 +280,10 @@ impl SurfaceMeasure {
         width: usize,
         height: usize,
         edges: Edges,
-        xa: Axis,
-        ya: Axis,
         moments: bool,
         weights: Option<&[f64]>,
     ) -> Result<SurfaceMeasure> {
-        assert!(width > 0 && height > 0, "texture size must be positive");
+        let (xa, ya) = Self::axes(width, height, edges, moments);
         let ny = ya.cells();
         let (prepared, stats, _) = plan::prepare(mesh, &xa, &ya, moments, weights)?;
 
