@@ -671,9 +671,7 @@ fn process(
 ) -> PyResult<ProcessOptions> {
     let tolerance = real(py, tolerance, "tolerance", SolveOptions::DEFAULT_TOLERANCE)?;
     let gutter = self::gutter(py, gutter)?;
-    let fill = opt_text(py, gutter_fill, "gutter_fill")?
-        .map(|f| parse::<GutterFill>(py, "gutter_fill", &f))
-        .transpose()?;
+    let fill: Option<GutterFill> = named(py, gutter_fill, "gutter_fill")?;
     if let (Gutter::Full, Some(f)) = (gutter, fill) {
         return Err(usage(
             py,
