@@ -24,7 +24,7 @@ use pamip_io::arrays::{self, Array, LevelData, Samples, TextureArray};
 use pamip_io::cancel::{Cancel, CancelSource};
 use pamip_io::channels::{AlphaMode, Channels};
 use pamip_io::encode::{Codec, CodecOptions, CodecSettings};
-use pamip_io::gutter::Gutter;
+use pamip_io::gutter::{Gutter, GutterFill};
 use pamip_io::limits::Limits;
 use pamip_io::method::{Method, SolveOptions, DEFAULT_METHOD};
 use pamip_io::pipeline::{self, InputOptions, Job, OutputOptions, ProcessOptions};
@@ -660,16 +660,31 @@ fn channels(
 }
 
 /// The solver and the gutter policy of a call's `tolerance` (`None`: pamip's default),
-/// `fit_for` and `gutter`, checked as the CLI checks `--tolerance`, `--fit-for` and `--gutter`.
+/// `fit_for`, `gutter` and `gutter_fill` (`None`: the default, `"own"`; refused with
+/// `gutter="full"`, as the CLI refuses `--gutter-fill` with `--gutter full`), checked as the
+/// CLI checks `--tolerance`, `--fit-for`, `--gutter` and `--gutter-fill`.
 fn process(
     py: Python<'_>,
     tolerance: Option<&Bound<'_, PyAny>>,
     fit_for: Option<&Bound<'_, PyAny>>,
     gutter: Option<&Bound<'_, PyAny>>,
+    gutter_fill: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<ProcessOptions> {
     let tolerance = real(py, tolerance, "tolerance", SolveOptions::DEFAULT_TOLERANCE)?;
+    let gutter = self::gutter(py, gutter)?;
+    let fill: Option<GutterFill> = named(py, gutter_fill, "gutter_fill")?;
+    if let (Gutter::Full, Some(f)) = (gutter, fill) {
+        return Err(usage(
+            py,
+            format!(
+                "gutter_fill=\"{f}\" with gutter=\"full\": full is push-pull over the whole \
+                 empty space; gutter_fill chooses what fills a band (gutter=N)"
+            ),
+        ));
+    }
     let mut p = ProcessOptions {
-        gutter: self::gutter(py, gutter)?,
+        gutter,
+        gutter_fill: fill.unwrap_or_default(),
         ..ProcessOptions::default()
     };
     p.solve.tolerance = tolerance;
@@ -710,10 +725,10 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
 #[pyfunction]
 #[pyo3(signature = (positions, uvs, texture, *, indices=None, method=None, edge=None,
     color=None, normal_map=None, alpha=None, alpha_coverage=None, tolerance=None, fit_for=None,
-    max_memory=None, v_up=None, gutter=None),
+    max_memory=None, v_up=None, gutter=None, gutter_fill=None),
     text_signature = "(positions, uvs, texture, *, indices=None, method=None, edge=None, \
     color=None, normal_map=False, alpha='straight', alpha_coverage=None, tolerance=1e-06, fit_for='both', \
-    max_memory=None, v_up=False, gutter=None)")]
+    max_memory=None, v_up=False, gutter=None, gutter_fill=None)")]
 #[allow(clippy::too_many_arguments)]
 fn mip_chain<'py>(
     py: Python<'py>,
@@ -732,6 +747,7 @@ fn mip_chain<'py>(
     max_memory: Option<&Bound<'py, PyAny>>,
     v_up: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
     let opts = arrays::ChainOptions {
         method: self::method(py, method)?,
@@ -741,7 +757,7 @@ fn mip_chain<'py>(
         },
         color: named(py, color, "color")?,
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        process: process(py, tolerance, fit_for, gutter)?,
+        process: process(py, tolerance, fit_for, gutter, gutter_fill)?,
         limits: limits(py, max_memory)?,
     };
     let v_up = flag(py, v_up, "v_up", false)?;
@@ -980,11 +996,11 @@ fn method_list(py: Python<'_>, names: Option<&Bound<'_, PyAny>>) -> PyResult<Opt
 #[pyo3(signature = (mesh, *, out=None, texture=None, texture_index=None, methods=None,
     edge=None, color=None, formats=None, codec=None, normal_map=None, alpha=None,
     alpha_coverage=None, tolerance=None, fit_for=None, max_memory=None, uastc_quality=None, zstd_level=None,
-    objective=None, gutter=None, roughness_from=None),
+    objective=None, gutter=None, roughness_from=None, gutter_fill=None),
     text_signature = "(mesh, *, out='pamip-out', texture=None, texture_index=None, \
     methods=None, edge=None, color=None, formats=None, codec=None, normal_map=False, \
     alpha='straight', alpha_coverage=None, tolerance=1e-06, fit_for='both', max_memory=None, uastc_quality=2, \
-    zstd_level=18, objective=False, gutter=None, roughness_from=None)")]
+    zstd_level=18, objective=False, gutter=None, roughness_from=None, gutter_fill=None)")]
 #[allow(clippy::too_many_arguments)]
 fn generate<'py>(
     py: Python<'py>,
@@ -1008,6 +1024,7 @@ fn generate<'py>(
     objective: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
     roughness_from: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let roughness_from = optional(py, roughness_from, "roughness_from", path)?;
     let formats: Vec<FileFormat> = match text_list(py, formats, "formats")? {
@@ -1032,7 +1049,7 @@ fn generate<'py>(
         },
         methods: method_list(py, methods)?.unwrap_or_else(|| Method::ALL.to_vec()),
         channels: channels(py, normal_map, alpha, alpha_coverage)?,
-        process: process(py, tolerance, fit_for, gutter)?,
+        process: process(py, tolerance, fit_for, gutter, gutter_fill)?,
         objective: flag(py, objective, "objective", false)?,
         output: OutputOptions {
             out: optional(py, out, "out", path)?.unwrap_or_else(|| OutputOptions::default().out),
@@ -1062,10 +1079,10 @@ fn generate<'py>(
 #[pyfunction]
 #[pyo3(signature = (input, output, *, method=None, codec=None, alpha=None,
     alpha_coverage=None, mask_coverage=None, tolerance=None, fit_for=None, max_memory=None,
-    uastc_quality=None, zstd_level=None, gutter=None, max_texel_density=None, specular_aa=None),
+    uastc_quality=None, zstd_level=None, gutter=None, max_texel_density=None, specular_aa=None, gutter_fill=None),
     text_signature = "(input, output, *, method=None, codec='uastc', alpha='straight', \
     alpha_coverage=None, mask_coverage=True, tolerance=1e-06, fit_for='both', max_memory=None, \
-    uastc_quality=2, zstd_level=18, gutter=None, max_texel_density=None, specular_aa=True)")]
+    uastc_quality=2, zstd_level=18, gutter=None, max_texel_density=None, specular_aa=True, gutter_fill=None)")]
 #[allow(clippy::too_many_arguments)]
 fn process_gltf<'py>(
     py: Python<'py>,
@@ -1084,6 +1101,7 @@ fn process_gltf<'py>(
     gutter: Option<&Bound<'py, PyAny>>,
     max_texel_density: Option<&Bound<'py, PyAny>>,
     specular_aa: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let input = path(py, input, "input")?;
     let output = path(py, output, "output")?;
@@ -1097,7 +1115,7 @@ fn process_gltf<'py>(
         alpha,
         alpha_coverage: opt_real32(py, alpha_coverage, "alpha_coverage")?,
         mask_coverage: flag(py, mask_coverage, "mask_coverage", true)?,
-        process: process(py, tolerance, fit_for, gutter)?,
+        process: process(py, tolerance, fit_for, gutter, gutter_fill)?,
         max_texel_density: opt_real(py, max_texel_density, "max_texel_density")?,
         specular_aa: flag(py, specular_aa, "specular_aa", true)?,
         ..Default::default()
@@ -1145,11 +1163,11 @@ fn inspect<'py>(
 #[pyo3(signature = (mesh=None, *, out=None, scene=None, texture=None, texture_index=None,
     methods=None, views=None, distances=None, size=None, samples=None, aniso=None, edge=None,
     color=None, fov=None, plane_texture_size=None, images=None, tolerance=None, fit_for=None,
-    max_memory=None, gutter=None),
+    max_memory=None, gutter=None, gutter_fill=None),
     text_signature = "(mesh=None, *, out='pamip-eval', scene='orbit', texture=None, \
     texture_index=None, methods=None, views=8, distances=8, size=512, samples=8, aniso=1, \
     edge=None, color=None, fov=40.0, plane_texture_size=512, images=4, tolerance=1e-06, fit_for='both', \
-    max_memory=None, gutter=None)")]
+    max_memory=None, gutter=None, gutter_fill=None)")]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
     py: Python<'py>,
@@ -1173,6 +1191,7 @@ fn eval<'py>(
     fit_for: Option<&Bound<'py, PyAny>>,
     max_memory: Option<&Bound<'py, PyAny>>,
     gutter: Option<&Bound<'py, PyAny>>,
+    gutter_fill: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use pamip_eval::eval::{self as ev, load::SceneOptions};
     let defaults = SceneOptions::default();
@@ -1208,7 +1227,7 @@ fn eval<'py>(
         samples,
         image_views: count(py, images, "images", eval_defaults.image_views)?,
         renderer: ev::Renderer::Software,
-        process: process(py, tolerance, fit_for, gutter)?,
+        process: process(py, tolerance, fit_for, gutter, gutter_fill)?,
         ..Default::default()
     };
     let out = optional(py, out, "out", path)?.unwrap_or_else(|| PathBuf::from("pamip-eval"));

@@ -76,8 +76,8 @@ pub struct GltfSettings {
 }
 
 impl GltfSettings {
-    pub fn options(&self) -> GltfOptions {
-        GltfOptions {
+    pub fn options(&self) -> anyhow::Result<GltfOptions> {
+        Ok(GltfOptions {
             method: self.method,
             codec: self.codec,
             normal_codec: self.normal_codec,
@@ -85,10 +85,10 @@ impl GltfSettings {
             alpha: self.alpha,
             alpha_coverage: self.alpha_coverage,
             mask_coverage: !self.no_mask_coverage,
-            process: self.process.options(),
+            process: self.process.options()?,
             max_texel_density: self.max_texel_density,
             specular_aa: !self.no_specular_aa,
-        }
+        })
     }
 }
 
@@ -115,7 +115,7 @@ pub fn default_output(input: &Path) -> PathBuf {
 
 pub fn run(a: GltfArgs) -> anyhow::Result<()> {
     let out = a.out.clone().unwrap_or_else(|| default_output(&a.input));
-    let opts = a.settings.options();
+    let opts = a.settings.options()?;
     let bar = progress::bar(1, progress::TEMPLATE);
     let limits = pamip::limits::Limits {
         max_memory: a.max_memory,

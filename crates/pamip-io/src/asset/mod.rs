@@ -85,8 +85,8 @@ pub const MSFT_TEXTURE_DDS: &str = "MSFT_texture_dds";
 
 /// How `pamip gltf` processes an asset. In JSON (a batch manifest's `options`, the stamps)
 /// its fields are flat: `method`, `codec`, `normal_codec`, `alpha`, `alpha_coverage`,
-/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance`, `gutter` and
-/// `max_texel_density`.
+/// `mask_coverage`, `uastc`, `etc1s`, `zstd_level`, `tolerance`, `gutter`, `gutter_fill`,
+/// `max_texel_density` and `specular_aa`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(from = "wire::Options", into = "wire::Options")]
 pub struct GltfOptions {
@@ -108,7 +108,7 @@ pub struct GltfOptions {
     /// every level, with the material's `alphaCutoff` as the reference.
     pub mask_coverage: bool,
     /// The solver (`--tolerance`; its cancel token stops the run, a binding's Ctrl-C) and the
-    /// gutter policy (`--gutter`).
+    /// gutter policy (`--gutter`, `--gutter-fill`).
     pub process: ProcessOptions,
     /// The most texels per metre a texture's median density over its surface may reach
     /// (`--max-texel-density`): a denser texture is written without its top `k` levels (level
@@ -200,7 +200,7 @@ mod wire {
 
     use crate::channels::AlphaMode;
     use crate::encode::{etc1s::Etc1sOptions, uastc::UastcOptions, Codec, CodecSettings};
-    use crate::gutter::Gutter;
+    use crate::gutter::{Gutter, GutterFill};
     use crate::method::{FitFor, Method, SolveOptions};
     use crate::pipeline::ProcessOptions;
 
@@ -232,6 +232,9 @@ mod wire {
         /// Specular anti-aliasing; left out when on (the default), as `tolerance`.
         #[serde(skip_serializing_if = "is_true")]
         specular_aa: bool,
+        /// Always written: own gutters changed the default outputs, so stamps made before
+        /// this option existed (push-pull) must not match.
+        gutter_fill: GutterFill,
     }
 
     fn is_true(b: &bool) -> bool {
@@ -266,6 +269,7 @@ mod wire {
                 zstd_level: o.settings.zstd_level,
                 tolerance: o.process.solve.tolerance,
                 gutter: o.process.gutter,
+                gutter_fill: o.process.gutter_fill,
                 fit_for: o.process.solve.fit_for,
                 max_texel_density: o.max_texel_density,
                 specular_aa: o.specular_aa,
@@ -279,6 +283,7 @@ mod wire {
             process.solve.tolerance = w.tolerance;
             process.solve.fit_for = w.fit_for;
             process.gutter = w.gutter;
+            process.gutter_fill = w.gutter_fill;
             super::GltfOptions {
                 method: w.method,
                 codec: w.codec,

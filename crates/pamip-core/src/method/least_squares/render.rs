@@ -23,7 +23,7 @@ use super::footprint::{Footprint, MAX_ANISO};
 use super::operator::{Block, Coefs};
 use super::problem::LevelBounds;
 use super::system::{self, Assembly};
-use super::{solve_assembly, FitFor, LsMethod};
+use super::{solve_assembly, FitFor, LsMethod, Solved};
 use crate::chain::{MipChain, SolverReport};
 use crate::edge::Edges;
 use crate::error::Result;
@@ -111,13 +111,7 @@ pub(crate) fn view_weight(t: &Triangle, w: usize, h: usize, fit_for: FitFor) -> 
 pub(crate) fn build_render(src: &Source<'_>) -> Result<MipChain> {
     let measure = src.measure()?;
     let v = Variant::METHOD;
-    let (levels, report) = levels(src.level0, measure, src.edges, src.options, v)?;
-    let mut out = vec![src.level0.clone()];
-    out.extend(levels);
-    Ok(MipChain {
-        levels: out,
-        solver: Some(report),
-    })
+    Ok(levels(src.level0, measure, src.edges, src.options, v)?.chain(src.level0))
 }
 
 /// Levels `1..L` of `pam-render`'s variant `v`.
@@ -127,13 +121,16 @@ pub(crate) fn levels(
     edges: Edges,
     opts: &SolveOptions,
     v: Variant,
-) -> Result<(Vec<Image>, SolverReport)> {
-    let empty = SolverReport {
-        iterations: Vec::new(),
-        relative_residual: 0.0,
-    };
+) -> Result<Solved> {
     let Some(asm) = assembly(level0, measure, edges, opts.fit_for, v)? else {
-        return Ok((Vec::new(), empty));
+        return Ok(Solved {
+            levels: Vec::new(),
+            report: SolverReport {
+                iterations: Vec::new(),
+                relative_residual: 0.0,
+            },
+            filled: Vec::new(),
+        });
     };
     let method = LsMethod {
         trilinear: false,
@@ -142,18 +139,17 @@ pub(crate) fn levels(
     let local = v
         .local_bounds
         .then(|| local_bounds(level0, measure, edges, opts.bounds.unwrap_or((0.0, 1.0))));
-    let (mut out, report) =
-        solve_assembly(&asm, level0.channels, edges, method, opts, local.as_deref());
+    let mut solved = solve_assembly(&asm, level0.channels, edges, method, opts, local.as_deref());
     // The gutter colours of texels whose hat reaches level-0 texels with surface (but not the
     // surface itself, so the solve left them to push-pull) keep that range too.
     if let Some(local) = &local {
-        for (img, b) in out.iter_mut().zip(local) {
+        for (img, b) in solved.levels.iter_mut().zip(local) {
             for (i, v) in img.data.iter_mut().enumerate() {
                 *v = v.clamp(b.lo[i], b.hi[i]);
             }
         }
     }
-    Ok((out, report))
+    Ok(solved)
 }
 
 /// Per level `1..L`, each texel's local range of level 0 within the storable range
@@ -443,7 +439,7 @@ mod tests {
             scale: 0.0,
             ..Variant::PAPER
         };
-        let (levels, _) = super::levels(&img, &m, edges, &opts, v).unwrap();
+        let levels = super::levels(&img, &m, edges, &opts, v).unwrap().levels;
         let pbc = MipBuilder::new(&img, edges)
             .with_measure(&m)
             .with_solve_options(opts)
