@@ -455,7 +455,7 @@ fn run_shaded(a: &EvalArgs, normal: &std::path::Path) -> anyhow::Result<()> {
         distances: a.distances,
         size: a.scene.size,
         samples: a.scene.samples,
-        process: a.scene.process.options(),
+        process: a.scene.process.options()?,
         ..ShadedOptions::default()
     };
     let report = shaded::evaluate_shaded(&normal_tex, &orm, &opts)?;
