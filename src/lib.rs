@@ -15,7 +15,7 @@
 //! | crate | modules | depends on |
 //! | --- | --- | --- |
 //! | `pamip-core` | [`measure`], [`method`], [`resample`] -> [`fill`] -> [`gutter`], [`cancel`], [`chain`], [`channels`], [`specular`], [`image`], [`mesh`] and [`texture`] types, [`color`], [`edge`], [`error`] | rayon, glam, serde, thiserror |
-//! | `pamip-io` | [`input`], [`uri`], [`limits`], [`mesh`] and [`texture`] loaders, [`encode`] -> [`write`](mod@write), [`pipeline`] (the one chain stage), [`roughness`] (normal maps paired with roughness textures), [`asset`], [`batch`], [`arrays`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
+//! | `pamip-io` | [`input`], [`uri`], [`limits`], [`mesh`] and [`texture`] loaders, [`encode`] -> [`write`](mod@write), [`pipeline`] (the one chain stage; `pipeline::roughness`, normal maps paired with roughness textures), [`asset`], [`batch`], [`arrays`], [`demo`] | pamip-core, image, gltf, tobj, ktx2, Basis Universal, intel_tex, zstd |
 //! | `pamip-eval` | [`render`], [`eval`] | pamip-io, plotters, wgpu |
 //!
 //! The `pamip` binary (`src/main.rs`, `src/cli/`) only parses, reports progress and calls
@@ -26,8 +26,8 @@ pub mod alloc;
 pub use pamip_eval::{eval, render};
 pub use pamip_io::{
     arrays, asset, batch, cancel, chain, channels, color, demo, edge, encode, error, fill, gutter,
-    image, input, limits, measure, mesh, method, names, pipeline, resample, roughness, specular,
-    texture, uri, write,
+    image, input, limits, measure, mesh, method, names, pipeline, resample, specular, texture, uri,
+    write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

@@ -11,7 +11,7 @@
 
 pub use pamip_io::{
     asset, batch, chain, channels, color, demo, edge, encode, error, fill, gutter, image, input,
-    limits, measure, mesh, method, pipeline, resample, roughness, specular, texture, uri, write,
+    limits, measure, mesh, method, pipeline, resample, specular, texture, uri, write,
 };
 pub use pamip_io::{
     ColorSpace, EdgeMode, Edges, Error, Image, Mesh, Method, MipChain, Result, SurfaceMeasure,

@@ -28,7 +28,6 @@ pub mod input;
 pub mod limits;
 pub mod mesh;
 pub mod pipeline;
-pub mod roughness;
 pub mod texture;
 pub mod uri;
 pub mod write;

@@ -6,7 +6,7 @@
 //! * **Chains.** The normal map's chain (renormalised) and the metallic-roughness texture's
 //!   chain by the chain stage ([`make_chains`], one method), the latter twice: as filtered
 //!   (`plain`) and with its roughness widened by the normal map's variance over the surface
-//!   ([`crate::roughness::absorb_for`], the same statistics `pamip gltf` applies), each
+//!   ([`crate::pipeline::roughness::absorb_for`], the same statistics `pamip gltf` applies), each
 //!   variance model asked for. All stored in 8 bits and read back, as shipped.
 //! * **Test shading.** At each pixel centre the GPU's filtered samples
 //!   ([`crate::render::filtered`]: trilinear, or anisotropic for the `-aniso` views) of both
@@ -410,7 +410,7 @@ pub fn evaluate_shaded(
     let file = std::path::Path::new(super::PLANE_MESH);
     let mut adjusted = Vec::new();
     for &model in &opts.models {
-        let pairing = crate::roughness::Pairing {
+        let pairing = crate::pipeline::roughness::Pairing {
             file,
             mesh: &mesh,
             edges,
@@ -419,7 +419,7 @@ pub fn evaluate_shaded(
             channel: 1,
             model,
         };
-        let absorb = crate::roughness::absorb_for(&pairing, normal)?;
+        let absorb = crate::pipeline::roughness::absorb_for(&pairing, normal)?;
         let mut levels = plain.clone();
         absorb.apply(&mut levels)?;
         adjusted.push(super::as_stored(orm, &levels));

@@ -1140,7 +1140,7 @@ fn gpu_bytes(format: &str, alpha: bool, w: usize, h: usize) -> u64 {
 }
 
 /// The footprint statistics a metallic-roughness group's roughness absorbs from its normal map
-/// `sp` ([`crate::roughness::absorb_for`], its memory checked against `limits` with the `held`
+/// `sp` ([`crate::pipeline::roughness::absorb_for`], its memory checked against `limits` with the `held`
 /// bytes of the chain's own run), or `None` with a warning where the texture has no G channel
 /// of its own or no triangle carries surface.
 #[allow(clippy::too_many_arguments)]
@@ -1185,7 +1185,7 @@ fn specular_absorb(
         .texture
         .ok_or_else(|| Error::input(input, format!("image {} has no data", sp.normal_image)))?;
     let model = crate::specular::VarianceModel::default();
-    let pairing = crate::roughness::Pairing {
+    let pairing = crate::pipeline::roughness::Pairing {
         file: input,
         mesh,
         edges: group.edges,
@@ -1194,8 +1194,8 @@ fn specular_absorb(
         channel: 1,
         model,
     };
-    let normal = crate::roughness::load_normal_map(&pairing, &normal_ref, limits, held)?;
-    let absorb = crate::roughness::absorb_for(&pairing, &normal)?;
+    let normal = crate::pipeline::roughness::load_normal_map(&pairing, &normal_ref, limits, held)?;
+    let absorb = crate::pipeline::roughness::absorb_for(&pairing, &normal)?;
     Ok(Some((
         absorb,
         RoughnessFrom {

@@ -9,6 +9,7 @@
 
 mod chains;
 mod options;
+pub mod roughness;
 
 pub(crate) use chains::in_file as chains_in_file;
 pub use chains::{make_chains, measure_surface, ChainRequest, Chains, MadeChain, MemoryReport};
@@ -233,7 +234,7 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
     let absorb = match &job.roughness_from {
         Some(p) => {
             let img = &loaded.texture.image;
-            let pairing = crate::roughness::Pairing {
+            let pairing = crate::pipeline::roughness::Pairing {
                 file: &job.input.mesh,
                 mesh: &loaded.mesh,
                 edges: loaded.edges,
@@ -244,13 +245,13 @@ pub fn run(job: &Job, progress: &mut dyn FnMut(Stage)) -> Result<Report> {
                 model: crate::specular::VarianceModel::default(),
             };
             let source = TextureRef::File(p.clone());
-            let normal = crate::roughness::load_normal_map(
+            let normal = crate::pipeline::roughness::load_normal_map(
                 &pairing,
                 &source,
                 &job.limits,
                 memory.estimate.bytes,
             )?;
-            Some(crate::roughness::absorb_for(&pairing, &normal)?)
+            Some(crate::pipeline::roughness::absorb_for(&pairing, &normal)?)
         }
         None => None,
     };
