@@ -161,7 +161,12 @@ impl<'a> ChainRequest<'a> {
                 self.mesh.triangles.len(),
             )
         };
-        let advice = "choose fewer methods or a smaller texture";
+        // One method (generate -m M, gltf, the bindings, inspect's measurement) has no fewer.
+        let advice = if self.methods.len() > 1 {
+            "choose fewer methods or a smaller texture"
+        } else {
+            "choose a smaller texture"
+        };
         let budget = limits.check_run(estimate.bytes, what, advice)?;
         Ok(MemoryReport {
             estimate,
