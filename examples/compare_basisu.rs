@@ -19,7 +19,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::Instant;
+
+mod common;
+use common::run;
 
 use pamip::asset::verify::{decode_basis_ktx2, decode_uastc_ktx2};
 
@@ -31,39 +33,21 @@ struct Setting {
     etc1s: bool,
 }
 
-/// UASTC level 2 with zstd level 18: pamip's options, basisu's.
-const UASTC_2_PAMIP: &[&str] = &[
-    "--codec",
-    "uastc",
-    "--uastc-quality",
-    "2",
-    "--zstd-level",
-    "18",
-];
-const UASTC_2_BASISU: &[&str] = &[
-    "-uastc",
-    "-uastc_level",
-    "2",
-    "-ktx2",
-    "-ktx2_zstandard_level",
-    "18",
-];
-
 const SETTINGS: [Setting; 3] = [
     Setting {
         name: "UASTC 2",
-        pamip: &[UASTC_2_PAMIP],
-        basisu: &[UASTC_2_BASISU],
+        pamip: &[common::UASTC_2_PAMIP],
+        basisu: &[common::UASTC_2_BASISU],
         etc1s: false,
     },
     Setting {
         name: "UASTC 2 RDO 1.0/4096",
         pamip: &[
-            UASTC_2_PAMIP,
+            common::UASTC_2_PAMIP,
             &["--uastc-rdo", "1", "--uastc-rdo-dict", "4096"],
         ],
         basisu: &[
-            UASTC_2_BASISU,
+            common::UASTC_2_BASISU,
             &["-uastc_rdo_l", "1", "-uastc_rdo_d", "4096"],
         ],
         etc1s: false,
@@ -82,18 +66,6 @@ const SETTINGS: [Setting; 3] = [
         etc1s: true,
     },
 ];
-
-fn run(cmd: &mut Command) -> f64 {
-    let t = Instant::now();
-    let o = cmd.output().expect("command runs");
-    assert!(
-        o.status.success(),
-        "{cmd:?}: {}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    t.elapsed().as_secs_f64()
-}
 
 /// Per-level RGB RMSE (8-bit units) of decoded levels against the given PNGs.
 fn rmse(decoded: &[(usize, usize, Vec<u8>)], given: &[image::RgbaImage]) -> Vec<f64> {
@@ -129,11 +101,7 @@ fn main() {
         std::process::exit(2);
     }
     let basisu = PathBuf::from(&args[0]);
-    let pamip = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("../pamip");
+    let pamip = common::pamip_binary();
     let method = std::env::var("METHOD").unwrap_or_else(|_| "pam-box".into());
     let repeat: usize = std::env::var("REPEAT")
         .ok()

@@ -18,36 +18,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::run;
+
 use pamip::mesh::LoadOptions;
 use pamip::{Edges, SurfaceMeasure};
-
-const PAMIP_ARGS: [&str; 6] = [
-    "--codec",
-    "uastc",
-    "--uastc-quality",
-    "2",
-    "--zstd-level",
-    "18",
-];
-const BASISU_ARGS: [&str; 7] = [
-    "-uastc",
-    "-uastc_level",
-    "2",
-    "-ktx2",
-    "-ktx2_zstandard_level",
-    "18",
-    "-mipmap",
-];
-
-fn run(cmd: &mut Command) {
-    let o = cmd.output().expect("command runs");
-    assert!(
-        o.status.success(),
-        "{cmd:?}: {}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
 
 /// How a texture is given to basisu.
 #[derive(Clone, Copy, PartialEq)]
@@ -72,7 +47,9 @@ fn basisu_bytes(basisu: &Path, t: &Texture, dir: &Path) -> u64 {
     std::fs::create_dir_all(dir).unwrap();
     let out = dir.join("own.ktx2");
     let mut cmd = Command::new(basisu);
-    cmd.current_dir(dir).args(BASISU_ARGS);
+    cmd.current_dir(dir)
+        .args(common::UASTC_2_BASISU)
+        .arg("-mipmap");
     match t.role {
         Role::Srgb => {}
         Role::Linear => {
@@ -172,11 +149,7 @@ fn main() {
     let basisu = PathBuf::from(&args[0]);
     let demo = PathBuf::from(&args[1]);
     let assets = PathBuf::from(args.get(2).map_or("../shared/assets", String::as_str));
-    let pamip = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("../pamip");
+    let pamip = common::pamip_binary();
     let mut methods: Vec<String> = match std::env::var("METHODS") {
         Ok(m) => m.split(',').map(str::to_owned).collect(),
         Err(_) => pamip::Method::ALL
@@ -204,7 +177,7 @@ fn main() {
         }
         cmd.args(["-m", m, "-f", "ktx2", "-o"])
             .arg(out)
-            .args(PAMIP_ARGS);
+            .args(common::UASTC_2_PAMIP);
         run(&mut cmd);
         let f = std::fs::read_dir(out)
             .unwrap()
@@ -336,7 +309,7 @@ fn main() {
                 .arg(&gltf)
                 .args(["--method", m, "--out"])
                 .arg(out.join(format!("{name}.gltf")))
-                .args(PAMIP_ARGS));
+                .args(common::UASTC_2_PAMIP));
             for (stem, ..) in &textures {
                 let f = std::fs::read_dir(&out)
                     .unwrap()
