@@ -423,6 +423,15 @@ fn run_shaded(a: &EvalArgs, normal: &std::path::Path) -> anyhow::Result<()> {
             ColorSpace::Linear,
         )
     };
+    // The one output, checked before any work as every command's (never onto an input, a
+    // FIFO, a socket or a block device; a character device is written through).
+    let path = a.out.join("shaded.json");
+    let plan = OutputPlan::new().with_hint("choose another --out");
+    if normal.as_os_str() != "bumpy" {
+        plan.input(normal);
+        plan.inputs(&a.scene.texture);
+    }
+    plan.output(&path)?;
     let (normal_tex, orm, name) = if normal.as_os_str() == "bumpy" {
         let n = a.scene.plane_texture_size;
         (
@@ -459,10 +468,8 @@ fn run_shaded(a: &EvalArgs, normal: &std::path::Path) -> anyhow::Result<()> {
         ..ShadedOptions::default()
     };
     let report = shaded::evaluate_shaded(&normal_tex, &orm, &opts)?;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("{}: cannot create the directory: {e}", a.out.display()))?;
-    let path = a.out.join("shaded.json");
-    pamip::write::atomic_write(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    plan.stage(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    plan.commit()?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

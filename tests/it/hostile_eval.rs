@@ -179,6 +179,19 @@ fn eval_cases() -> Vec<Case> {
     vec![
         // --- inputs an output would replace
         case(
+            "eval --shaded -o .: normal map named shaded.json",
+            &["eval", "--shaded", "shaded.json", "-t", "mr.png", "-o", "."],
+            "error: ./shaded.json: output would overwrite an input (shaded.json); choose another --out",
+        )
+        .files(vec![("shaded.json", png(8, 8)), ("mr.png", png(8, 8))]),
+        case(
+            "eval --shaded -o .: shaded.json is a FIFO",
+            &["eval", "--shaded", "n.png", "-t", "mr.png", "-o", "."],
+            not_regular!("./shaded.json", "a FIFO"),
+        )
+        .files(vec![("n.png", png(8, 8)), ("mr.png", png(8, 8))])
+        .fifos(&["shaded.json"]),
+        case(
             "eval -o .: texture named report.json",
             &["eval", "quad.obj", "-t", "report.json", "-o", ".", EV[0], EV[1], EV[2], EV[3], EV[4], EV[5]],
             "error: ./report.json: output would overwrite an input (report.json); choose another --out",
